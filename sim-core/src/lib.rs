@@ -28,6 +28,8 @@ pub mod hydraulics;
 pub mod ipc;
 pub mod mbs;
 pub mod model;
+pub mod record;
 pub mod rt;
 pub mod sim;
+pub mod study;
 pub mod terrain;

@@ -27,6 +27,9 @@ USAGE:
     sim solver [OPTIONS]     the real-time solver process (iceoryx2 services)
     sim script [OPTIONS]     the scripted input client (publishes commands)
     sim offline [OPTIONS]    step a model in-process as fast as possible, print a summary
+    sim record [OPTIONS]     record the command and state services to an MCAP file
+    sim replay FILE          replay a recording's commands offline, compare every state
+    sim study [OPTIONS]      sweep component variants over a work cycle, report and plot
     sim help | --help        this text; `sim SUBCOMMAND --help` for its options
 ";
 
@@ -102,12 +105,46 @@ OPTIONS:
     --seconds S           simulated time (default: 5)
 ";
 
+const RECORD_HELP: &str = "\
+sim record - record {prefix}/command and {prefix}/state to an MCAP file
+
+One channel per service, each message its repr(C) bytes as CDR with a ROS 2 .msg schema
+(docs/recording.md). SIGINT/SIGTERM finish the file with everything received; a killed
+recorder leaves a file that reads back up to its last complete message. Start it before
+the input so that `sim replay` can reproduce the session.
+
+OPTIONS:
+    --out FILE            the MCAP file (default: recording.mcap)
+    --prefix P            service prefix (default: sim)
+    --model PATH          the model the solver runs, written to the file (default:
+                          models/excavator)
+    --variant SLOT=NAME   its variant choices, repeatable
+    --seconds S           stop after S s (default: until SIGINT/SIGTERM)
+    --core N              pin the recorder to core N (the solver's core keeps it scheduled)
+    --priority P          SCHED_FIFO priority (below the solver's; default: SCHED_OTHER)
+    --poll-us N           poll period (default: 1000)
+    --quiet               no banner and no summary
+";
+
+const REPLAY_HELP: &str = "\
+sim replay FILE - the recorded commands through the solver's step offline, every recorded
+state compared bit for bit (exit status 1 if one differs)
+
+OPTIONS:
+    --model PATH          instead of the recorded model
+    --variant SLOT=NAME   instead of the recorded variants, repeatable
+";
+
 enum Job {
     Help(&'static str),
     Run(launcher::LaunchConfig),
     Solver(solver::SolverConfig),
     Script(script::ScriptConfig),
     Offline(offline::OfflineConfig),
+    Record(sim_core::record::recorder::RecordConfig),
+    Replay(sim_core::record::replay::ReplayConfig),
+    Study(Box<sim_core::study::StudyConfig>),
+    Refine(Box<sim_core::study::refine::RefineConfig>),
 }
 
 fn slot_variant(arg: &str) -> Result<(String, String), String> {
@@ -226,6 +263,68 @@ fn parse_offline(mut a: Args) -> Result<Job, String> {
     Ok(Job::Offline(c))
 }
 
+fn parse_record(mut a: Args) -> Result<Job, String> {
+    let mut c = sim_core::record::recorder::RecordConfig::default();
+    while let Some(f) = a.next_flag() {
+        match f.as_str() {
+            "-h" | "--help" => return Ok(Job::Help(RECORD_HELP)),
+            "--out" => c.out = PathBuf::from(a.value(&f)?),
+            "--prefix" => c.prefix = a.value(&f)?,
+            "--model" => c.model = PathBuf::from(a.value(&f)?),
+            "--variant" => c.variants.push(slot_variant(&a.value(&f)?)?),
+            "--seconds" => c.seconds = Some(a.number(&f, 0.0, 1e9)?),
+            "--core" => c.core = Some(a.parse(&f)?),
+            "--priority" => c.priority = Some(a.parse(&f)?),
+            "--poll-us" => c.poll_us = a.parse(&f)?,
+            "--quiet" => c.quiet = true,
+            other => {
+                return Err(format!(
+                    "unknown argument '{other}' (see sim record --help)"
+                ));
+            }
+        }
+    }
+    Ok(Job::Record(c))
+}
+
+fn parse_replay(mut a: Args) -> Result<Job, String> {
+    let mut c = sim_core::record::replay::ReplayConfig::default();
+    let mut file = None;
+    while let Some(f) = a.next_flag() {
+        match f.as_str() {
+            "-h" | "--help" => return Ok(Job::Help(REPLAY_HELP)),
+            "--model" => c.model = Some(PathBuf::from(a.value(&f)?)),
+            "--variant" => c
+                .variants
+                .get_or_insert_with(Vec::new)
+                .push(slot_variant(&a.value(&f)?)?),
+            other if other.starts_with('-') => {
+                return Err(format!(
+                    "unknown argument '{other}' (see sim replay --help)"
+                ));
+            }
+            path if file.is_none() => file = Some(PathBuf::from(path)),
+            extra => return Err(format!("sim replay takes one FILE, '{extra}' is a second")),
+        }
+    }
+    c.file = file.ok_or("sim replay needs a recording FILE (see sim replay --help)")?;
+    Ok(Job::Replay(c))
+}
+
+fn parse_study(args: Vec<String>) -> Result<Job, String> {
+    use sim_core::study::cli;
+    if args.first().map(String::as_str) == Some("refine") {
+        return Ok(match cli::parse_refine(args[1..].to_vec())? {
+            Some(c) => Job::Refine(Box::new(c)),
+            None => Job::Help(cli::REFINE_HELP),
+        });
+    }
+    Ok(match cli::parse(args)? {
+        Some(c) => Job::Study(Box::new(c)),
+        None => Job::Help(cli::HELP),
+    })
+}
+
 fn parse(args: Vec<String>) -> Result<Job, String> {
     let (sub, rest) = match args.split_first() {
         Some((first, rest)) if !first.starts_with('-') => (first.as_str(), rest.to_vec()),
@@ -237,6 +336,9 @@ fn parse(args: Vec<String>) -> Result<Job, String> {
         "solver" => parse_solver(rest),
         "script" => parse_script(rest),
         "offline" => parse_offline(rest),
+        "record" => parse_record(rest),
+        "replay" => parse_replay(rest),
+        "study" => parse_study(rest.into_vec()),
         "help" => Ok(Job::Help(HELP)),
         other => Err(format!("unknown subcommand '{other}' (see sim --help)")),
     }
@@ -270,6 +372,29 @@ fn main() -> ExitCode {
         }),
         Job::Script(c) => script::run(&c).map(|_| ()),
         Job::Offline(c) => offline::run(&c),
+        Job::Record(c) => sim_core::record::recorder::run(&c).map(|s| {
+            if !c.quiet {
+                println!("{}", sim_core::record::recorder::summary_line(&c, &s));
+            }
+        }),
+        Job::Replay(c) => match sim_core::record::replay::run(&c) {
+            Ok(r) => {
+                for line in sim_core::record::replay::report_lines(&r) {
+                    println!("{line}");
+                }
+                if r.first_mismatch.is_some() {
+                    return ExitCode::FAILURE;
+                }
+                Ok(())
+            }
+            Err(e) => Err(e),
+        },
+        Job::Study(c) => sim_core::study::run(&c).map(|_| ()),
+        Job::Refine(c) => sim_core::study::refine::run(&c).map(|o| {
+            for line in sim_core::study::refine::report_lines(&c, &o) {
+                println!("{line}");
+            }
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -14,6 +14,11 @@ impl Args {
         }
     }
 
+    /// The arguments not consumed yet.
+    pub fn into_vec(self) -> Vec<String> {
+        self.items.collect()
+    }
+
     /// The next flag, if any.
     pub fn next_flag(&mut self) -> Option<String> {
         self.items.next()

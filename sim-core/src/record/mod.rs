@@ -1,0 +1,21 @@
+//! Recording live sessions and replaying them.
+//!
+//! What this module owns:
+//! - [`schema`]: how a message is stored (its `#[repr(C)]` bytes as CDR, described by a
+//!   ROS 2 `.msg` schema checked field by field against the Rust types);
+//! - [`file`]: MCAP files with one channel per service (`{prefix}/command`,
+//!   `{prefix}/state`), written unchunked so that a cut file reads back up to its last
+//!   complete message, and read back streaming;
+//! - [`recorder`]: the `sim record` process (subscribes to command and state, writes,
+//!   finishes the file on SIGINT/SIGTERM);
+//! - [`replay`]: `sim replay`, the recorded commands through `step` offline, every state
+//!   compared bit for bit, and the per-step command timeline a design study can run.
+//!
+//! File format and schemas: `docs/recording.md`.
+
+pub mod file;
+pub mod recorder;
+pub mod replay;
+pub mod schema;
+
+pub use file::{RecordError, Recording, read};

@@ -1,0 +1,302 @@
+//! Recording and replay over real processes: `sim record` next to a real-time `sim solver`
+//! driven by `sim script`, stopped by SIGTERM (complete file) and a second recorder killed
+//! with SIGKILL (cut file); the file read back by this crate and by the Python `mcap`
+//! package (`tests/python/read_recording.py`, skipped with the reason when `import mcap`
+//! fails; `.ci/run` installs it); `sim replay` reproducing every recorded state bit for
+//! bit; a file cut in the middle reading back up to its last complete message; bad files
+//! and wrong models answered with a clear message.
+
+mod process_support;
+use process_support::*;
+use sim_core::record::{self, replay, schema};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+const MODEL: &str = "benches/models/excavator_hydraulic";
+const VARIANT: &str = "arm_cylinder=large";
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("record_test_{}_{tag}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn wait_stdout(sim: &mut Sim, needle: &str) {
+    let end = Instant::now() + PATIENCE;
+    while !sim.stdout().contains(needle) {
+        sim.assert_running();
+        assert!(
+            Instant::now() < end,
+            "`sim {}` never printed {needle:?}",
+            sim.name
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn sim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(args)
+        .current_dir(workspace_root())
+        .output()
+        .expect("run sim")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "status {}\nstdout:\n{}\nstderr:\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// `read_recording.py`'s JSON, or `None` (printed) when Python has no `mcap`.
+fn python_read(file: &Path, stream: bool) -> Option<String> {
+    let probe = Command::new("python3").args(["-c", "import mcap"]).output();
+    match probe {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => {
+            println!(
+                "SKIPPED the Python reader: {} (`pip install mcap`)",
+                String::from_utf8_lossy(&o.stderr).trim()
+            );
+            return None;
+        }
+        Err(e) => {
+            println!("SKIPPED the Python reader: python3: {e}");
+            return None;
+        }
+    }
+    let script = workspace_root().join("sim-core/tests/python/read_recording.py");
+    let mut cmd = Command::new("python3");
+    cmd.arg(script).arg(file);
+    if stream {
+        cmd.arg("--stream");
+    }
+    let o = cmd.output().expect("python3");
+    assert!(o.status.success(), "{}", text(&o));
+    Some(String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+/// The integer after `"key": ` in flat JSON.
+fn json_int(json: &str, key: &str) -> u64 {
+    let at = json
+        .find(&format!("\"{key}\": "))
+        .unwrap_or_else(|| panic!("{key} missing in {json}"))
+        + key.len()
+        + 4;
+    json[at..]
+        .split(|c: char| !c.is_ascii_digit())
+        .next()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{key} in {json}"))
+}
+
+fn states_equal(
+    a: &[(u64, sim_core::ipc::StateMsg)],
+    b: &[(u64, sim_core::ipc::StateMsg)],
+) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|((_, x), (_, y))| schema::bytes_of(x) == schema::bytes_of(y))
+}
+
+#[test]
+fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
+    let prefix = prefix("record");
+    let dir = temp_dir("live");
+    let file = dir.join("live.mcap");
+    let killed = dir.join("killed.mcap");
+    let (f, k) = (file.to_string_lossy(), killed.to_string_lossy());
+    let rec_args = |out: &str| {
+        vec![
+            "record".to_owned(),
+            "--prefix".to_owned(),
+            prefix.clone(),
+            "--out".to_owned(),
+            out.to_owned(),
+            "--model".to_owned(),
+            MODEL.to_owned(),
+            "--variant".to_owned(),
+            VARIANT.to_owned(),
+            "--core".to_owned(),
+            "1".to_owned(),
+            "--priority".to_owned(),
+            "60".to_owned(),
+        ]
+    };
+    let a1 = rec_args(&f);
+    let a2 = rec_args(&k);
+    let mut recorder = Sim::spawn("record", &a1.iter().map(String::as_str).collect::<Vec<_>>());
+    let mut doomed = Sim::spawn("record", &a2.iter().map(String::as_str).collect::<Vec<_>>());
+    wait_stdout(&mut recorder, "recording");
+    wait_stdout(&mut doomed, "recording");
+    let mut solver = Sim::solver(
+        &prefix,
+        &["--model", MODEL, "--variant", VARIANT, "--core", "1"],
+    );
+    let client = Client::new(&prefix);
+    client.wait_state("from the solver", || solver.assert_running(), |_| true);
+    let mut script = Sim::script(&prefix, &["--seconds", "3"]);
+    assert!(script.wait().success(), "{}", script.stderr());
+    std::thread::sleep(Duration::from_millis(300));
+    doomed.kill();
+    assert!(recorder.terminate().success(), "{}", recorder.stderr());
+    let out = recorder.stdout();
+    println!("{out}");
+    assert!(out.contains("stopped by SIGTERM"), "{out}");
+    solver.terminate();
+
+    // Read back by this crate: complete, and the counts the recorder printed.
+    let r = record::read(&file).expect("read the recording");
+    assert!(r.truncated.is_none(), "{:?}", r.truncated);
+    let end = r.end.as_ref().expect("end metadata");
+    assert_eq!(end["states"], r.states.len().to_string());
+    assert_eq!(end["commands"], r.commands.len().to_string());
+    assert!(out.contains(&format!(
+        "{} commands, {} states",
+        r.commands.len(),
+        r.states.len()
+    )));
+    assert!(
+        r.commands.len() > 200,
+        "{} commands in 3 s",
+        r.commands.len()
+    );
+    assert!(r.states.len() > 2000, "{} states", r.states.len());
+    assert_eq!(r.metadata["variants"], VARIANT);
+    assert!(r.metadata["model"].ends_with("excavator_hydraulic"));
+    println!(
+        "recorded {} commands, {} states, {} bytes; {} states lost before receipt",
+        r.commands.len(),
+        r.states.len(),
+        r.bytes,
+        end["states_lost"]
+    );
+
+    // Read back by the Python `mcap` package, decoding from the schema in the file.
+    if let Some(json) = python_read(&file, false) {
+        println!("python: {json}");
+        for (topic, schema, count) in [
+            ("command", "sim_core/msg/CommandMsg", r.commands.len()),
+            ("state", "sim_core/msg/StateMsg", r.states.len()),
+        ] {
+            let key = format!(
+                "\"{prefix}/{topic}\": {{\"schema\": \"{schema}\", \"schema_encoding\": \"ros2msg\", \"message_encoding\": \"cdr\""
+            );
+            assert!(json.contains(&key), "{key} not in {json}");
+            let at = json.find(&key).unwrap_or(0);
+            assert_eq!(json_int(&json[at..], "count"), count as u64, "{topic}");
+        }
+        assert!(json.contains("\"error\": null"), "{json}");
+        assert!(json.contains("\"state_seq_increasing\": true"), "{json}");
+        let last = &r.states.last().expect("a state").1;
+        assert_eq!(json_int(&json, "state_last_seq"), last.seq);
+        assert_eq!(json_int(&json, "state_last_q0_bits"), last.q[0].to_bits());
+        assert!(json.contains("\"sim_recording\": {"), "{json}");
+    }
+
+    // Replayed by `sim replay`: every state bit for bit.
+    let o = sim(&["replay", &f]);
+    println!("{}", text(&o));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("identical"),
+        "{}",
+        text(&o)
+    );
+    // And in this process, for the figures.
+    let model = replay::recording_model(&r, None, None).expect("model");
+    let rep = replay::replay(&r, &model).expect("replay");
+    assert!(rep.identical(), "{:?}", rep);
+    assert!(rep.steps > 2000);
+
+    // The killed recorder: no footer, every message up to its last poll, replayable.
+    let kr = record::read(&killed).expect("read the killed recording");
+    assert!(kr.truncated.is_some() && kr.end.is_none());
+    assert!(kr.states.len() > 2000, "{} states", kr.states.len());
+    let krep = replay::replay(&kr, &model).expect("replay the killed recording");
+    assert!(krep.identical(), "{:?}", krep);
+
+    // A copy cut in the middle of a record reads back up to its last complete message.
+    let bytes = std::fs::read(&file).expect("read bytes");
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 3 / 5 + 123]).expect("write cut");
+    let cr = record::read(&cut).expect("read the cut recording");
+    let why = cr.truncated.clone().expect("cut is truncated");
+    assert!(why.contains("cut inside a record"), "{why}");
+    let n = cr.states.len();
+    assert!(n > 100);
+    assert!(states_equal(&cr.states, &r.states[..n]));
+    if let Some(json) = python_read(&cut, true) {
+        println!("python, cut file: {json}");
+        assert_eq!(
+            json_int(&json, "messages"),
+            (cr.states.len() + cr.commands.len()) as u64,
+            "{json}"
+        );
+        assert_eq!(
+            json_int(&json, "complete_message_records"),
+            (cr.states.len() + cr.commands.len()) as u64
+        );
+    }
+    let o = sim(&["replay", &cut.to_string_lossy()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let so = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        so.contains("truncated recording") && so.contains("identical"),
+        "{}",
+        text(&o)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_recordings_and_wrong_models_get_clear_messages() {
+    let dir = temp_dir("bad");
+    let not_mcap = dir.join("notes.mcap");
+    std::fs::write(&not_mcap, "just some text, not a recording\n").expect("write");
+    let o = sim(&["replay", &not_mcap.to_string_lossy()]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("not an MCAP file"), "{}", text(&o));
+
+    let o = sim(&["replay", &dir.join("missing.mcap").to_string_lossy()]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("No such file"), "{}", text(&o));
+
+    let o = sim(&["replay"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("needs a recording FILE"), "{}", text(&o));
+
+    // A file with channels and metadata but no message yet (a recorder stopped at once).
+    let empty = dir.join("empty.mcap");
+    let mut meta = std::collections::BTreeMap::new();
+    meta.insert("model".to_owned(), MODEL.to_owned());
+    let w = record::file::Writer::create(&empty, "x", &meta).expect("create");
+    w.finish(&Default::default()).expect("finish");
+    let o = sim(&["replay", &empty.to_string_lossy()]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("holds no state messages"), "{}", text(&o));
+
+    // States from one model replayed on another.
+    let wrong = dir.join("wrong.mcap");
+    let mut w = record::file::Writer::create(&wrong, "x", &meta).expect("create");
+    let model = sim_core::model::Model::load(workspace_root().join(MODEL)).expect("model");
+    let mut st = sim_core::ipc::StateMsg::default();
+    st.seq = 1;
+    st.step_count = 1;
+    st.body_count = model.bodies.len() as u32 + 1;
+    w.state(&st, 1, 1).expect("state");
+    w.finish(&Default::default()).expect("finish");
+    let o = sim(&["replay", &wrong.to_string_lossy()]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("replay with the recorded --model"),
+        "{}",
+        text(&o)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
