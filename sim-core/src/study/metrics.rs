@@ -53,9 +53,13 @@ impl Metrics {
         self.collisions.iter().sum()
     }
 
-    /// `arm_cylinder=large,bucket=small`.
+    /// `arm_cylinder=large bucket=small` (no comma: a plain CSV cell).
     pub fn label(&self) -> String {
-        crate::record::file::format_variants(&self.choices)
+        self.choices
+            .iter()
+            .map(|(s, v)| format!("{s}={v}"))
+            .collect::<Vec<_>>()
+            .join(" ")
     }
 }
 

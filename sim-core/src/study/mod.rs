@@ -131,8 +131,9 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
     if !(cfg.series_hz.is_finite() && cfg.series_hz > 0.0) {
         return Err(format!("--series-hz {}: must be > 0", cfg.series_hz));
     }
+    // The slots checked on the defaults first, so that a bad name gets the sweep's message.
+    let slots = sweep::resolve(&load(&cfg.model, &[])?, &cfg.sweep, &cfg.fixed)?;
     let base = load(&cfg.model, &cfg.fixed)?;
-    let slots = sweep::resolve(&base, &cfg.sweep, &cfg.fixed)?;
     let combos = sweep::combinations(&slots);
     let cycle = the_cycle(cfg)?;
     let arm = metrics::arm_cylinder(&base, cfg.arm_cylinder.as_deref())?;
@@ -285,7 +286,7 @@ fn write_outputs(
         .cloned()
         .collect();
     let facts = report::RunFacts {
-        model: &crate::app::solver::model_label(base),
+        model: &format!("{} ({})", base.name, cfg.model.display()),
         cycle: &format!(
             "{} ({:.1} s simulated per variant)",
             cycle.name,

@@ -174,6 +174,7 @@ impl Chart for ForceChart<'_> {
 
 struct BarChart {
     title: String,
+    x_desc: String,
     y_desc: String,
     bars: Vec<(String, f64)>,
 }
@@ -198,11 +199,12 @@ impl Chart for BarChart {
             .x_label_formatter(&|x| {
                 let i = x.round();
                 if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < labels.len() {
-                    labels[i as usize].replace(',', "\n")
+                    labels[i as usize].clone()
                 } else {
                     String::new()
                 }
             })
+            .x_desc(self.x_desc.as_str())
             .y_desc(self.y_desc.as_str())
             .label_style((FONT, 12))
             .draw()
@@ -261,6 +263,16 @@ impl Chart for TradeoffChart {
     }
 }
 
+/// `large/small`: the variant names in slot order.
+fn short_label(r: &VariantRun) -> String {
+    r.metrics
+        .choices
+        .iter()
+        .map(|(_, v)| v.as_str())
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
 /// The slot that holds the arm cylinder: named `arm_cylinder`, else one with `cyl` in it.
 fn force_slot(slots: &[String]) -> Option<usize> {
     slots
@@ -299,10 +311,11 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
     }
     let bars = BarChart {
         title: "Fuel used per variant".to_owned(),
+        x_desc: slots.join(" / "),
         y_desc: "fuel (L)".to_owned(),
         bars: runs
             .iter()
-            .map(|r| (r.metrics.label(), r.metrics.fuel_l))
+            .map(|r| (short_label(r), r.metrics.fuel_l))
             .collect(),
     };
     files.extend(write_chart(dir, "fuel", &bars)?);
@@ -311,7 +324,7 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
             .iter()
             .map(|r| {
                 (
-                    r.metrics.label(),
+                    short_label(r),
                     r.metrics.collisions_total() as f64,
                     r.metrics.productivity_kg_per_h,
                 )

@@ -235,11 +235,11 @@ fn split_csv(line: &str) -> Vec<String> {
     out
 }
 
-/// `p0.95`: a variant name for a value.
+/// `p0_95` (`m` for a minus sign): a variant name (letters, digits, `_`, `-`) for a value.
 pub fn variant_name(x: f64) -> String {
     let s = format!("{x:.4}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    format!("p{s}")
+    format!("p{}", s.replace('.', "_").replace('-', "m"))
 }
 
 /// Sets the chosen numbers of `text` (a component file) for `value`; `ratio` scales.
@@ -571,7 +571,8 @@ mod tests {
             )
             .is_err()
         );
-        assert_eq!(variant_name(0.95), "p0.95");
+        assert_eq!(variant_name(0.95), "p0_95");
+        assert_eq!(variant_name(-1.5), "pm1_5");
         assert_eq!(variant_name(2.0), "p2");
     }
 }
