@@ -36,9 +36,11 @@ USAGE:
 const RUN_HELP: &str = "\
 sim [run] - the default excavator in real time with the scripted trenching input
 
-Starts `sim solver` and `sim script` as child processes on one service prefix, shows a live
-status line (sim time, real-time factor, step time p50/p99, overruns, warnings, safety
-state, payload, fuel) and prints a summary after the cycle or on Ctrl-C. No viewer yet.
+Starts `sim solver`, the viewer (when a display is available) and `sim script` as child
+processes on one service prefix, shows a live status line (sim time, real-time factor, step
+time p50/p99, overruns, warnings, safety state, payload, fuel) and prints a summary after the
+cycle or on Ctrl-C. The viewer binary is taken from beside `sim` (built once on first use
+under `cargo run`).
 
 OPTIONS:
     --model PATH          machine folder or file (default: models/excavator)
@@ -53,6 +55,7 @@ OPTIONS:
     --watchdog-ms N       command watchdog timeout (default: 250)
     --cycles N            trenching cycles (default: 1)
     --forever             repeat the cycle until Ctrl-C
+    --no-viewer           do not start the viewer
 ";
 
 const SOLVER_HELP: &str = "\
@@ -177,6 +180,7 @@ fn parse_run(mut a: Args) -> Result<Job, String> {
             "--watchdog-ms" => c.watchdog_ms = a.parse(&f)?,
             "--cycles" => c.cycles = Some(a.parse(&f)?),
             "--forever" => c.cycles = None,
+            "--no-viewer" => c.viewer = false,
             other => return Err(format!("unknown argument '{other}' (see sim --help)")),
         }
     }

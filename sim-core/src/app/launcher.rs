@@ -1,7 +1,14 @@
-//! `sim` with no subcommand, the main job: the solver (`sim solver`, real time) and the
-//! scripted trenching input (`sim script`) as child processes on one service prefix, a live
-//! status line read from the state and diagnostics services, and a summary when the cycle
-//! is done or on Ctrl-C. The viewer is a later issue: the launcher says that none is started.
+//! `sim` with no subcommand, the main job: the solver (`sim solver`, real time), the viewer
+//! (the `viewer` binary, when a display is available) and the scripted trenching input
+//! (`sim script`) as child processes on one service prefix, a live status line read from the
+//! state and diagnostics services, and a summary when the cycle is done or on Ctrl-C.
+//!
+//! The viewer binary is looked up next to the `sim` executable (both land in
+//! `target/release/` or `target/debug/`). `cargo run --release` builds only the `sim`
+//! package, so when the viewer is missing there and `sim` itself runs under cargo (`$CARGO`
+//! is set), the launcher builds it once with the same cargo, profile and target directory
+//! (`cargo build --release -p viewer`) before it starts the solver. Without a display
+//! (`DISPLAY` and `WAYLAND_DISPLAY` unset) or with `--no-viewer` it starts none and says so.
 //!
 //! The launcher is an ordinary client of the services: everything it shows, any other
 //! process can read the same way. On a terminal the status line is redrawn in place; into a
@@ -33,6 +40,8 @@ pub struct LaunchConfig {
     pub watchdog_ms: u64,
     /// Trenching cycles (`None`: until Ctrl-C).
     pub cycles: Option<u32>,
+    /// Start the viewer when a display is available.
+    pub viewer: bool,
 }
 
 impl Default for LaunchConfig {
@@ -49,6 +58,7 @@ impl Default for LaunchConfig {
             spin_us: 0,
             watchdog_ms: 250,
             cycles: Some(1),
+            viewer: true,
         }
     }
 }
@@ -63,11 +73,19 @@ impl Kid {
     fn spawn(name: &'static str, args: &[String]) -> Result<Kid, String> {
         let exe =
             std::env::current_exe().map_err(|e| format!("cannot find the sim binary: {e}"))?;
+        Kid::spawn_exe(name, &exe, args)
+    }
+
+    fn spawn_exe(
+        name: &'static str,
+        exe: &std::path::Path,
+        args: &[String],
+    ) -> Result<Kid, String> {
         let child = Command::new(exe)
             .args(args)
             .stdin(Stdio::null())
             .spawn()
-            .map_err(|e| format!("cannot start `sim {name}`: {e}"))?;
+            .map_err(|e| format!("cannot start `{}`: {e}", exe.display()))?;
         Ok(Kid {
             name,
             child: Some(child),
@@ -142,6 +160,96 @@ fn solver_args(cfg: &LaunchConfig) -> Vec<String> {
             a.push(p.to_string());
         }
         None => a.push("--no-fifo".to_owned()),
+    }
+    a
+}
+
+/// Whether a display server is named in the environment (X11 or Wayland).
+pub fn display_available() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+/// The cargo arguments that select the profile `dir` (a `target/<profile>` folder) was
+/// built with.
+fn profile_args(dir: &std::path::Path) -> Option<Vec<String>> {
+    match dir.file_name()?.to_str()? {
+        "release" => Some(vec!["--release".to_owned()]),
+        "debug" => Some(Vec::new()),
+        // `deps` holds test binaries, not a profile.
+        "deps" => None,
+        other => Some(vec!["--profile".to_owned(), other.to_owned()]),
+    }
+}
+
+/// The viewer binary next to `sim`; built with the running cargo when missing and `sim`
+/// runs from a cargo target directory under cargo. Errors say why there is none.
+fn find_or_build_viewer() -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the sim binary: {e}"))?;
+    let dir = exe
+        .parent()
+        .ok_or_else(|| format!("{} has no folder", exe.display()))?;
+    let viewer = dir.join(format!("viewer{}", std::env::consts::EXE_SUFFIX));
+    if viewer.is_file() {
+        return Ok(viewer);
+    }
+    let missing = format!("no viewer binary at {}", viewer.display());
+    let (Some(cargo), Some(profile), Some(target_dir)) =
+        (std::env::var_os("CARGO"), profile_args(dir), dir.parent())
+    else {
+        return Err(format!(
+            "{missing}; build it with `cargo build --release -p viewer`"
+        ));
+    };
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../Cargo.toml");
+    if !manifest.is_file() {
+        return Err(format!(
+            "{missing}, and no workspace at {}",
+            manifest.display()
+        ));
+    }
+    let mut args = vec![
+        "build".to_owned(),
+        "--manifest-path".to_owned(),
+        manifest.display().to_string(),
+        "--target-dir".to_owned(),
+        target_dir.display().to_string(),
+        "-p".to_owned(),
+        "viewer".to_owned(),
+        "--bin".to_owned(),
+        "viewer".to_owned(),
+    ];
+    args.extend(profile);
+    println!(
+        "sim: building the viewer once (cargo {}); --no-viewer skips it",
+        args.join(" ")
+    );
+    let status = Command::new(&cargo)
+        .args(&args)
+        .stdin(Stdio::null())
+        .status()
+        .map_err(|e| format!("{missing}, and cargo could not be run: {e}"))?;
+    if !status.success() {
+        return Err(format!("{missing}, and building it failed ({status})"));
+    }
+    if viewer.is_file() {
+        Ok(viewer)
+    } else {
+        Err(format!("{missing} after building it"))
+    }
+}
+
+fn viewer_args(cfg: &LaunchConfig) -> Vec<String> {
+    let mut a = vec![
+        "--prefix".to_owned(),
+        cfg.prefix.clone(),
+        "--model".to_owned(),
+        cfg.model.display().to_string(),
+    ];
+    for v in &cfg.variants {
+        a.push("--variant".to_owned());
+        a.push(v.clone());
     }
     a
 }
@@ -290,6 +398,18 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         cfg.core.map_or(String::new(), |c| format!(", core {c}")),
         cfg.prefix
     );
+    // Found (or built) before the solver starts, so a build never competes with it.
+    let viewer_exe = if !cfg.viewer {
+        Err("--no-viewer".to_owned())
+    } else if !display_available() {
+        Err(
+            "no display: DISPLAY and WAYLAND_DISPLAY are unset; under Xvfb set DISPLAY, or \
+             pass --no-viewer"
+                .to_owned(),
+        )
+    } else {
+        find_or_build_viewer()
+    };
     let mut solver = Kid::spawn("solver", &solver_args(cfg))?;
     let wait_start = Instant::now();
     let mut last_state: Option<StateMsg> = None;
@@ -322,8 +442,23 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         }
         None => script_args.push("--forever".to_owned()),
     }
+    let mut viewer = match viewer_exe {
+        Ok(exe) => match Kid::spawn_exe("viewer", &exe, &viewer_args(cfg)) {
+            Ok(k) => {
+                println!("sim: viewer: started ({})", exe.display());
+                Some(k)
+            }
+            Err(e) => {
+                println!("sim: viewer: none started ({e})");
+                None
+            }
+        },
+        Err(why) => {
+            println!("sim: viewer: none started ({why})");
+            None
+        }
+    };
     let mut script = Kid::spawn("script", &script_args)?;
-    println!("sim: viewer: none started (the viewer process is a later issue)");
     let tty = {
         // SAFETY: plain query on stdout.
         unsafe { libc::isatty(1) == 1 }
@@ -366,6 +501,11 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         if let Some(s) = solver.exited() {
             break format!("the solver exited ({s})");
         }
+        if let Some(s) = viewer.as_mut().and_then(Kid::exited) {
+            // Closing the window ends only the viewer; the run goes on.
+            println!("\nsim: the viewer ended ({s}); the run goes on");
+            viewer = None;
+        }
         if script_done_at.is_none()
             && let Some(s) = script.exited()
         {
@@ -385,6 +525,9 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     }
     let wall_s = start.elapsed().as_secs_f64();
     script.stop(Duration::from_secs(2));
+    if let Some(v) = viewer.as_mut() {
+        v.stop(Duration::from_secs(3));
+    }
     let solver_status = solver.stop(Duration::from_secs(5));
     // The final diagnostics come with the solver's shutdown.
     while let Ok(Some(d)) = diags.receive() {

@@ -1,0 +1,541 @@
+//! The viewer's state between frames and the two ways it draws: the window
+//! ([`run_window`], at the display's rate from the newest state) and one off-screen frame
+//! ([`screenshot`]). Both draw through [`draw_frame`], so the picture of `--screenshot` is
+//! the picture of the window.
+
+use crate::cli::{CameraMode, Options};
+use crate::configurator::{self, Configurator};
+use crate::link::{Connection, ControlWorker, Link};
+use crate::plots::Plots;
+use crate::scene::{self, Scene, SceneModel};
+use crate::status::{CycleTimer, RealTimeFactor};
+use crate::ui;
+use sim_core::model::{Loader, Model};
+use std::collections::VecDeque;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use three_d::{
+    Camera, Context, DepthTexture2D, Event, FrameOutput, GUI, Interpolation, OrbitControl,
+    RenderTarget, SurfaceSettings, Texture2D, Viewport, Window, WindowSettings, Wrapping, vec3,
+};
+
+/// Lines kept in the message log of the panel.
+const LOG_LINES: usize = 6;
+
+/// Everything the viewer knows between frames, without the GPU.
+pub struct Viewer {
+    pub opts: Options,
+    pub link: Link,
+    pub control: ControlWorker,
+    pub model: Option<Model>,
+    /// The choices the geometry was loaded with.
+    pub choices: Vec<(String, String)>,
+    pub configurator: Configurator,
+    pub plots: Plots,
+    pub rtf: RealTimeFactor,
+    pub cycle: CycleTimer,
+    pub camera_mode: CameraMode,
+    pub log: VecDeque<String>,
+    /// `--select` choices not applied yet.
+    pending_select: Vec<(String, String)>,
+    /// A new model to upload.
+    new_scene: Option<SceneModel>,
+    /// Warnings about the geometry (unloadable model, shapes, a state that does not match).
+    pub warnings: Vec<String>,
+    pub frames: u64,
+    started: Instant,
+    /// Frames per second over the last second.
+    pub fps: f64,
+    fps_window: (Instant, u64),
+    /// Variant answers taken (for `--screenshot --select`).
+    pub outcomes: u32,
+    /// Take no new samples (the off-screen frame draws the state it waited for).
+    pub frozen: bool,
+}
+
+/// Loads the machine the viewer draws.
+pub fn load_model(path: &Path, choices: &[(String, String)]) -> Result<Model, String> {
+    let mut l = Loader::new(path);
+    for (s, v) in choices {
+        l = l.variant(s, v);
+    }
+    l.load().map_err(|e| e.to_string())
+}
+
+impl Viewer {
+    pub fn new(opts: Options) -> Result<Viewer, String> {
+        let link = Link::open(&opts.prefix)?;
+        let control = ControlWorker::start(&opts.prefix);
+        let mut v = Viewer {
+            link,
+            control,
+            model: None,
+            choices: opts.variants.clone(),
+            configurator: Configurator::default(),
+            plots: Plots::new(Vec::new(), 0),
+            rtf: RealTimeFactor::default(),
+            cycle: CycleTimer::default(),
+            camera_mode: opts.camera,
+            log: VecDeque::new(),
+            pending_select: opts.select.clone(),
+            new_scene: None,
+            warnings: Vec::new(),
+            frames: 0,
+            started: Instant::now(),
+            fps: 0.0,
+            fps_window: (Instant::now(), 0),
+            outcomes: 0,
+            frozen: false,
+            opts,
+        };
+        let choices = v.choices.clone();
+        v.reload_geometry(&choices);
+        Ok(v)
+    }
+
+    /// A message for the panel's log (and the terminal unless `--quiet`).
+    pub fn say(&mut self, msg: String) {
+        if !self.opts.quiet {
+            println!("viewer: {msg}");
+        }
+        self.log.push_back(msg);
+        while self.log.len() > LOG_LINES {
+            self.log.pop_front();
+        }
+    }
+
+    /// Loads the model with `choices` for the geometry, configurator and plot names; on
+    /// failure keeps what was there and says why.
+    pub fn reload_geometry(&mut self, choices: &[(String, String)]) {
+        match load_model(&self.opts.model, choices) {
+            Ok(model) => {
+                let sm = SceneModel::from_model(&model);
+                self.warnings = sm.warnings.clone();
+                let busy = self.configurator.busy;
+                let status = std::mem::take(&mut self.configurator.status);
+                self.configurator = Configurator::from_model(&model);
+                self.configurator.busy = busy;
+                self.configurator.status = status;
+                let names = model
+                    .hydraulics
+                    .cylinders
+                    .iter()
+                    .map(|c| c.name.clone())
+                    .collect();
+                let channels = model
+                    .servos
+                    .iter()
+                    .map(|s| s.channel + 1)
+                    .chain(model.hydraulics.valves.iter().map(|v| v.params.channel + 1))
+                    .max()
+                    .unwrap_or(0);
+                self.plots = Plots::new(names, channels);
+                self.choices = choices.to_vec();
+                self.new_scene = Some(sm);
+                self.model = Some(model);
+            }
+            Err(e) => {
+                let msg = format!("cannot load the model {}: {e}", self.opts.model.display());
+                self.warnings = vec![msg.clone()];
+                self.say(msg);
+            }
+        }
+    }
+
+    /// The new geometry to upload, once.
+    pub fn take_new_scene(&mut self) -> Option<SceneModel> {
+        self.new_scene.take()
+    }
+
+    /// Sends the configurator's selection to the solver: what the Apply button does.
+    pub fn apply_variants(&mut self) {
+        match self.configurator.apply(&mut self.control) {
+            Ok(()) => {
+                let msg = self.configurator.status.clone();
+                self.say(msg);
+            }
+            Err(e) => {
+                self.configurator.status = e.clone();
+                self.say(format!("configurator: {e}"));
+            }
+        }
+    }
+
+    /// Everything between two frames: the newest samples, control answers, the `--select`
+    /// choices once a solver answers. Never blocks.
+    pub fn tick(&mut self) {
+        if self.frozen {
+            return;
+        }
+        if self.link.poll()
+            && let Some(st) = self.link.state.as_deref()
+        {
+            self.rtf.push(st.stamp_ns, st.sim_time);
+            self.cycle.push(st.sim_time, st.delivered_mass);
+            self.plots.push(st, self.link.command.as_ref());
+        }
+        while let Some(o) = self.control.poll() {
+            self.outcomes += 1;
+            let running = self.configurator.on_outcome(&o);
+            let msg = format!(
+                "configurator: {} -> {}",
+                configurator::describe(&o.choices),
+                self.configurator.status
+            );
+            self.say(msg);
+            if let Some(choices) = running {
+                self.reload_geometry(&choices);
+            }
+        }
+        if !self.pending_select.is_empty() && self.link.connection() == Connection::Live {
+            let wanted = std::mem::take(&mut self.pending_select);
+            let mut ok = true;
+            for (s, v) in &wanted {
+                if let Err(e) = self.configurator.select(s, v) {
+                    self.say(format!("--select {s}={v}: {e}"));
+                    ok = false;
+                }
+            }
+            if ok {
+                self.apply_variants();
+            }
+        }
+        if let (Some(st), Some(m)) = (self.link.state.as_deref(), &self.model)
+            && st.body_count as usize != m.bodies.len()
+        {
+            let w = format!(
+                "the solver's state has {} bodies, the model {} has {}: pass the solver's \
+                 --model/--variant to the viewer",
+                st.body_count,
+                m.name,
+                m.bodies.len()
+            );
+            if !self.warnings.contains(&w) {
+                self.warnings.push(w);
+            }
+        }
+    }
+
+    fn count_frame(&mut self) {
+        self.frames += 1;
+        let (t0, n0) = self.fps_window;
+        let dt = t0.elapsed().as_secs_f64();
+        if dt >= 1.0 {
+            self.fps = (self.frames - n0) as f64 / dt;
+            self.fps_window = (Instant::now(), self.frames);
+        }
+    }
+
+    /// Frames per second since start.
+    pub fn mean_fps(&self) -> f64 {
+        self.frames as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
+    }
+}
+
+/// The GPU side: the uploaded scene and the orbit camera.
+pub struct Gpu {
+    pub context: Context,
+    pub scene: Option<Scene>,
+    pub orbit: Camera,
+    pub orbit_control: OrbitControl,
+}
+
+impl Gpu {
+    pub fn new(context: &Context, opts: &Options) -> Gpu {
+        let (e, t) = scene::default_eye_target();
+        let eye = opts.eye.unwrap_or(e);
+        let target = opts.target.unwrap_or(t);
+        Gpu {
+            context: context.clone(),
+            scene: None,
+            orbit: scene::orbit_camera(Viewport::new_at_origo(1, 1), eye, target),
+            orbit_control: OrbitControl::new(vec3(target[0], target[1], target[2]), 2.0, 150.0),
+        }
+    }
+}
+
+/// One frame into `target` (of `size` pixels): panels (unless picking), the scene in the
+/// space they leave, the panels on top. `events` are the window's (empty off-screen).
+pub fn draw_frame(
+    viewer: &mut Viewer,
+    gpu: &mut Gpu,
+    gui: Option<&mut GUI>,
+    target: &RenderTarget,
+    size: (u32, u32),
+    device_pixel_ratio: f32,
+    events: &mut [Event],
+) {
+    viewer.tick();
+    if let Some(sm) = viewer.take_new_scene() {
+        gpu.scene = Some(Scene::new(&gpu.context, sm));
+    }
+    let full = Viewport::new_at_origo(size.0, size.1);
+    let mut scene_vp = full;
+    let mut gui_used = false;
+    let pick = viewer.opts.pick;
+    let time_ms = viewer.started.elapsed().as_secs_f64() * 1e3;
+    let mut gui = gui;
+    if !pick && let Some(g) = gui.as_deref_mut() {
+        let mut actions = ui::Actions::default();
+        g.update(events, time_ms, full, device_pixel_ratio, |ctx| {
+            actions = ui::draw(ctx, viewer);
+        });
+        gui_used = true;
+        if let Some(r) = actions.scene_rect {
+            scene_vp = ui::rect_to_viewport(r, device_pixel_ratio, size.1);
+        }
+        if actions.apply {
+            viewer.apply_variants();
+        }
+        if let Some(m) = actions.camera {
+            viewer.camera_mode = m;
+        }
+    }
+    if let Some(scene) = gpu.scene.as_mut() {
+        let st = viewer.link.state.as_deref();
+        scene.set_seat_view(viewer.camera_mode == CameraMode::Seat);
+        gpu.orbit.set_viewport(scene_vp);
+        gpu.orbit_control.handle_events(&mut gpu.orbit, events);
+        let seat = match (viewer.camera_mode, st) {
+            (CameraMode::Seat, Some(s)) => scene.seat_camera(s, scene_vp),
+            _ => None,
+        };
+        let camera = seat.as_ref().unwrap_or(&gpu.orbit);
+        scene.render(target, camera, st, pick);
+    } else {
+        target.clear(three_d::ClearState::color_and_depth(
+            scene::SKY[0],
+            scene::SKY[1],
+            scene::SKY[2],
+            1.0,
+            1.0,
+        ));
+    }
+    if gui_used && let Some(g) = gui {
+        let _ = target.write(|| g.render());
+    }
+    viewer.count_frame();
+}
+
+/// Whether a display server is named in the environment (X11 or Wayland). Creating a window
+/// or an off-screen OpenGL context panics inside winit without one, so this is checked first.
+pub fn display_available() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+const NO_DISPLAY: &str = "no display: neither DISPLAY nor WAYLAND_DISPLAY is set (on a \
+                          machine without a screen run it under Xvfb, e.g. `Xvfb :99 &` and \
+                          DISPLAY=:99)";
+
+/// Runs `f`, turning a panic (winit and glutin panic when the display refuses) into an error.
+fn no_panic<T>(what: &str, f: impl FnOnce() -> T) -> Result<T, String> {
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    std::panic::set_hook(hook);
+    r.map_err(|p| {
+        let msg = p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+            .unwrap_or_else(|| "unknown panic".to_owned());
+        format!("{what}: {msg}")
+    })
+}
+
+/// What [`screenshot`] rendered.
+#[derive(Debug, Clone)]
+pub struct Shot {
+    pub seq: Option<u64>,
+    pub sim_time: Option<f64>,
+    pub bucket_centre: Option<[f64; 3]>,
+}
+
+/// Waits for a state (at most `--wait` s; with `--select`, also for the solver's answer
+/// and the reloaded state), renders one frame off-screen and writes it to `path` as PNG.
+pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, String> {
+    if !display_available() {
+        return Err(format!(
+            "--screenshot needs an OpenGL context: {NO_DISPLAY}"
+        ));
+    }
+    let wait = Duration::from_secs_f64(opts.wait_s);
+    let (w, h) = opts.size;
+    let mut viewer = Viewer::new(opts)?;
+    let start = Instant::now();
+    while viewer.link.state.is_none() && start.elapsed() < wait {
+        viewer.tick();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    if !viewer.opts.select.is_empty() && viewer.link.state.is_some() {
+        // The answer, then a state of the reloaded model (its step count starts over).
+        let asked = Instant::now();
+        while viewer.outcomes == 0 && asked.elapsed() < crate::link::CONTROL_TIMEOUT + wait {
+            viewer.tick();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let reloads = viewer.link.reloads + viewer.link.solver_starts;
+        let t = Instant::now();
+        while viewer.link.reloads + viewer.link.solver_starts == reloads && t.elapsed() < wait {
+            viewer.tick();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    // Diagnostics come at a low rate: give them a moment for the HUD.
+    let t = Instant::now();
+    while viewer.link.state.is_some()
+        && viewer.link.diag.is_none()
+        && t.elapsed() < Duration::from_millis(500)
+    {
+        viewer.tick();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let context = no_panic(
+        "cannot create an off-screen OpenGL context",
+        three_d::HeadlessContext::new,
+    )?
+    .map_err(|e| format!("cannot create an off-screen OpenGL context: {e:?}"))?;
+    let mut gpu = Gpu::new(&context, &viewer.opts);
+    let mut gui = GUI::new(&context);
+    let mut color = Texture2D::new_empty::<[u8; 4]>(
+        &context,
+        w,
+        h,
+        Interpolation::Nearest,
+        Interpolation::Nearest,
+        None,
+        Wrapping::ClampToEdge,
+        Wrapping::ClampToEdge,
+    );
+    let mut depth =
+        DepthTexture2D::new::<f32>(&context, w, h, Wrapping::ClampToEdge, Wrapping::ClampToEdge);
+    let target = RenderTarget::new(color.as_color_target(None), depth.as_depth_target());
+    // The state stays as taken; three passes let egui settle its layout (the first uploads
+    // the font atlas, the second sizes the panels).
+    viewer.frozen = true;
+    let shot_state = viewer.link.state.clone();
+    for _ in 0..3 {
+        draw_frame(
+            &mut viewer,
+            &mut gpu,
+            Some(&mut gui),
+            &target,
+            (w, h),
+            1.0,
+            &mut [],
+        );
+    }
+    let pixels: Vec<[u8; 4]> = target.read_color();
+    write_png(path, w, h, &pixels)?;
+    let bucket_centre = match (&gpu.scene, &shot_state) {
+        (Some(sc), Some(st)) => sc.model.bucket_centre(st).map(|p| [p.x, p.y, p.z]),
+        _ => None,
+    };
+    Ok(Shot {
+        seq: shot_state.as_ref().map(|s| s.seq),
+        sim_time: shot_state.as_ref().map(|s| s.sim_time),
+        bucket_centre,
+    })
+}
+
+/// Writes RGBA rows (top row first) as an RGB PNG.
+pub fn write_png(path: &Path, w: u32, h: u32, rgba: &[[u8; 4]]) -> Result<(), String> {
+    let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+    if rgba.len() != (w * h) as usize {
+        return Err(format!(
+            "cannot write {}: {} pixels read back for {w}x{h}",
+            path.display(),
+            rgba.len()
+        ));
+    }
+    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().map_err(|e| fail(&e))?;
+    let rgb: Vec<u8> = rgba.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
+    writer.write_image_data(&rgb).map_err(|e| fail(&e))?;
+    writer.finish().map_err(|e| fail(&e))
+}
+
+/// Opens the window and draws until it is closed, SIGINT/SIGTERM, or `--seconds`.
+pub fn run_window(opts: Options) -> Result<(), String> {
+    if !display_available() {
+        return Err(format!("cannot open a window: {NO_DISPLAY}"));
+    }
+    sim_core::app::signals::install()?;
+    let settings = WindowSettings {
+        title: format!("sim viewer - {}", opts.prefix),
+        initial_size: Some(opts.size),
+        surface_settings: SurfaceSettings {
+            vsync: opts.vsync,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let window = no_panic("cannot open a window", || Window::new(settings))?
+        .map_err(|e| format!("cannot open a window: {e:?}"))?;
+    let context = window.gl();
+    let max_fps = opts.max_fps;
+    let seconds = opts.seconds;
+    let quiet = opts.quiet;
+    let mut viewer = Some(Viewer::new(opts)?);
+    let mut gpu = Gpu::new(
+        &context,
+        viewer.as_ref().map_or(&Options::default(), |v| &v.opts),
+    );
+    let mut gui = Some(GUI::new(&context));
+    let started = Instant::now();
+    let mut last_frame = Instant::now();
+    window.render_loop(move |mut frame_input| {
+        let Some(v) = viewer.as_mut() else {
+            return FrameOutput {
+                exit: true,
+                ..Default::default()
+            };
+        };
+        let size = (frame_input.viewport.width, frame_input.viewport.height);
+        let mut events = std::mem::take(&mut frame_input.events);
+        let target = frame_input.screen();
+        draw_frame(
+            v,
+            &mut gpu,
+            gui.as_mut(),
+            &target,
+            size,
+            frame_input.device_pixel_ratio,
+            &mut events,
+        );
+        let done = sim_core::app::signals::stop_requested()
+            || seconds.is_some_and(|s| started.elapsed().as_secs_f64() >= s);
+        if done {
+            if !quiet {
+                println!(
+                    "viewer: {} frames in {:.2} s ({:.1} fps)",
+                    v.frames,
+                    started.elapsed().as_secs_f64(),
+                    v.mean_fps()
+                );
+            }
+            // Ports and node go now: winit ends the process without unwinding.
+            gui = None;
+            gpu.scene = None;
+            viewer = None;
+            return FrameOutput {
+                exit: true,
+                ..Default::default()
+            };
+        }
+        if max_fps > 0.0 {
+            let period = Duration::from_secs_f64(1.0 / max_fps);
+            if let Some(rest) = period.checked_sub(last_frame.elapsed()) {
+                std::thread::sleep(rest);
+            }
+        }
+        last_frame = Instant::now();
+        FrameOutput::default()
+    });
+    Ok(())
+}

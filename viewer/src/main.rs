@@ -1,0 +1,49 @@
+//! `viewer`: the visualization process (see the crate doc of [`viewer`]).
+
+use std::process::ExitCode;
+use viewer::cli::{self, Parsed};
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let opts = match cli::parse(&args) {
+        Ok(Parsed::Help) => {
+            print!("{}", cli::HELP);
+            return ExitCode::SUCCESS;
+        }
+        Ok(Parsed::Run(o)) => *o,
+        Err(e) => {
+            eprintln!("viewer: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = match opts.screenshot.clone() {
+        Some(path) => viewer::app::screenshot(opts, &path).map(|shot| {
+            let mut line = format!("viewer: screenshot {}", path.display());
+            match (shot.seq, shot.sim_time) {
+                (Some(seq), Some(t)) => line += &format!(" of state seq {seq} at t={t:.3} s"),
+                _ => line += " of the waiting screen (no state arrived)",
+            }
+            if let Some(c) = shot.bucket_centre {
+                line += &format!(" bucket_centre {:.4} {:.4} {:.4}", c[0], c[1], c[2]);
+            }
+            println!("{line}");
+        }),
+        None => {
+            if !opts.quiet {
+                println!(
+                    "viewer: showing '{}' ({}); drag to orbit, wheel to zoom, C for the seat view",
+                    opts.prefix,
+                    opts.model.display()
+                );
+            }
+            viewer::app::run_window(opts)
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("viewer: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

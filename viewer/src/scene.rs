@@ -1,0 +1,471 @@
+//! The 3D scene: every body's visual geometry placed by the pose the state carries, the
+//! hydraulic cylinders between their pins, the payload on the bucket, a ground backdrop, and
+//! the two cameras.
+//!
+//! (model tree's `<visual>` shapes, `StateMsg::body_position` / `body_quaternion`,
+//! `payload_mass`) => (meshes with world transforms, drawn by three-d).
+//!
+//! [`SceneModel`] is the GPU-free description built from a [`Model`]; [`Scene`] uploads it and
+//! draws it into any render target (the window or the off-screen texture of `--screenshot`).
+//! In picking mode every body is drawn unlit in its own [`pick_colour`] on black, so a test can
+//! find a body's pixels and compare them with where the state says the body is.
+
+use crate::shapes::{self, TriMesh};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use sim_core::ipc::StateMsg;
+use sim_core::model::Model;
+use three_d::{
+    AmbientLight, Camera, ClearState, ColorMaterial, Context, CpuMaterial, CpuMesh,
+    DirectionalLight, Gm, Indices, Mat4, Mesh, PhysicalMaterial, Positions, RenderTarget, Srgba,
+    Vec3, Viewport, degrees, vec3,
+};
+
+/// Bulk density of the soil drawn as the payload, kg/m³.
+pub const SOIL_DENSITY: f64 = 1600.0;
+
+/// Vertical field of view of both cameras, degrees.
+pub const FOV_Y_DEG: f32 = 45.0;
+/// Near and far clip planes, m.
+pub const Z_NEAR: f32 = 0.1;
+pub const Z_FAR: f32 = 500.0;
+
+/// The colour body `i` is drawn in when picking: `i + 1` in base 4, one digit per channel at
+/// levels 0, 85, 170, 255, so any two bodies differ by at least 85 in a channel and none is
+/// black (the background). 63 colours, then they repeat. Tests compare with a tolerance of a
+/// few units per channel.
+pub fn pick_colour(i: usize) -> [u8; 3] {
+    let n = i % 63 + 1;
+    [(n / 16) % 4, (n / 4) % 4, n % 4].map(|d| (d * 85) as u8)
+}
+
+/// One visual shape on one body.
+#[derive(Debug, Clone)]
+pub struct Item {
+    pub body: usize,
+    /// Pose in the body frame.
+    pub local: Isometry3<f64>,
+    pub mesh: TriMesh,
+    pub rgba: [f32; 4],
+}
+
+/// A hydraulic cylinder drawn between its pins.
+#[derive(Debug, Clone)]
+pub struct CylinderLine {
+    pub name: String,
+    pub body_a: usize,
+    pub point_a: Vector3<f64>,
+    pub body_b: usize,
+    pub point_b: Vector3<f64>,
+}
+
+/// What the scene draws, from the model, without the GPU.
+#[derive(Debug, Clone)]
+pub struct SceneModel {
+    pub items: Vec<Item>,
+    pub cylinders: Vec<CylinderLine>,
+    pub body_names: Vec<String>,
+    /// The bucket body and its (first) visual box: pose in the body frame, half extents.
+    pub bucket: Option<(usize, Isometry3<f64>, Vector3<f64>)>,
+    /// The operator's seat: body and marker pose in the body frame.
+    pub seat: Option<(usize, Isometry3<f64>)>,
+    /// The world has no visual geometry: draw a ground backdrop at z = 0.
+    pub backdrop: bool,
+    /// Shapes that could not be drawn, as sentences.
+    pub warnings: Vec<String>,
+}
+
+impl SceneModel {
+    pub fn from_model(model: &Model) -> SceneModel {
+        let mut items = Vec::new();
+        let mut warnings = Vec::new();
+        for (b, body) in model.bodies.iter().enumerate() {
+            for g in &body.visuals {
+                match shapes::of_shape(&g.shape) {
+                    Ok(mesh) => items.push(Item {
+                        body: b,
+                        local: g.pose,
+                        mesh,
+                        rgba: g.rgba,
+                    }),
+                    Err(e) => warnings.push(format!("body '{}': {e}", body.name)),
+                }
+            }
+        }
+        let bucket_body = model
+            .body_index("bucket")
+            .or_else(|| model.bodies.iter().position(|b| b.component == "bucket"));
+        let bucket = bucket_body.and_then(|b| {
+            model.bodies[b].visuals.iter().find_map(|g| match g.shape {
+                sim_core::model::Shape::Box { half_extents } => Some((b, g.pose, half_extents)),
+                _ => None,
+            })
+        });
+        let seat = model
+            .markers
+            .iter()
+            .find(|m| m.name == "operator_seat")
+            .map(|m| (m.body, m.pose));
+        let cylinders = model
+            .hydraulics
+            .cylinders
+            .iter()
+            .map(|c| CylinderLine {
+                name: c.name.clone(),
+                body_a: c.body_a,
+                point_a: c.point_a,
+                body_b: c.body_b,
+                point_b: c.point_b,
+            })
+            .collect();
+        SceneModel {
+            backdrop: model.bodies.first().is_none_or(|w| w.visuals.is_empty()),
+            items,
+            cylinders,
+            body_names: model.bodies.iter().map(|b| b.name.clone()).collect(),
+            bucket,
+            seat,
+            warnings,
+        }
+    }
+
+    /// The world position of the centre of the bucket's visual box in `st`.
+    pub fn bucket_centre(&self, st: &StateMsg) -> Option<Point3<f64>> {
+        let (b, local, _) = self.bucket.as_ref()?;
+        Some(body_pose(st, *b)? * local * Point3::origin())
+    }
+}
+
+/// Body `i`'s pose in `st`, if the state carries it (a zero or non-finite quaternion is
+/// not a pose).
+pub fn body_pose(st: &StateMsg, i: usize) -> Option<Isometry3<f64>> {
+    if i >= (st.body_count as usize).min(st.body_position.len()) {
+        return None;
+    }
+    let p = st.body_position[i];
+    let [w, x, y, z] = st.body_quaternion[i];
+    let q = Quaternion::new(w, x, y, z);
+    let n = q.norm();
+    if !(n.is_finite() && n > 1e-9 && p.iter().all(|c| c.is_finite())) {
+        return None;
+    }
+    Some(Isometry3::from_parts(
+        Translation3::new(p[0], p[1], p[2]),
+        UnitQuaternion::from_quaternion(q),
+    ))
+}
+
+fn to_mat4(iso: &Isometry3<f64>) -> Mat4 {
+    let m = iso.to_homogeneous();
+    let s = m.as_slice(); // column-major, as cgmath's constructor
+    Mat4::new(
+        s[0] as f32,
+        s[1] as f32,
+        s[2] as f32,
+        s[3] as f32,
+        s[4] as f32,
+        s[5] as f32,
+        s[6] as f32,
+        s[7] as f32,
+        s[8] as f32,
+        s[9] as f32,
+        s[10] as f32,
+        s[11] as f32,
+        s[12] as f32,
+        s[13] as f32,
+        s[14] as f32,
+        s[15] as f32,
+    )
+}
+
+fn v3(p: &Point3<f64>) -> Vec3 {
+    vec3(p.x as f32, p.y as f32, p.z as f32)
+}
+
+fn cpu_mesh(m: &TriMesh) -> CpuMesh {
+    CpuMesh {
+        positions: Positions::F32(m.positions.iter().map(|p| vec3(p[0], p[1], p[2])).collect()),
+        normals: Some(m.normals.iter().map(|n| vec3(n[0], n[1], n[2])).collect()),
+        indices: Indices::U32(m.indices.clone()),
+        ..Default::default()
+    }
+}
+
+fn srgba(c: [f32; 4]) -> Srgba {
+    let b = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+    Srgba::new(b(c[0]), b(c[1]), b(c[2]), b(c[3]))
+}
+
+fn lit(context: &Context, mesh: &TriMesh, rgba: [f32; 4]) -> Gm<Mesh, PhysicalMaterial> {
+    Gm::new(
+        Mesh::new(context, &cpu_mesh(mesh)),
+        PhysicalMaterial::new_opaque(
+            context,
+            &CpuMaterial {
+                albedo: srgba(rgba),
+                roughness: 0.7,
+                metallic: 0.0,
+                ..Default::default()
+            },
+        ),
+    )
+}
+
+/// Which camera looks at the scene.
+pub use crate::cli::CameraMode;
+
+/// The uploaded scene.
+pub struct Scene {
+    pub model: SceneModel,
+    parts: Vec<(usize, Isometry3<f64>, Gm<Mesh, PhysicalMaterial>)>,
+    /// A unit cylinder along z (radius 1, length 1, centred) for the hydraulic cylinders.
+    cylinder: Gm<Mesh, PhysicalMaterial>,
+    /// A unit box (half extents 1) for the payload.
+    payload: Gm<Mesh, PhysicalMaterial>,
+    ground: Gm<Mesh, PhysicalMaterial>,
+    ambient: AmbientLight,
+    sun: DirectionalLight,
+    /// Bodies not drawn (the cabin in the seat view).
+    hidden: Option<usize>,
+}
+
+/// The colour of the scene's background (sky).
+pub const SKY: [f32; 4] = [0.62, 0.74, 0.86, 1.0];
+
+impl Scene {
+    pub fn new(context: &Context, model: SceneModel) -> Scene {
+        let parts = model
+            .items
+            .iter()
+            .map(|it| (it.body, it.local, lit(context, &it.mesh, it.rgba)))
+            .collect();
+        let mut ground = lit(
+            context,
+            &shapes::cuboid([40.0, 40.0, 0.05]),
+            [0.55, 0.47, 0.33, 1.0],
+        );
+        ground.set_transformation(Mat4::from_translation(vec3(0.0, 0.0, -0.05)));
+        Scene {
+            parts,
+            cylinder: lit(
+                context,
+                &shapes::cylinder(1.0, 1.0),
+                [0.75, 0.75, 0.78, 1.0],
+            ),
+            payload: lit(context, &shapes::cuboid([1.0; 3]), [0.42, 0.3, 0.18, 1.0]),
+            ground,
+            ambient: AmbientLight::new(context, 0.45, Srgba::WHITE),
+            sun: DirectionalLight::new(context, 2.2, Srgba::WHITE, vec3(-0.4, 0.3, -1.0)),
+            hidden: None,
+            model,
+        }
+    }
+
+    /// Places every body as `st` says; bodies the state does not carry are not drawn.
+    /// Returns the number of parts placed.
+    pub fn update(&mut self, st: &StateMsg) -> usize {
+        let mut placed = 0;
+        for (body, local, gm) in &mut self.parts {
+            if let Some(pose) = body_pose(st, *body) {
+                gm.set_transformation(to_mat4(&(pose * *local)));
+                placed += 1;
+            }
+        }
+        placed
+    }
+
+    /// A camera for `mode` in `viewport`: the orbit camera as given, or the seat's view.
+    pub fn seat_camera(&self, st: &StateMsg, viewport: Viewport) -> Option<Camera> {
+        let (b, marker) = self.model.seat.as_ref()?;
+        let frame = body_pose(st, *b)? * marker;
+        let eye = frame * Point3::new(0.0, 0.0, 0.75);
+        let ahead = frame * Point3::new(4.0, 0.0, -0.6);
+        let up = frame.rotation * Vector3::z();
+        Some(Camera::new_perspective(
+            viewport,
+            v3(&eye),
+            v3(&ahead),
+            vec3(up.x as f32, up.y as f32, up.z as f32),
+            degrees(FOV_Y_DEG),
+            Z_NEAR,
+            Z_FAR,
+        ))
+    }
+
+    /// Hides the body carrying the seat (its walls would block the seat view) or nothing.
+    pub fn set_seat_view(&mut self, seat: bool) {
+        self.hidden = if seat {
+            self.model.seat.as_ref().map(|s| s.0)
+        } else {
+            None
+        };
+    }
+
+    fn cylinder_transforms(&self, st: &StateMsg) -> Vec<Mat4> {
+        let mut out = Vec::new();
+        for c in &self.model.cylinders {
+            let (Some(pa), Some(pb)) = (body_pose(st, c.body_a), body_pose(st, c.body_b)) else {
+                continue;
+            };
+            let a = pa * Point3::from(c.point_a);
+            let b = pb * Point3::from(c.point_b);
+            let d = b - a;
+            let len = d.norm();
+            if !(len > 1e-6) {
+                continue;
+            }
+            let rot = UnitQuaternion::rotation_between(&Vector3::z(), &d).unwrap_or_else(|| {
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+            });
+            let mid = a + 0.5 * d;
+            let iso = Isometry3::from_parts(Translation3::from(mid.coords), rot);
+            out.push(to_mat4(&iso) * Mat4::from_nonuniform_scale(0.09, 0.09, len as f32));
+        }
+        out
+    }
+
+    /// The payload as a heap on the bucket's visual box: its footprint, the height the soil
+    /// volume takes on it.
+    fn payload_transform(&self, st: &StateMsg) -> Option<Mat4> {
+        if !(st.payload_mass > 0.5) {
+            return None;
+        }
+        let (b, local, h) = self.model.bucket.as_ref()?;
+        let pose = body_pose(st, *b)? * local;
+        let area = 4.0 * h.x * h.y * 0.81;
+        let height = (st.payload_mass / SOIL_DENSITY / area).min(2.0 * h.z);
+        let centre = pose * Point3::new(0.0, 0.0, h.z + 0.5 * height);
+        let iso = Isometry3::from_parts(Translation3::from(centre.coords), pose.rotation);
+        Some(
+            to_mat4(&iso)
+                * Mat4::from_nonuniform_scale(
+                    (0.9 * h.x) as f32,
+                    (0.9 * h.y) as f32,
+                    (0.5 * height) as f32,
+                ),
+        )
+    }
+
+    /// Clears `viewport` of `target` and draws the scene of `st` (or the bare site without a
+    /// state) with `camera`; `pick` draws every body in its [`pick_colour`] on black, unlit,
+    /// without the backdrop, cylinders and payload.
+    pub fn render(
+        &mut self,
+        target: &RenderTarget,
+        camera: &Camera,
+        st: Option<&StateMsg>,
+        pick: bool,
+    ) {
+        let vp = camera.viewport();
+        let scissor = vp.into();
+        let bg = if pick { [0.0, 0.0, 0.0, 1.0] } else { SKY };
+        target.clear_partially(
+            scissor,
+            ClearState::color_and_depth(bg[0], bg[1], bg[2], bg[3], 1.0),
+        );
+        let st_placed = st.map(|s| (s, self.update(s)));
+        let lights: [&dyn three_d::Light; 2] = [&self.ambient, &self.sun];
+        if pick {
+            if let Some((s, _)) = st_placed {
+                for (body, _, gm) in &self.parts {
+                    if body_pose(s, *body).is_none() || Some(*body) == self.hidden {
+                        continue;
+                    }
+                    let [r, g, b] = pick_colour(*body);
+                    let m = ColorMaterial {
+                        color: Srgba::new(r, g, b, 255),
+                        ..Default::default()
+                    };
+                    target.render_partially_with_material(scissor, &m, camera, [&gm.geometry], &[]);
+                }
+            }
+            return;
+        }
+        if self.model.backdrop {
+            target.render_partially(scissor, camera, [&self.ground], &lights);
+        }
+        let Some((s, _)) = st_placed else {
+            return;
+        };
+        let hidden = self.hidden;
+        let visible = self
+            .parts
+            .iter()
+            .filter(|(b, _, _)| body_pose(s, *b).is_some() && Some(*b) != hidden)
+            .map(|(_, _, gm)| gm);
+        target.render_partially(scissor, camera, visible, &lights);
+        for t in self.cylinder_transforms(s) {
+            self.cylinder.set_transformation(t);
+            target.render_partially(scissor, camera, [&self.cylinder], &lights);
+        }
+        if let Some(t) = self.payload_transform(s) {
+            self.payload.set_transformation(t);
+            target.render_partially(scissor, camera, [&self.payload], &lights);
+        }
+    }
+}
+
+/// The default orbit camera: looking at the machine from the front left, above.
+pub fn default_eye_target() -> ([f32; 3], [f32; 3]) {
+    ([9.0, -11.0, 6.5], [2.5, 0.0, 1.2])
+}
+
+/// The orbit camera for `viewport`.
+pub fn orbit_camera(viewport: Viewport, eye: [f32; 3], target: [f32; 3]) -> Camera {
+    Camera::new_perspective(
+        viewport,
+        vec3(eye[0], eye[1], eye[2]),
+        vec3(target[0], target[1], target[2]),
+        vec3(0.0, 0.0, 1.0),
+        degrees(FOV_Y_DEG),
+        Z_NEAR,
+        Z_FAR,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_core::ipc::Message;
+
+    #[test]
+    fn pick_colours_are_distinct_and_never_black() {
+        let c: Vec<_> = (0..63).map(pick_colour).collect();
+        for (i, a) in c.iter().enumerate() {
+            assert!(a.iter().any(|&x| x >= 85), "{i}: {a:?}");
+            for b in &c[..i] {
+                let d = a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max();
+                assert!(d >= Some(85), "{a:?} vs {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn excavator_scene_has_every_visual_the_bucket_and_the_seat() {
+        let model = Model::load(sim_core::app::default_model()).expect("model");
+        let s = SceneModel::from_model(&model);
+        let visuals: usize = model.bodies.iter().map(|b| b.visuals.len()).sum();
+        assert_eq!(s.items.len(), visuals);
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+        let (b, _, h) = s.bucket.expect("bucket");
+        assert_eq!(model.bodies[b].name, "bucket");
+        assert!(
+            (h.y - 0.45).abs() < 1e-12,
+            "medium bucket is 0.9 m wide: {h}"
+        );
+        assert!(s.seat.is_some());
+        let mut st = StateMsg::new();
+        assert!(
+            s.bucket_centre(&st).is_none(),
+            "no bodies in an empty state"
+        );
+        st.body_count = model.bodies.len() as u32;
+        for q in st.body_quaternion.iter_mut() {
+            *q = [1.0, 0.0, 0.0, 0.0];
+        }
+        st.body_position[b] = [5.0, 0.0, 1.0];
+        let c = s.bucket_centre(&st).unwrap();
+        assert!((c - Point3::new(5.7, 0.0, 0.8)).norm() < 1e-12, "{c}");
+        st.body_quaternion[b] = [0.0; 4];
+        assert!(body_pose(&st, b).is_none());
+    }
+}

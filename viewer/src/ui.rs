@@ -1,0 +1,230 @@
+//! The panels, drawn with egui: the HUD and the configurator on the left, the scrolling
+//! plots at the bottom, a waiting notice over the scene while no solver publishes, and a red
+//! frame around the scene while a counted contact pair touches.
+
+use crate::app::Viewer;
+use crate::cli::CameraMode;
+use crate::link::Connection;
+use crate::plots::Plot;
+use crate::status;
+use three_d::Viewport;
+use three_d::egui::{self, Color32, RichText};
+
+/// What the user asked for this frame.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+pub struct Actions {
+    /// The Apply button.
+    pub apply: bool,
+    /// A camera choice (radio buttons or the C key).
+    pub camera: Option<CameraMode>,
+    /// The space the panels leave for the scene, points.
+    pub scene_rect: Option<egui::Rect>,
+}
+
+/// Width of the left panel and height of the plots, points.
+const SIDE_W: f32 = 300.0;
+const PLOTS_H: f32 = 190.0;
+
+/// An egui rectangle (points, y down) as a GL viewport (pixels, y up) in a target of
+/// `height_px` pixels.
+pub fn rect_to_viewport(r: egui::Rect, ppp: f32, height_px: u32) -> Viewport {
+    let x = (r.min.x * ppp).round().max(0.0) as i32;
+    let w = (r.width() * ppp).round().max(1.0) as u32;
+    let h = (r.height() * ppp).round().max(1.0) as u32;
+    let y = (height_px as f32 - r.max.y * ppp).round().max(0.0) as i32;
+    Viewport {
+        x,
+        y,
+        width: w,
+        height: h,
+    }
+}
+
+fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) {
+    ui.label(RichText::new(format!("{} [{}]", p.title, p.unit)).strong());
+    if p.series.is_empty() {
+        ui.label(RichText::new("not in this model's state").weak());
+        return;
+    }
+    egui_plot::Plot::new(p.title)
+        .height(height)
+        .legend(egui_plot::Legend::default().position(egui_plot::Corner::LeftTop))
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .show(ui, |pui| {
+            for s in &p.series {
+                let pts: egui_plot::PlotPoints = s.points.iter().copied().collect();
+                pui.line(egui_plot::Line::new(pts).name(&s.name));
+            }
+        });
+}
+
+/// Draws the panels of `v`; returns what the user asked for.
+pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
+    let mut a = Actions::default();
+    if ctx.input(|i| i.key_pressed(egui::Key::C)) {
+        a.camera = Some(match v.camera_mode {
+            CameraMode::Orbit => CameraMode::Seat,
+            CameraMode::Seat => CameraMode::Orbit,
+        });
+    }
+    let connection = v.link.connection();
+    egui::SidePanel::left("hud")
+        .resizable(false)
+        .exact_width(SIDE_W)
+        .show(ctx, |ui| {
+            let title = v.model.as_ref().map_or("no model", |m| m.name.as_str());
+            ui.heading(format!("{title} on '{}'", v.link.prefix));
+            match connection {
+                Connection::Live => ui.colored_label(Color32::from_rgb(40, 160, 60), "solver live"),
+                Connection::Waiting => ui.colored_label(Color32::YELLOW, "waiting for the solver"),
+                Connection::Lost { since_s } => ui.colored_label(
+                    Color32::RED,
+                    format!("no state for {since_s:.1} s (solver stopped?)"),
+                ),
+            };
+            ui.separator();
+            if let Some(st) = v.link.state.as_deref() {
+                let lines = status::hud_lines(
+                    st,
+                    v.link.diag.as_ref(),
+                    v.rtf.value(),
+                    v.cycle.last_cycle_s,
+                    &[],
+                );
+                egui::Grid::new("hud_grid")
+                    .num_columns(2)
+                    .striped(true)
+                    .show(ui, |ui| {
+                        for l in &lines {
+                            ui.label(l.label);
+                            if l.alarm {
+                                ui.colored_label(Color32::RED, &l.value);
+                            } else {
+                                ui.label(&l.value);
+                            }
+                            ui.end_row();
+                        }
+                        ui.label("viewer");
+                        ui.label(format!("{:.0} fps", v.fps));
+                        ui.end_row();
+                    });
+            } else {
+                ui.label("no state yet");
+            }
+            ui.separator();
+            ui.horizontal(|ui| {
+                ui.label("camera");
+                let mut m = v.camera_mode;
+                ui.radio_value(&mut m, CameraMode::Orbit, "orbit");
+                ui.radio_value(&mut m, CameraMode::Seat, "seat (C)");
+                if m != v.camera_mode {
+                    a.camera = Some(m);
+                }
+            });
+            ui.separator();
+            ui.label(RichText::new("configurator").strong());
+            if v.configurator.slots.is_empty() {
+                ui.label("the model declares no variant groups");
+            }
+            for slot in &mut v.configurator.slots {
+                egui::ComboBox::from_label(&slot.name)
+                    .selected_text(&slot.selected)
+                    .show_ui(ui, |ui| {
+                        for var in &slot.variants {
+                            ui.selectable_value(&mut slot.selected, var.clone(), var);
+                        }
+                    });
+            }
+            let can_apply =
+                !v.configurator.busy && v.configurator.changed() && connection == Connection::Live;
+            if ui
+                .add_enabled(can_apply, egui::Button::new("Apply (reloads the solver)"))
+                .clicked()
+            {
+                a.apply = true;
+            }
+            if !v.configurator.status.is_empty() {
+                ui.label(RichText::new(&v.configurator.status).small());
+            }
+            for w in &v.warnings {
+                ui.colored_label(Color32::from_rgb(220, 120, 0), w);
+            }
+            if let Some(n) = &v.link.command_note {
+                ui.label(RichText::new(n).small().weak());
+            }
+            for line in &v.log {
+                ui.label(RichText::new(line).small().weak());
+            }
+        });
+    egui::TopBottomPanel::bottom("plots")
+        .resizable(false)
+        .exact_height(PLOTS_H)
+        .show(ctx, |ui| {
+            let h = PLOTS_H - 40.0;
+            ui.columns(4, |cols| {
+                plot(&mut cols[0], &v.plots.forces, h);
+                plot(&mut cols[1], &v.plots.pressures, h);
+                plot(&mut cols[2], &v.plots.spools, h);
+                plot(&mut cols[3], &v.plots.engine, h);
+            });
+        });
+    let rect = ctx.available_rect();
+    a.scene_rect = Some(rect);
+    if connection != Connection::Live {
+        egui::Area::new(egui::Id::new("waiting"))
+            .fixed_pos(rect.center() - egui::vec2(170.0, 40.0))
+            .show(ctx, |ui| {
+                egui::Frame::popup(ui.style()).show(ui, |ui| {
+                    ui.set_width(340.0);
+                    match connection {
+                        Connection::Lost { .. } => ui.heading("The solver stopped"),
+                        _ => ui.heading("Waiting for the solver"),
+                    };
+                    ui.label(format!(
+                        "no state on '{}/state'; the view follows as soon as `sim solver \
+                         --prefix {}` (or `cargo run --release`) publishes",
+                        v.link.prefix, v.link.prefix
+                    ));
+                });
+            });
+    }
+    if let Some(st) = v.link.state.as_deref() {
+        let n = (st.pair_count as usize).min(st.pair_in_contact.len());
+        let touching: Vec<String> = (0..n)
+            .filter(|&i| st.pair_in_contact[i] != 0)
+            .map(|i| format!("pair {i}"))
+            .collect();
+        if !touching.is_empty() {
+            let p = ctx.layer_painter(egui::LayerId::new(
+                egui::Order::Foreground,
+                egui::Id::new("contact"),
+            ));
+            p.rect_stroke(rect.shrink(3.0), 0.0, egui::Stroke::new(5.0, Color32::RED));
+            p.text(
+                rect.left_top() + egui::vec2(12.0, 10.0),
+                egui::Align2::LEFT_TOP,
+                format!("CONTACT: {}", touching.join(", ")),
+                egui::FontId::proportional(18.0),
+                Color32::RED,
+            );
+        }
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn egui_rects_map_to_gl_viewports() {
+        let r = egui::Rect::from_min_max(egui::pos2(300.0, 0.0), egui::pos2(1280.0, 530.0));
+        let v = rect_to_viewport(r, 1.0, 720);
+        assert_eq!((v.x, v.y, v.width, v.height), (300, 190, 980, 530));
+        let v = rect_to_viewport(r, 2.0, 1440);
+        assert_eq!((v.x, v.y, v.width, v.height), (600, 380, 1960, 1060));
+    }
+}
