@@ -33,6 +33,7 @@ const CAN_HELP: &str = "io-bridge can: ISO 11783-7 auxiliary valve commands -> {
   --feedback-hz F       estimated-flow frames per second per valve (10; 0 none)
   --status-s S          seconds between status lines (2; 0 none)
   --seconds S           stop after S seconds
+  --linger-s S          keep the publisher up S seconds after the end (0.2)
   --quiet";
 
 fn parse_u8(s: &str, flag: &str) -> Result<u8, String> {
@@ -59,6 +60,7 @@ fn can_main(mut a: Args) -> Result<(), String> {
         status_s: 2.0,
         seconds: None,
         quiet: false,
+        linger_s: 0.2,
     };
     let mut custom_map = false;
     while let Some(flag) = a.next_flag() {
@@ -111,6 +113,7 @@ fn can_main(mut a: Args) -> Result<(), String> {
             "--status-s" => cfg.status_s = a.number(&flag, 0.0, 3600.0)?,
             "--seconds" => cfg.seconds = Some(a.number(&flag, 0.0, 1e9)?),
             "--quiet" => cfg.quiet = true,
+            "--linger-s" => cfg.linger_s = a.number(&flag, 0.0, 60.0)?,
             other => return Err(format!("io-bridge can: unknown flag '{other}'\n{CAN_HELP}")),
         }
     }
@@ -145,7 +148,7 @@ fn main() -> ExitCode {
     let args = Args::new(argv);
     let r = match sub.as_str() {
         "can" => can_main(args),
-        //J
+        "joystick" => io_bridge::joystick::run::main(args),
         //T
         //M
         "--help" | "-h" | "help" => {

@@ -42,6 +42,9 @@ pub struct CanRunConfig {
     /// Stop after this long (tests, replays), s.
     pub seconds: Option<f64>,
     pub quiet: bool,
+    /// After the end of a log, keep the publisher up this long so subscribers can still
+    /// read the last samples (they live in the publisher's shared memory), s.
+    pub linger_s: f64,
 }
 
 fn open(t: &Transport) -> std::io::Result<Box<dyn CanPort>> {
@@ -185,6 +188,9 @@ pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, String> {
     }
     let s = bridge.all_to_fail_safe();
     let _ = publisher.publish(&s);
+    if cfg.linger_s > 0.0 {
+        std::thread::sleep(Duration::from_secs_f64(cfg.linger_s));
+    }
     let c = bridge.counters;
     if !cfg.quiet {
         println!(
