@@ -285,7 +285,8 @@ fn bad_recordings_and_wrong_models_get_clear_messages() {
     let wrong = dir.join("wrong.mcap");
     let mut w = record::file::Writer::create(&wrong, "x", &meta).expect("create");
     let model = sim_core::model::Model::load(workspace_root().join(MODEL)).expect("model");
-    let mut st = sim_core::ipc::StateMsg::default();
+    use sim_core::ipc::Message;
+    let mut st = sim_core::ipc::StateMsg::new();
     st.seq = 1;
     st.step_count = 1;
     st.body_count = model.bodies.len() as u32 + 1;

@@ -146,10 +146,10 @@ pub fn run_variant(
             p_peak = p_peak.max(p);
         }
         done = i + 1;
-        if done % 1000 == 0 {
+        if done.is_multiple_of(1000) {
             progress(1000);
         }
-        if done % series_every == 0 || done == steps {
+        if done.is_multiple_of(series_every) || done == steps {
             *st = StateMsg::new();
             let inputs = StateInputs {
                 seq: done,

@@ -154,7 +154,8 @@ pub fn propose(
         };
     let lo = lower.unwrap_or(f64::NEG_INFINITY);
     let hi = upper.unwrap_or(f64::INFINITY);
-    let mut v = values.map(|x| x.clamp(lo, hi));
+    // Rounded to 1e-9 so that 0.9 + 0.2 is written 1.1, not 1.1000000000000001.
+    let mut v = values.map(|x| ((x * 1e9).round() / 1e9).clamp(lo, hi));
     v.sort_by(f64::total_cmp);
     if v[0] == v[1] || v[1] == v[2] {
         return Err(format!(
@@ -535,7 +536,7 @@ mod tests {
         assert!(p.values[1] > 0.9 && p.values[1] < 1.1, "{p:?}");
         assert!((p.values[2] - p.values[0] - 0.2).abs() < 1e-12);
         let p = propose(&[(0.7, 10.0), (0.9, 12.0), (1.1, 14.0)], true, None, None).unwrap();
-        assert_eq!(p.values, [1.1, 1.3, 1.5000000000000002]);
+        assert_eq!(p.values, [1.1, 1.3, 1.5]);
         let p = propose(
             &[(0.7, 10.0), (0.9, 12.0), (1.1, 14.0)],
             false,
