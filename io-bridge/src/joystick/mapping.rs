@@ -173,7 +173,7 @@ fn stick_function(p: Pattern, stick: &str) -> Option<(&'static str, f64)> {
     Some(match (p, stick) {
         (_, "left_x") => ("slew", 1.0),
         (_, "right_x") => ("bucket", -1.0),
-        (Pattern::Iso, "left_y") | (Pattern::Sae, "right_y") => ("arm", -1.0),
+        (Pattern::Iso, "left_y") | (Pattern::Sae, "right_y") => ("arm", 1.0),
         (Pattern::Iso, "right_y") | (Pattern::Sae, "left_y") => ("boom", 1.0),
         _ => return None,
     })
@@ -594,11 +594,11 @@ mod tests {
     #[test]
     fn iso_and_sae_swap_boom_and_arm() {
         let iso = Mapping::parse(TWO, "t", None).unwrap();
-        assert_eq!(iso.axes[0].target, AxisTarget::Channel(2, -1.0));
+        assert_eq!(iso.axes[0].target, AxisTarget::Channel(2, 1.0));
         assert_eq!(iso.axes[1].target, AxisTarget::Channel(1, 1.0));
         let sae = Mapping::parse(TWO, "t", Some(Pattern::Sae)).unwrap();
         assert_eq!(sae.axes[0].target, AxisTarget::Channel(1, 1.0));
-        assert_eq!(sae.axes[1].target, AxisTarget::Channel(2, -1.0));
+        assert_eq!(sae.axes[1].target, AxisTarget::Channel(2, 1.0));
     }
 
     #[test]
