@@ -197,6 +197,16 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
         assert_eq!(json_int(&json, "state_last_seq"), last.seq);
         assert_eq!(json_int(&json, "state_last_q0_bits"), last.q[0].to_bits());
         assert!(json.contains("\"sim_recording\": {"), "{json}");
+        // Decoded as ROS 2 messages (what Foxglove does), every field equal.
+        if json.contains("\"ros2_decoder\": \"mcap_ros2\"") {
+            assert_eq!(
+                json_int(&json, "ros2_checked"),
+                (r.commands.len() + r.states.len()) as u64
+            );
+            assert_eq!(json_int(&json, "ros2_mismatches"), 0, "{json}");
+        } else {
+            println!("SKIPPED the ROS 2 decoding check (`pip install mcap-ros2-support`)");
+        }
     }
 
     // Replayed by `sim replay`: every state bit for bit.

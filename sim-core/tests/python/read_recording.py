@@ -70,6 +70,27 @@ def complete_message_records(path):
     return n
 
 
+def ros2_check(path, decoders):
+    """The messages decoded by a ROS 2 .msg + CDR decoder (what Foxglove does), compared
+    field by field with the plain struct decoding; skipped without `mcap-ros2-support`."""
+    try:
+        from mcap_ros2.decoder import DecoderFactory
+    except ImportError as e:
+        return {"ros2_decoder": f"unavailable: {e}"}
+    checked, mismatches = 0, 0
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            plain = decoders[schema.id][0](message.data)
+            for name, value in plain.items():
+                got = getattr(decoded, name)
+                got = list(got) if isinstance(value, list) else got
+                if got != value and not (value != value and got != got):  # NaN == NaN
+                    mismatches += 1
+            checked += 1
+    return {"ros2_decoder": "mcap_ros2", "ros2_checked": checked, "ros2_mismatches": mismatches}
+
+
 def main():
     path = sys.argv[1]
     stream = "--stream" in sys.argv
@@ -106,6 +127,8 @@ def main():
                     out["metadata"][meta.name] = dict(meta.metadata)
             except Exception as e:
                 out["metadata_error"] = f"{type(e).__name__}: {e}"
+    if not stream:
+        out.update(ros2_check(path, decoders))
     out["messages"] = sum(c["count"] for c in out["channels"].values())
     out["complete_message_records"] = complete_message_records(path)
     if states:
