@@ -110,7 +110,9 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     let dir = temp_dir("live");
     let file = dir.join("live.mcap");
     let killed = dir.join("killed.mcap");
+    let interrupted = dir.join("interrupted.mcap");
     let (f, k) = (file.to_string_lossy(), killed.to_string_lossy());
+    let i = interrupted.to_string_lossy();
     let rec_args = |out: &str| {
         vec![
             "record".to_owned(),
@@ -130,10 +132,13 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     };
     let a1 = rec_args(&f);
     let a2 = rec_args(&k);
+    let a3 = rec_args(&i);
     let mut recorder = Sim::spawn("record", &a1.iter().map(String::as_str).collect::<Vec<_>>());
     let mut doomed = Sim::spawn("record", &a2.iter().map(String::as_str).collect::<Vec<_>>());
     wait_stdout(&mut recorder, "recording");
+    let mut ctrl_c = Sim::spawn("record", &a3.iter().map(String::as_str).collect::<Vec<_>>());
     wait_stdout(&mut doomed, "recording");
+    wait_stdout(&mut ctrl_c, "recording");
     let mut solver = Sim::solver(
         &prefix,
         &["--model", MODEL, "--variant", VARIANT, "--core", "1"],
@@ -144,6 +149,13 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     assert!(script.wait().success(), "{}", script.stderr());
     std::thread::sleep(Duration::from_millis(300));
     doomed.kill();
+    ctrl_c.signal(libc::SIGINT);
+    assert!(ctrl_c.wait().success(), "{}", ctrl_c.stderr());
+    assert!(
+        ctrl_c.stdout().contains("stopped by SIGINT"),
+        "{}",
+        ctrl_c.stdout()
+    );
     assert!(recorder.terminate().success(), "{}", recorder.stderr());
     let out = recorder.stdout();
     println!("{out}");
@@ -223,6 +235,11 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     let rep = replay::replay(&r, &model).expect("replay");
     assert!(rep.identical(), "{:?}", rep);
     assert!(rep.steps > 2000);
+
+    // Ctrl-C: complete too.
+    let ir = record::read(&interrupted).expect("read the interrupted recording");
+    assert!(ir.truncated.is_none() && ir.end.is_some());
+    assert!(ir.states.len() > 2000, "{} states", ir.states.len());
 
     // The killed recorder: no footer, every message up to its last poll, replayable.
     let kr = record::read(&killed).expect("read the killed recording");

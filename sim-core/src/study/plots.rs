@@ -121,6 +121,8 @@ fn range(lo: f64, hi: f64) -> std::ops::Range<f64> {
 }
 
 struct ForceChart<'a> {
+    /// What the other slots are held at, for the caption.
+    held: String,
     lines: Vec<(String, &'a [super::metrics::SeriesRow])>,
 }
 
@@ -136,7 +138,14 @@ impl Chart for ForceChart<'_> {
             }
         }
         let mut chart = ChartBuilder::on(area)
-            .caption("Arm-cylinder force (pick force)", (FONT, 22))
+            .caption(
+                if self.held.is_empty() {
+                    "Arm-cylinder force (pick force)".to_owned()
+                } else {
+                    format!("Arm-cylinder force (pick force), {}", self.held)
+                },
+                (FONT, 22),
+            )
             .margin(12)
             .x_label_area_size(44)
             .y_label_area_size(64)
@@ -223,6 +232,16 @@ struct TradeoffChart {
     points: Vec<(String, f64, f64)>,
 }
 
+impl TradeoffChart {
+    fn caption(&self) -> &'static str {
+        if self.points.iter().all(|p| p.1 == 0.0 && p.2 == 0.0) {
+            "Productivity against collisions (all 0: no soil or contact data published)"
+        } else {
+            "Productivity against collisions"
+        }
+    }
+}
+
 impl Chart for TradeoffChart {
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
         area.fill(&WHITE).map_err(err)?;
@@ -239,7 +258,7 @@ impl Chart for TradeoffChart {
             yh = yh.max(*y);
         }
         let mut chart = ChartBuilder::on(area)
-            .caption("Productivity against collisions", (FONT, 22))
+            .caption(self.caption(), (FONT, 22))
             .margin(12)
             .x_label_area_size(44)
             .y_label_area_size(70)
@@ -287,6 +306,18 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
     let mut files = Vec::new();
     let has_force = runs.iter().any(|r| r.metrics.arm_force_peak_n.is_some());
     if has_force {
+        let held = match force_slot(slots) {
+            Some(k) => runs[0]
+                .metrics
+                .choices
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != k)
+                .map(|(_, (s, v))| format!("{s}={v}"))
+                .collect::<Vec<_>>()
+                .join(" "),
+            None => String::new(),
+        };
         let lines: Vec<(String, &[super::metrics::SeriesRow])> = match force_slot(slots) {
             Some(k) => {
                 // Every variant of that slot, the other slots as in the first run.
@@ -307,7 +338,7 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
                 .map(|r| (r.metrics.label(), r.series.as_slice()))
                 .collect(),
         };
-        files.extend(write_chart(dir, "arm_force", &ForceChart { lines })?);
+        files.extend(write_chart(dir, "arm_force", &ForceChart { held, lines })?);
     }
     let bars = BarChart {
         title: "Fuel used per variant".to_owned(),
