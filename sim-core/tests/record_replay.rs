@@ -104,6 +104,33 @@ fn states_equal(
             .all(|((_, x), (_, y))| schema::bytes_of(x) == schema::bytes_of(y))
 }
 
+/// No compared state differs, and every recorded state is compared unless the recorder
+/// lost states around two command switches (which the replay cannot place: it says so and
+/// stops comparing there). Losses depend on scheduling; pinned with `SCHED_FIFO` as here
+/// the recorder loses none in practice.
+fn assert_reproduced(rep: &replay::ReplayReport, what: &str) {
+    assert!(rep.first_mismatch.is_none(), "{what}: {rep:?}");
+    assert_eq!(rep.states_identical, rep.states_compared, "{what}");
+    match &rep.stopped_early {
+        None => assert_eq!(rep.states_compared, rep.states_recorded, "{what}"),
+        Some(why) => {
+            println!("{what}: {why}");
+            assert!(why.contains("were not recorded"), "{what}: {why}");
+            assert!(rep.states_compared > 1000, "{what}: {rep:?}");
+        }
+    }
+    println!(
+        "{what}: {} of {} states reproduced bit for bit, {} gaps ({} searched), {} steps in \
+         {:.3} s",
+        rep.states_identical,
+        rep.states_recorded,
+        rep.gaps,
+        rep.gaps_searched,
+        rep.steps,
+        rep.wall_s
+    );
+}
+
 #[test]
 fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     let prefix = prefix("record");
@@ -225,15 +252,15 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     let o = sim(&["replay", &f]);
     println!("{}", text(&o));
     assert!(o.status.success(), "{}", text(&o));
-    assert!(
-        String::from_utf8_lossy(&o.stdout).contains("identical"),
-        "{}",
-        text(&o)
-    );
+    let so = String::from_utf8_lossy(&o.stdout);
+    assert!(!so.contains("MISMATCH"), "{}", text(&o));
+    if end["states_lost"] == "0" {
+        assert!(so.contains("identical: the replay reproduces every recorded state"));
+    }
     // And in this process, for the figures.
     let model = replay::recording_model(&r, None, None).expect("model");
     let rep = replay::replay(&r, &model).expect("replay");
-    assert!(rep.identical(), "{:?}", rep);
+    assert_reproduced(&rep, "live recording");
     assert!(rep.steps > 2000);
 
     // Ctrl-C: complete too.
@@ -246,7 +273,7 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     assert!(kr.truncated.is_some() && kr.end.is_none());
     assert!(kr.states.len() > 2000, "{} states", kr.states.len());
     let krep = replay::replay(&kr, &model).expect("replay the killed recording");
-    assert!(krep.identical(), "{:?}", krep);
+    assert_reproduced(&krep, "killed recording");
 
     // A copy cut in the middle of a record reads back up to its last complete message.
     let bytes = std::fs::read(&file).expect("read bytes");
@@ -274,7 +301,7 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     assert!(o.status.success(), "{}", text(&o));
     let so = String::from_utf8_lossy(&o.stdout);
     assert!(
-        so.contains("truncated recording") && so.contains("identical"),
+        so.contains("truncated recording") && !so.contains("MISMATCH"),
         "{}",
         text(&o)
     );
@@ -327,4 +354,76 @@ fn bad_recordings_and_wrong_models_get_clear_messages() {
         text(&o)
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The solver loop's command path and step run in this process (the same calls as
+/// `app::solver`: gate, step, seat, `fill_state`) with a command every 10 steps, then
+/// states dropped as a recorder that fell behind would lose them: the replay still
+/// reproduces every state it has, finding each hidden command switch by search, and a gap
+/// with two switches is reported instead of guessed.
+#[test]
+fn replay_finds_the_command_switch_hidden_in_lost_states() {
+    use sim_core::app::command::CommandGate;
+    use sim_core::app::state::{SeatTracker, StateInputs, fill_state};
+    use sim_core::ipc::{CommandMsg, Message, StateMsg};
+    let model = sim_core::app::solver::load_model(
+        &workspace_root().join(MODEL),
+        &[("arm_cylinder".to_owned(), "small".to_owned())],
+    )
+    .expect("model");
+    let mut data = sim_core::sim::Data::new(&model);
+    let mut seat = SeatTracker::new(&model);
+    let mut gate = CommandGate::new(250_000_000);
+    let mut rec = record::Recording::default();
+    let mut seq = 0;
+    for k in 1..=1500u64 {
+        let now = k * 1_000_000;
+        if k % 10 == 3 {
+            seq += 1;
+            let mut c = CommandMsg::new();
+            c.seq = seq;
+            c.send_time_ns = now - 5000;
+            let t = k as f64 * 1e-3;
+            c.channels[1] = (t * 2.0).sin();
+            c.channels[2] = (t * 3.0).cos();
+            c.throttle = 0.8;
+            rec.commands.push((now, c));
+            gate.take(&c, now);
+        }
+        let (cmd, safety) = gate.effective(now);
+        sim_core::sim::step(&model, &mut data, &cmd);
+        seat.update(&model, &data);
+        let mut st = StateMsg::new();
+        let inputs = StateInputs {
+            seq: k,
+            stamp_ns: now + 1000,
+            safety,
+            gate: &gate,
+            seat: &seat.motion,
+        };
+        fill_state(&mut st, &model, &data, &inputs);
+        rec.states.push((now, st));
+    }
+    assert!(data.fault.is_none());
+    let full = replay::replay(&rec, &model).expect("replay");
+    assert!(full.identical(), "{full:?}");
+    assert_eq!(full.gaps, 0);
+
+    // Lose states 200..=206 (one switch, at step 203) and 505..=511 (none inside).
+    let mut lossy = rec.clone();
+    lossy
+        .states
+        .retain(|(_, s)| !(200..=206).contains(&s.seq) && !(505..=511).contains(&s.seq));
+    let rep = replay::replay(&lossy, &model).expect("replay");
+    assert!(rep.identical(), "{rep:?}");
+    assert_eq!((rep.gaps, rep.gaps_searched), (2, 1));
+
+    // Lose 300..=325: commands switch at 303, 313 and 323 inside: reported, not guessed.
+    let mut blind = rec.clone();
+    blind.states.retain(|(_, s)| !(300..=325).contains(&s.seq));
+    let rep = replay::replay(&blind, &model).expect("replay");
+    assert!(rep.first_mismatch.is_none(), "{rep:?}");
+    let why = rep.stopped_early.expect("stops at the ambiguous gap");
+    assert!(why.contains("states seq 300..325"), "{why}");
+    assert_eq!(rep.states_identical, 299);
 }
