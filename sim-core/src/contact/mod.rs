@@ -133,6 +133,11 @@ impl ContactModel {
         self.counters.iter().position(|c| c == name)
     }
 
+    /// Nothing to do: no pair, tire or soil.
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty() && self.tires.is_empty() && self.soil.is_none()
+    }
+
     pub fn pair_index(&self, name: &str) -> Option<usize> {
         self.pairs.iter().position(|p| p.name == name)
     }
@@ -378,7 +383,7 @@ pub struct ContactWarnings {
 }
 
 /// Contact state and scratch, sized from the model once.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct ContactData {
     pub tracks: Vec<PairTrack>,
     pub points: Vec<PointSet>,

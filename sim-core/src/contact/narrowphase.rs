@@ -101,6 +101,13 @@ pub struct NarrowScratch {
     manifold: ContactManifold<(), ()>,
 }
 
+/// A clone starts with fresh scratch: nothing in it carries over between calls.
+impl Clone for NarrowScratch {
+    fn clone(&self) -> Self {
+        NarrowScratch::new()
+    }
+}
+
 impl std::fmt::Debug for NarrowScratch {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("NarrowScratch")

@@ -81,6 +81,24 @@ pub fn positions(model: &Model, data: &mut Data) {
             }
         }
     }
+    add_payload(model, data);
+}
+
+/// The soil in the bucket, as a point mass at its centre of mass on the bucket body: its
+/// inertia joins the bucket's (its weight is applied by the soil stage).
+#[inline]
+fn add_payload(model: &Model, data: &mut Data) {
+    if let (Some(sm), Some(sd)) = (&model.contact.soil, &data.contact.soil)
+        && sd.payload_mass > 0.0
+    {
+        let b = sm.bucket.body;
+        let c = data.body_pos[b] + data.body_rot[b] * sm.bucket.payload_com;
+        data.body_inertia[b].add(&Inertia::from_com(
+            sd.payload_mass,
+            &c,
+            &Matrix3::zeros(),
+        ));
+    }
 }
 
 /// Body twists and velocity-product accelerations; needs [`positions`] first.

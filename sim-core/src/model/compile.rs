@@ -264,7 +264,8 @@ pub fn compile(spec: &MachineSpec, source: &Path) -> Result<Model, LoadError> {
     let mut v0 = Vec::new();
     let mut joint_springs = Vec::new();
     let mut joint_limits = Vec::new();
-    let geometry = |g: &GeometrySpec| Geometry {
+    let geometry = |(k, g): (usize, &GeometrySpec), kind: &str| Geometry {
+        name: g.name.clone().unwrap_or_else(|| format!("{kind}{k}")),
         shape: g.shape.clone(),
         pose: g.pose,
         rgba: g.rgba,
@@ -371,8 +372,18 @@ pub fn compile(spec: &MachineSpec, source: &Path) -> Result<Model, LoadError> {
                 q_adr,
                 v_adr,
             },
-            visuals: b.visuals.iter().map(geometry).collect(),
-            collisions: b.collisions.iter().map(geometry).collect(),
+            visuals: b
+                .visuals
+                .iter()
+                .enumerate()
+                .map(|g| geometry(g, "visual"))
+                .collect(),
+            collisions: b
+                .collisions
+                .iter()
+                .enumerate()
+                .map(|g| geometry(g, "collision"))
+                .collect(),
         });
     }
     let mut markers: Vec<Marker> = spec
@@ -550,6 +561,19 @@ pub fn compile(spec: &MachineSpec, source: &Path) -> Result<Model, LoadError> {
         Ok((model_body(&m), m.pose.translation.vector))
     };
     let hydraulics = compile_hydraulics(spec, &marker, &scalar_coordinate)?;
+    bodies[0].visuals = spec
+        .world_visuals
+        .iter()
+        .enumerate()
+        .map(|g| geometry(g, "visual"))
+        .collect();
+    bodies[0].collisions = spec
+        .world_collisions
+        .iter()
+        .enumerate()
+        .map(|g| geometry(g, "collision"))
+        .collect();
+    let contact = super::compile_contact::compile(spec, &bodies)?;
 
     let mut model = Model {
         name: spec.name.clone(),
@@ -587,6 +611,7 @@ pub fn compile(spec: &MachineSpec, source: &Path) -> Result<Model, LoadError> {
         v0,
         row_penalty,
         hydraulics,
+        contact,
     };
     if model.nv == 0 {
         // Every body is welded by a fixed joint; parse rejects a machine with no body.

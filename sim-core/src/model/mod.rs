@@ -15,6 +15,7 @@
 //! error here must name file, line, column and element.
 
 pub mod compile;
+mod compile_contact;
 pub mod error;
 pub mod parse;
 pub mod spec;
@@ -56,6 +57,8 @@ pub struct TreeJoint {
 /// A geometry attached to a body.
 #[derive(Debug, Clone)]
 pub struct Geometry {
+    /// Unique among the body's geometries of its kind (collision or visual).
+    pub name: String,
     pub shape: Shape,
     /// Pose in the body frame.
     pub pose: Isometry3<f64>,
@@ -275,6 +278,8 @@ pub struct Model {
     pub row_penalty: Vec<Penalty>,
     /// The hydraulic circuit (empty without `<hydraulics>`).
     pub hydraulics: crate::hydraulics::Circuit,
+    /// Contact pairs, terrain, tires and soil (empty without `<contact>` and friends).
+    pub contact: crate::contact::ContactModel,
 }
 
 impl Model {

@@ -9,6 +9,8 @@ use super::xml::{Attr, Document, Element};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
 
+mod contact;
+
 /// A view of one element with its path, for typed access.
 pub(crate) struct El<'a> {
     pub doc: &'a Document,
@@ -373,6 +375,9 @@ const MACHINE_CHILDREN: &[&str] = &[
     "servo",
     "driver",
     "hydraulics",
+    "contact",
+    "bucket",
+    "tire",
 ];
 const COMPONENT_CHILDREN: &[&str] = &[
     "body",
@@ -383,6 +388,18 @@ const COMPONENT_CHILDREN: &[&str] = &[
     "servo",
     "driver",
     "hydraulics",
+    "contact",
+    "bucket",
+    "tire",
+];
+const ENVIRONMENT_CHILDREN: &[&str] = &[
+    "gravity",
+    "marker",
+    "visual",
+    "collision",
+    "terrain",
+    "soil",
+    "contact",
 ];
 
 /// Reads a machine: `path` is a folder holding `machine.xml`, or the file itself.
@@ -438,12 +455,15 @@ fn read_machine_doc(
         drivers: Vec::new(),
         slots: Vec::new(),
         hydraulics: HydraulicsSpec::default(),
+        world_visuals: Vec::new(),
+        world_collisions: Vec::new(),
+        contact: ContactSpec::default(),
     };
     if let Some(s) = root.optional_child("solver")? {
         spec.solver = read_solver(&s)?;
     }
     if let Some(env) = root.optional_child("environment")? {
-        env.check(&["file", "name"], &["gravity", "marker"])?;
+        env.check(&["file", "name"], ENVIRONMENT_CHILDREN)?;
         match env.opt_str("file") {
             Some(f) => {
                 if !env.el.children.is_empty() {
@@ -459,7 +479,7 @@ fn read_machine_doc(
                         env_root.name()
                     ))));
                 }
-                env_root.check(&["name"], &["gravity", "marker"])?;
+                env_root.check(&["name"], ENVIRONMENT_CHILDREN)?;
                 read_environment(&env_root, &mut spec)?;
             }
             None => read_environment(&env, &mut spec)?,
@@ -621,6 +641,38 @@ fn read_environment(env: &El<'_>, spec: &mut MachineSpec) -> Result<(), LoadErro
         }
         spec.world_markers.push(marker);
     }
+    for c in env.children() {
+        match c.name() {
+            "visual" => spec.world_visuals.push(read_geometry(&c, true)?),
+            "collision" => {
+                let g = read_geometry(&c, false)?;
+                unique_geometry_name(&c, &spec.world_collisions, &g)?;
+                spec.world_collisions.push(g);
+            }
+            "terrain" => contact::read_terrain(&c, spec)?,
+            "soil" => contact::read_soil(&c, spec)?,
+            "contact" => contact::read_contact(&c, spec)?,
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Collision geometry names are unique per body (the world included).
+fn unique_geometry_name(
+    c: &El<'_>,
+    existing: &[GeometrySpec],
+    g: &GeometrySpec,
+) -> Result<(), LoadError> {
+    if let Some(name) = &g.name
+        && let Some(first) = existing.iter().find(|x| x.name.as_ref() == Some(name))
+    {
+        return Err(c.err(ErrorKind::DuplicateName {
+            what: "collision geometry",
+            name: name.clone(),
+            first: first.source.at(),
+        }));
+    }
     Ok(())
 }
 
@@ -654,6 +706,9 @@ fn read_item(child: &El<'_>, component: &str, spec: &mut MachineSpec) -> Result<
     match child.name() {
         "body" => spec.bodies.push(read_body(child, component)?),
         "hydraulics" => read_hydraulics(child, spec)?,
+        "contact" => contact::read_contact(child, spec)?,
+        "bucket" => contact::read_bucket(child, spec)?,
+        "tire" => contact::read_tire(child, spec)?,
         "joint" => spec.joints.push(read_joint(child)?),
         "spring_damper" => {
             child.check(
@@ -802,7 +857,8 @@ fn read_marker(m: &El<'_>) -> Result<MarkerSpec, LoadError> {
 fn read_geometry(g: &El<'_>, visual: bool) -> Result<GeometrySpec, LoadError> {
     g.check(
         &[
-            "shape", "size", "radius", "length", "file", "scale", "xyz", "rpy", "quat", "rgba",
+            "name", "shape", "size", "radius", "length", "file", "scale", "xyz", "rpy", "quat",
+            "rgba",
         ],
         &[],
     )?;
@@ -872,7 +928,12 @@ fn read_geometry(g: &El<'_>, visual: bool) -> Result<GeometrySpec, LoadError> {
         }
         None => [0.7, 0.7, 0.7, 1.0],
     };
+    let name = match g.opt_str("name") {
+        Some(_) => Some(g.ident("name")?),
+        None => None,
+    };
     Ok(GeometrySpec {
+        name,
         shape,
         pose: g.pose()?,
         rgba,
@@ -925,7 +986,11 @@ fn read_body(b: &El<'_>, component: &str) -> Result<BodySpec, LoadError> {
                 markers.push(m);
             }
             "visual" => visuals.push(read_geometry(&c, true)?),
-            "collision" => collisions.push(read_geometry(&c, false)?),
+            "collision" => {
+                let g = read_geometry(&c, false)?;
+                unique_geometry_name(&c, &collisions, &g)?;
+                collisions.push(g);
+            }
             _ => {}
         }
     }

@@ -168,6 +168,8 @@ pub enum Shape {
 /// A shape placed on a body.
 #[derive(Debug, Clone)]
 pub struct GeometrySpec {
+    /// `name` attribute; geometries without one are named after their body.
+    pub name: Option<String>,
     pub shape: Shape,
     pub pose: Isometry3<f64>,
     pub rgba: [f32; 4],
@@ -369,6 +371,10 @@ pub struct MachineSpec {
     pub drivers: Vec<DriverSpec>,
     pub slots: Vec<SlotSpec>,
     pub hydraulics: HydraulicsSpec,
+    /// Shapes fixed in the world (`<visual>` and `<collision>` of the environment).
+    pub world_visuals: Vec<GeometrySpec>,
+    pub world_collisions: Vec<GeometrySpec>,
+    pub contact: ContactSpec,
 }
 
 /// A hydraulic element as written, parameters checked, names not yet resolved.
@@ -506,4 +512,79 @@ pub struct HydraulicsSpec {
     pub connects: Vec<ConnectSpec>,
     /// The first `<hydraulics>` element.
     pub source: Option<Source>,
+}
+
+/// A `<material>` of `<contact>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactMaterialSpec {
+    pub name: String,
+    pub material: crate::contact::Material,
+    pub source: Source,
+}
+
+/// A `<pair>` of `<contact>`: every geometry of `a` against every geometry of `b`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactPairSpec {
+    pub name: String,
+    /// References: `body`, `body.geometry`, `world`, `world.geometry`.
+    pub a: Vec<String>,
+    pub b: Vec<String>,
+    pub material: String,
+    pub counter: Option<String>,
+    pub source: Source,
+}
+
+/// A `<terrain>`: the ground heightfield (a world collision shape and the tires' ground).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TerrainSpec {
+    pub name: String,
+    pub grid: crate::terrain::heightfield::HeightGrid,
+    pub source: Source,
+}
+
+/// A `<soil>`: the diggable bed and its parameters, and the hopper that receives material.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SoilSpec {
+    pub params: crate::terrain::soil::SoilParams,
+    pub max_depth: f64,
+    pub engage_speed: Option<f64>,
+    pub bed: crate::terrain::heightfield::HeightGrid,
+    pub hopper: Option<crate::terrain::bucket::Hopper>,
+    pub source: Source,
+}
+
+/// A `<bucket>`: the soil stage's view of a body. Vectors in the body frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BucketToolSpec {
+    pub body: String,
+    pub edge_a: Vector3<f64>,
+    pub edge_b: Vector3<f64>,
+    pub blade: Vector3<f64>,
+    pub mouth: Vector3<f64>,
+    pub heaped_capacity: f64,
+    pub payload_com: Vector3<f64>,
+    pub dump_angle: f64,
+    pub release_time: f64,
+    pub source: Source,
+}
+
+/// A `<tire>` on a wheel body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TireXmlSpec {
+    pub body: String,
+    /// The tire with `body` still unresolved (0).
+    pub tire: crate::terrain::tire::TireSpec,
+    pub source: Source,
+}
+
+/// Every `<contact>`, `<terrain>`, `<soil>`, `<bucket>` and `<tire>` of the machine's files.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ContactSpec {
+    pub release_gap: Option<(f64, Source)>,
+    pub materials: Vec<ContactMaterialSpec>,
+    pub pairs: Vec<ContactPairSpec>,
+    pub terrain: Option<TerrainSpec>,
+    pub soil: Option<SoilSpec>,
+    pub bucket: Option<BucketToolSpec>,
+    pub tires: Vec<TireXmlSpec>,
 }

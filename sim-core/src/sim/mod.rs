@@ -29,8 +29,9 @@
 //!
 //! `Data` is sized from the `Model` at creation. `step` only indexes into it.
 
+use crate::contact::{self, ContactData};
 use crate::hydraulics;
-use crate::mbs::{self, spatial::Inertia, spatial::Motion};
+use crate::mbs::{self, spatial::Force, spatial::Inertia, spatial::Motion};
 use crate::model::{IntegratorKind, Model};
 use nalgebra::{Matrix3, Vector3};
 
@@ -156,6 +157,10 @@ pub struct Data {
     pub steps: u64,
     /// The hydraulic circuit's state: pressures, spools, engine, fuel, oil counters.
     pub hydraulics: hydraulics::State,
+    /// Contact, tire and soil state ([`crate::contact`]).
+    pub contact: ContactData,
+    /// The contact stage's wrenches for this step, about the world origin, per body.
+    pub contact_force: Vec<Force>,
 }
 
 impl Data {
@@ -210,6 +215,8 @@ impl Data {
             fault: None,
             steps: 0,
             hydraulics: hydraulics::State::new(model),
+            contact: ContactData::new(&model.contact),
+            contact_force: vec![Force::ZERO; nb],
         }
     }
 
@@ -224,6 +231,8 @@ impl Data {
         self.fault = None;
         self.steps = 0;
         self.factor_fresh = false;
+        self.contact.reset(&model.contact);
+        self.contact_force.fill(Force::ZERO);
         self.assemble(model);
         hydraulics::reset(model, self);
     }
@@ -397,6 +406,11 @@ fn accelerations(model: &Model, data: &mut Data) -> Result<(), FaultKind> {
     data.factor_fresh = false;
     let hydraulic = !model.hydraulics.is_empty();
     mbs::forces::apply(model, data);
+    if !model.contact.is_empty() {
+        for (f, c) in data.body_force.iter_mut().zip(&data.contact_force) {
+            f.add(c);
+        }
+    }
     if hydraulic {
         hydraulics::predict(model, data);
     }
@@ -491,9 +505,28 @@ pub fn step(model: &Model, data: &mut Data, command: &Command) {
     data.q_prev.copy_from_slice(&data.q);
     data.v_prev.copy_from_slice(&data.v);
 
-    // Stages 2-5. Kinematics are current from the previous step or from reset.
+    // Stage 2a: contact, tires and soil, once a step at the start state; the wrenches
+    // are held over the step. (kinematics) => (contact_force, contact state)
     let h = model.timestep;
     let t0 = data.time;
+    if !model.contact.is_empty() {
+        data.contact_force.fill(Force::ZERO);
+        let bodies = contact::Bodies {
+            rot: &data.body_rot,
+            pos: &data.body_pos,
+            twist: &data.body_twist,
+        };
+        contact::step(
+            &model.contact,
+            &mut data.contact,
+            &bodies,
+            t0,
+            h,
+            &mut data.contact_force,
+        );
+    }
+
+    // Stages 2-5. Kinematics are current from the previous step or from reset.
     let integrated = match model.integrator {
         IntegratorKind::SemiImplicitEuler => semi_implicit_euler(model, data, h),
         IntegratorKind::RungeKutta4 => runge_kutta4(model, data, h, t0),
