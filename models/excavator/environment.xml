@@ -1,16 +1,38 @@
+<!-- The trenching site of the excavator paper's Fig. 6: firm ground the tracks stand on, a
+     pit of sand (2000 kg/m³) in front of the machine, a hopper to the left as the dump
+     target, and an electric pole beyond the hopper on the slew path, where over-slewing
+     hits it. World frame: x forward from the carriage, z up, ground surface at z = 0. -->
 <environment name="trench-site">
   <gravity value="0 0 -9.81"/>
-  <marker name="carriage_start" xyz="0 0 0.5"/>
-  <marker name="ground_z0" xyz="2.0 1.0 -0.9"/>
-  <marker name="ground_x0" xyz="1.0 1.0 0.1"/>
-  <marker name="ground_y0" xyz="2.0 0.0 0.1"/>
-  <marker name="ground_z1" xyz="2.0 -1.0 -0.9"/>
-  <marker name="ground_x1" xyz="1.0 -1.0 0.1"/>
-  <marker name="ground_y1" xyz="2.0 0.0 0.1"/>
-  <marker name="ground_z2" xyz="-2.0 1.0 -0.9"/>
-  <marker name="ground_x2" xyz="-1.0 1.0 0.1"/>
-  <marker name="ground_y2" xyz="-2.0 0.0 0.1"/>
-  <marker name="ground_z3" xyz="-2.0 -1.0 -0.9"/>
-  <marker name="ground_x3" xyz="-1.0 -1.0 0.1"/>
-  <marker name="ground_y3" xyz="-2.0 0.0 0.1"/>
+  <marker name="carriage_start" xyz="0 0 0.395"/>
+
+  <!-- The ground under and around the machine: a flat heightfield at z = 0, 40 m square. -->
+  <terrain name="ground" nx="3" ny="3" dx="20" dy="20" origin="-20 -20" height="0"/>
+  <visual name="ground" shape="box" size="40 40 0.02" xyz="0 0 -0.011" rgba="0.45 0.42 0.36 1"/>
+
+  <!-- The hopper: an open box 2.4 x 2.4 x 1.2 m, its walls a triangle mesh. -->
+  <collision name="hopper" shape="mesh" file="site/hopper.obj"/>
+  <visual name="hopper" shape="mesh" file="site/hopper.obj" rgba="0.2 0.35 0.6 1"/>
+
+  <!-- The electric pole: 0.3 m diameter, 9 m tall, 6.5 m from the slew axis at 75°. -->
+  <collision name="pole" shape="cylinder" radius="0.15" length="9" xyz="1.68 6.28 4.5"/>
+  <visual name="pole" shape="cylinder" radius="0.15" length="9" xyz="1.68 6.28 4.5" rgba="0.5 0.35 0.2 1"/>
+
+  <!-- The sand pit: x 5-10 m, y -2-2 m, 0.1 m cells, surface at z = 0. Dry sand after
+       the excavator paper (2000 kg/m³) with the friction angles of SoilParams::sand. -->
+  <soil name="sand" density="2000" cohesion="0" friction_angle="0.6109" tool_friction_angle="0.384"
+        adhesion="0" surcharge="0" max_depth="1.0" engage_speed="0.05"
+        nx="51" ny="41" dx="0.1" dy="0.1" origin="5 -2" height="0">
+    <hopper min="4.2 4.8 0.0" max="6.6 7.2 1.2"/>
+  </soil>
+
+  <contact>
+    <!-- Steel track shoes on firm ground: K gives ~5 mm static sink with a quarter of the
+         machine's weight on each of the four shoes; LuGre for stiction, so the machine
+         stands and the upper structure slews against the tracks' grip. -->
+    <material name="track_ground" stiffness="1e7" damping="2e5" friction="lugre"
+              mu_coulomb="0.6" mu_static="0.7" stribeck_velocity="0.05"/>
+    <!-- Steel on steel or on the pole: stiff, well damped, Coulomb friction. -->
+    <material name="steel" stiffness="5e7" damping="2e5" friction="coulomb" mu="0.3"/>
+  </contact>
 </environment>

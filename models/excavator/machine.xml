@@ -18,4 +18,13 @@
   <servo name="boom_drive" joint="boom_pin" channel="1" max_speed="0.4" gain="3e6" max_effort="6e5"/>
   <servo name="arm_drive" joint="arm_pin" channel="2" max_speed="0.6" gain="1e6" max_effort="2.5e5"/>
   <servo name="bucket_drive" joint="bucket_pin" channel="3" max_speed="1.0" gain="2e5" max_effort="6e4"/>
+  <!-- Contact pairs: only these are tested. The tracks stand on the ground; the counted
+       pairs are the excavator paper's collision scores (bucket-hopper, and boom, arm or
+       bucket against the pole). -->
+  <contact release_gap="0.01">
+    <pair name="tracks" a="track_left track_right" b="world.ground" material="track_ground"/>
+    <pair name="bucket-hopper" a="bucket" b="world.hopper" material="steel" counter="bucket-hopper"/>
+    <pair name="arm-hopper" a="arm boom" b="world.hopper" material="steel" counter="hopper"/>
+    <pair name="pole" a="boom arm bucket upper" b="world.pole" material="steel" counter="pole"/>
+  </contact>
 </machine>

@@ -79,7 +79,7 @@ OPTIONS:
 const SCRIPT_HELP: &str = "\
 sim script - the scripted input client
 
-Publishes commands on {prefix}/command: the trenching cycle (10.5 s: penetrate, fill, lift
+Publishes commands on {prefix}/command: the trenching cycle (12.3 s: penetrate, fill, lift
 and swing, dump, swing back) or constant channel values, then a neutral command.
 
 OPTIONS:

@@ -13,24 +13,31 @@ use crate::rt::{OverrunPolicy, PeriodicTimer, monotonic_ns};
 use crate::sim::Command;
 
 /// Length of one trenching cycle, s.
-pub const TRENCH_CYCLE_S: f64 = 10.5;
+pub const TRENCH_CYCLE_S: f64 = 12.3;
 /// Ramp time at each end of a phase, s.
 const RAMP_S: f64 = 0.3;
 
-/// (start s, end s, [slew, boom, arm, bucket]): one cycle of digging a trench and dumping to
-/// the side. The phases are equally long and every channel's values add up to zero, so each
-/// channel integrates to zero over a cycle and cycles repeat in place.
-const PHASES: [(f64, f64, [f64; 4]); 5] = [
+/// (start s, end s, [slew, boom, arm, bucket]): one cycle of digging a trench in the sand
+/// pit in front of the machine and dumping into the hopper to its left (the site of
+/// `models/excavator`). Each channel's values add up to about zero over the cycle, so the
+/// cycle returns near its start; the drives' force limits under load make that approximate.
+const PHASES: [(f64, f64, [f64; 4]); 8] = [
     // Penetrate: boom down, arm in.
-    (0.0, 2.1, [0.0, -0.5, 0.8, 0.0]),
-    // Fill: curl the bucket.
-    (2.1, 4.2, [0.0, 0.0, 0.0, 0.9]),
-    // Lift and swing to the spoil pile.
-    (4.2, 6.3, [0.6, 0.8, 0.0, 0.0]),
-    // Dump.
-    (6.3, 8.4, [0.0, 0.0, 0.0, -0.9]),
-    // Swing back, boom down, arm out.
-    (8.4, 10.5, [-0.6, -0.3, -0.8, 0.0]),
+    (0.0, 2.1, [0.0, -0.25, 0.5, 0.0]),
+    // Fill: curl the bucket (towards the machine: negative on the bucket pin), arm in.
+    (2.1, 4.2, [0.0, 0.0, 0.3, -0.6]),
+    // Lift out of the pit.
+    (4.2, 5.0, [0.0, 1.0, 0.0, 0.0]),
+    // Swing to the hopper, still lifting.
+    (5.0, 6.8, [0.7, 0.7, 0.0, 0.0]),
+    // Dump: open the bucket.
+    (6.8, 8.2, [0.0, 0.0, 0.0, 0.9]),
+    // Clear the hopper's rim.
+    (8.2, 8.7, [0.0, 0.6, 0.0, 0.0]),
+    // Swing back clear of the hopper.
+    (8.7, 10.5, [-0.7, 0.0, 0.0, 0.0]),
+    // Boom down, arm out, back to the start.
+    (10.5, 12.3, [0.0, -0.3, -0.85, 0.0]),
 ];
 
 /// The trenching command at `t` seconds into the script (channels 0-3: slew, boom, arm,

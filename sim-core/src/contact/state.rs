@@ -103,18 +103,36 @@ pub fn advance(
 }
 
 /// The most recent events, fixed capacity (a ring), plus totals.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct EventLog {
     ring: Vec<ContactEvent>,
+    cap: usize,
     next: usize,
     /// Events ever recorded (including those overwritten).
     pub total: u64,
 }
 
+/// A clone keeps the capacity (a plain `Vec` clone would not, and the next push would
+/// allocate).
+impl Clone for EventLog {
+    fn clone(&self) -> Self {
+        let mut ring = Vec::with_capacity(self.cap);
+        ring.extend_from_slice(&self.ring);
+        EventLog {
+            ring,
+            cap: self.cap,
+            next: self.next,
+            total: self.total,
+        }
+    }
+}
+
 impl EventLog {
     pub fn with_capacity(n: usize) -> EventLog {
+        let cap = n.max(1);
         EventLog {
-            ring: Vec::with_capacity(n.max(1)),
+            ring: Vec::with_capacity(cap),
+            cap,
             next: 0,
             total: 0,
         }
@@ -122,18 +140,18 @@ impl EventLog {
 
     #[inline]
     pub fn push(&mut self, e: ContactEvent) {
-        if self.ring.len() < self.ring.capacity() {
+        if self.ring.len() < self.cap {
             self.ring.push(e);
         } else {
             self.ring[self.next] = e;
         }
-        self.next = (self.next + 1) % self.ring.capacity();
+        self.next = (self.next + 1) % self.cap;
         self.total += 1;
     }
 
     /// Events still held, oldest first.
     pub fn recent(&self) -> impl Iterator<Item = &ContactEvent> {
-        let (a, b) = if self.ring.len() < self.ring.capacity() {
+        let (a, b) = if self.ring.len() < self.cap {
             (&self.ring[..], &self.ring[..0])
         } else {
             (&self.ring[self.next..], &self.ring[..self.next])

@@ -12,7 +12,12 @@
 //!    against the motion and vertically. It is blended in over the engagement speed
 //!    (`tanh(v / v_e)`) so that it is continuous when the bucket stops: a force law cannot
 //!    hold a tool at rest in soil without a state, and the machine's hydraulics hold it
-//!    anyway.
+//!    anyway. The soil resists; it never pushes the tool back: in the step, after the
+//!    dynamics solve, the resistance is cut to what stops the edge within the step if it
+//!    would reverse the edge's motion along it (`sim::limit_soil`, one back-substitution with the factor
+//!    of eq. 10), which keeps the MN-scale failure forces of deep cuts stable at h = 1 ms.
+//!    The cut depth that loads the edge is capped at the soil's `max_depth`, and off the
+//!    bed there is nothing to cut.
 //! 3. Every bed sample the edge passes over (within half a cell across the edge, between
 //!    its ends) is lowered to the edge height: the swept volume. Its mass `ρ ΔV` goes into
 //!    the bucket up to the heaped capacity; what does not fit is counted as spilled.
@@ -310,7 +315,12 @@ pub fn step(
     // Two cells ahead: the samples the bilinear surface uses there are not swept yet.
     let probe = m + forward * (2.0 * data.bed.dx.max(data.bed.dy));
     let surface = data.bed.height_at(probe.x, probe.y);
-    let depth = surface - m.z;
+    // Off the bed there is no soil to cut (the bed's heights are clamped at its border).
+    let depth = if data.bed.contains(m.x, m.y) {
+        surface - m.z
+    } else {
+        0.0
+    };
     data.cut_depth = depth.max(0.0);
     data.rake = rake;
 
@@ -318,7 +328,9 @@ pub fn step(
     data.force = Vector3::zeros();
     data.resistance = Resistance::default();
     if depth > 0.0 && rake > 0.0 && rake < 150f64.to_radians() && cut_speed > 0.0 {
-        let r = model.soil.resistance(rake, depth, width);
+        // The edge is loaded by at most `max_depth` of soil: deeper, the material above the
+        // bucket flows over it instead of failing in front of the blade.
+        let r = model.soil.resistance(rake, depth.min(model.soil.max_depth), width);
         let blend = (cut_speed / model.engage_speed).tanh();
         let f = (-forward * r.draft - up * r.vertical) * blend;
         bucket_force.add(&Force::at_point(f, &m));

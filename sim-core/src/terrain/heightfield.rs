@@ -156,6 +156,14 @@ impl HeightGrid {
         (i, j, u - i as f64, v - j as f64)
     }
 
+    /// Whether world `(x, y)` lies over the grid.
+    #[inline]
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        let [sx, sy] = self.size();
+        let (u, v) = (x - self.origin[0], y - self.origin[1]);
+        (0.0..=sx).contains(&u) && (0.0..=sy).contains(&v)
+    }
+
     /// Bilinear height at world `(x, y)`.
     #[inline]
     pub fn height_at(&self, x: f64, y: f64) -> f64 {

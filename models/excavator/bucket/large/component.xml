@@ -15,4 +15,10 @@
        equations are redundant (the tree joints keep the links parallel), so the three point
        equations close the loop with the same mobility at 3/5 of the cost. -->
   <joint name="link_pin" type="spherical" parent="connector.tip" child="bucket.link_pin" cut="true"/>
+  <!-- The soil stage's view: cutting edge across the lip, blade from the edge into the
+       bucket, mouth normal out of the opening; heaped capacity 1.15 m³ (SAE J296 heaped,
+       for a 1.2 m breadth). -->
+  <bucket body="bucket" edge_a="1.3 -0.6 -0.55" edge_b="1.3 0.6 -0.55" blade="-0.7 0 0.7"
+          mouth="-0.3 0 -1" heaped_capacity="1.15" payload_com="0.7 0 -0.3" dump_angle="1.92"
+          release_time="1.2"/>
 </component>
