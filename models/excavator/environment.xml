@@ -14,9 +14,10 @@
   <collision name="hopper" shape="mesh" file="site/hopper.obj"/>
   <visual name="hopper" shape="mesh" file="site/hopper.obj" rgba="0.2 0.35 0.6 1"/>
 
-  <!-- The electric pole: 0.3 m diameter, 9 m tall, 6.5 m from the slew axis at 75°. -->
-  <collision name="pole" shape="cylinder" radius="0.15" length="9" xyz="1.68 6.28 4.5"/>
-  <visual name="pole" shape="cylinder" radius="0.15" length="9" xyz="1.68 6.28 4.5" rgba="0.5 0.35 0.2 1"/>
+  <!-- The electric pole: 0.3 m diameter, 9 m tall, 7.2 m from the slew axis at 80°: just
+       beyond the hopper (about 48°) on the bucket's slew path. -->
+  <collision name="pole" shape="cylinder" radius="0.15" length="9" xyz="1.25 7.09 4.5"/>
+  <visual name="pole" shape="cylinder" radius="0.15" length="9" xyz="1.25 7.09 4.5" rgba="0.5 0.35 0.2 1"/>
 
   <!-- The sand pit: x 5-10 m, y -2-2 m, 0.1 m cells, surface at z = 0. Dry sand after
        the excavator paper (2000 kg/m³) with the friction angles of SoilParams::sand. -->
@@ -32,7 +33,9 @@
          stands and the upper structure slews against the tracks' grip. -->
     <material name="track_ground" stiffness="1e7" damping="2e5" friction="lugre"
               mu_coulomb="0.6" mu_static="0.7" stribeck_velocity="0.05"/>
-    <!-- Steel on steel or on the pole: stiff, well damped, Coulomb friction. -->
-    <material name="steel" stiffness="5e7" damping="2e5" friction="coulomb" mu="0.3"/>
+    <!-- Steel on steel or on the pole: stiff, damped about critically for the ~3 t that the
+         boom, arm and bucket put behind an impact (a machine part does not bounce off a
+         pole), Coulomb friction. -->
+    <material name="steel" stiffness="5e7" damping="8e5" friction="coulomb" mu="0.3"/>
   </contact>
 </environment>

@@ -4,8 +4,13 @@
 //! - Bodies are in model order *including the world* (entry 0), so entry `i` is
 //!   `Model::bodies[i]`; positions and unit quaternions (w, x, y, z) in the world frame.
 //! - `q`, `v`: `Data::q()`, `Data::v()`.
-//! - Cylinders, volumes, pairs, engine, fuel, payload: counts and values 0 until the
-//!   hydraulics, contact and soil stages publish them.
+//! - Cylinders (then motors): stroke, rate and force of each actuator in circuit order;
+//!   volumes: the pressure of each hydraulic node (net) in circuit order; engine speed
+//!   (rad/s), fuel rate (kg/s) and fuel used (kg). Zero counts without `<hydraulics>`.
+//! - Pairs: one entry per named collision counter of the model's contact pairs
+//!   (`ContactModel::counters`, in order): collisions (contact onsets) since load or reset,
+//!   and 1 while any pair of that counter is in contact. Payload and delivered mass from
+//!   the soil stage (kg).
 //! - A numerical fault names the quantity through `fault_code` / `fault_index`
 //!   ([`fault_code`]); the sentence (`Data::fault_message`) is printed by a non-real-time
 //!   thread of the solver and answered to a control `Ping`.
@@ -24,7 +29,9 @@
 //! step. Specific force `f = Rᵀ (a - g)`, so a seat at rest reads `+9.81` m/s² up.
 
 use super::command::CommandGate;
-use crate::ipc::{FaultCode, MAX_BODIES, MAX_COORDS, SafetyState, StateMsg};
+use crate::ipc::{
+    FaultCode, MAX_BODIES, MAX_COORDS, MAX_CYLINDERS, MAX_PAIRS, MAX_VOLUMES, SafetyState, StateMsg,
+};
 use crate::model::Model;
 use crate::sim::{Data, Fault, FaultKind};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -195,6 +202,37 @@ pub fn fill_state(st: &mut StateMsg, model: &Model, data: &Data, inp: &StateInpu
     st.nv = nv as u32;
     st.q[..nq].copy_from_slice(&q[..nq]);
     st.v[..nv].copy_from_slice(&v[..nv]);
+    let hs = &data.hydraulics;
+    let na = model.hydraulics.actuators().min(MAX_CYLINDERS);
+    st.cylinder_count = na as u32;
+    st.cylinder_stroke[..na].copy_from_slice(&hs.stroke[..na]);
+    st.cylinder_velocity[..na].copy_from_slice(&hs.stroke_rate[..na]);
+    st.cylinder_force[..na].copy_from_slice(&hs.force[..na]);
+    let nn = hs.pressure.len().min(MAX_VOLUMES);
+    st.volume_count = nn as u32;
+    st.volume_pressure[..nn].copy_from_slice(&hs.pressure[..nn]);
+    if model.hydraulics.engine.is_some() {
+        st.engine_speed = hs.engine.speed;
+        st.fuel_rate = hs.engine.fuel_rate_kg_per_s;
+        st.fuel_total = hs.engine.fuel_used_kg;
+    }
+    let cm = &model.contact;
+    let npairs = cm.counters.len().min(MAX_PAIRS);
+    st.pair_count = npairs as u32;
+    st.pair_collisions[..npairs].copy_from_slice(&data.contact.counts[..npairs]);
+    st.pair_in_contact[..npairs].fill(0);
+    for (pair, track) in cm.pairs.iter().zip(&data.contact.tracks) {
+        if let Some(c) = pair.counter
+            && c < npairs
+            && track.phase == crate::contact::Phase::InContact
+        {
+            st.pair_in_contact[c] = 1;
+        }
+    }
+    if let Some(soil) = &data.contact.soil {
+        st.payload_mass = soil.payload_mass;
+        st.delivered_mass = soil.delivered_mass;
+    }
     st.seat_specific_force = inp.seat.specific_force;
     st.seat_angular_velocity = inp.seat.angular_velocity;
     st.seat_angular_acceleration = inp.seat.angular_acceleration;

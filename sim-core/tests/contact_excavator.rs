@@ -1,0 +1,147 @@
+//! The excavator on its site (models/excavator): contact, tracks, soil and counted pairs
+//! wired through the loader into `sim::step`.
+
+use sim_core::app::script::{TRENCH_CYCLE_S, trench_command};
+use sim_core::model::{Loader, Model};
+use sim_core::sim::{Command, Data, step};
+
+fn excavator() -> Model {
+    Loader::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/excavator"))
+        .load()
+        .expect("the excavator loads")
+}
+
+fn q_of(model: &Model, data: &Data, joint: &str) -> f64 {
+    let b = model.joint_body(joint).expect("joint exists");
+    data.q()[model.bodies[b].joint.q_adr]
+}
+
+fn yaw(data: &Data, body: usize) -> f64 {
+    let r = &data.body_rot[body];
+    r[(1, 0)].atan2(r[(0, 0)])
+}
+
+#[test]
+fn the_site_compiles_into_pairs_counters_soil_and_a_hopper() {
+    let m = excavator();
+    let c = &m.contact;
+    assert_eq!(c.counters, ["bucket-hopper", "hopper", "pole"]);
+    // 4 track shoes on the ground, bucket-hopper, arm and boom against the hopper, and
+    // boom, arm, bucket and upper against the pole.
+    assert_eq!(c.pairs.len(), 4 + 1 + 2 + 4);
+    assert!(c.pair_index("bucket-hopper").is_some());
+    let soil = c.soil.as_ref().expect("the site has a sand pit");
+    assert_eq!(soil.soil.params.density, 2000.0);
+    assert_eq!(soil.bucket.body, m.body_index("bucket").unwrap());
+    assert!(soil.hopper.is_some());
+    let names: Vec<&str> = c.geoms.iter().map(|g| g.name.as_str()).collect();
+    for n in [
+        "world.ground",
+        "world.hopper",
+        "world.pole",
+        "track_left.front",
+        "bucket.collision0",
+    ] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+}
+
+#[test]
+fn the_machine_stands_on_its_tracks_without_creep() {
+    let m = excavator();
+    let mut d = Data::new(&m);
+    let cb = m.body_index("carriage").unwrap();
+    let idle = Command::default();
+    for _ in 0..2000 {
+        step(&m, &mut d, &idle);
+    }
+    let p2 = d.body_pos[cb];
+    for _ in 0..8000 {
+        step(&m, &mut d, &idle);
+    }
+    assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+    let p10 = d.body_pos[cb];
+    // Standing: the shoes carry the machine a few mm into the ground, and it stays there.
+    let sink = 0.4 - p10.z;
+    assert!(sink > 0.0 && sink < 0.02, "sink {sink} m");
+    assert!((p10 - p2).norm() < 1e-3, "creep {:?} -> {:?}", p2, p10);
+    assert!(d.contact.active_pairs >= 4);
+}
+
+#[test]
+fn the_upper_structure_slews_against_the_grip_of_the_tracks() {
+    let m = excavator();
+    let mut d = Data::new(&m);
+    let cb = m.body_index("carriage").unwrap();
+    let mut c = Command::default();
+    c.channels[0] = 1.0;
+    for _ in 0..3000 {
+        step(&m, &mut d, &c);
+    }
+    assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+    let slew = q_of(&m, &d, "slew");
+    assert!(slew > 1.5, "slewed {slew} rad in 3 s");
+    assert!(yaw(&d, cb).abs() < 0.01, "carriage turned {}", yaw(&d, cb));
+}
+
+#[test]
+fn one_trenching_cycle_digs_sand_and_delivers_it_to_the_hopper_conserving_mass() {
+    let m = excavator();
+    let mut d = Data::new(&m);
+    let steps = (TRENCH_CYCLE_S / m.timestep).round() as usize;
+    let mut peak_payload: f64 = 0.0;
+    for _ in 0..steps {
+        let cmd = trench_command(d.time);
+        step(&m, &mut d, &cmd);
+        peak_payload = peak_payload.max(d.contact.soil.as_ref().unwrap().payload_mass);
+    }
+    assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+    let s = d.contact.soil.as_ref().unwrap();
+    assert!(peak_payload > 300.0, "payload {peak_payload} kg");
+    assert!(s.delivered_mass > 300.0, "delivered {} kg", s.delivered_mass);
+    assert!(
+        s.ledger_error().abs() <= 1e-3 * s.removed_mass,
+        "ledger error {} kg of {} kg removed",
+        s.ledger_error(),
+        s.removed_mass
+    );
+    // The bed lost what the ledger says was removed.
+    let bed0 = m.contact.soil.as_ref().unwrap().bed.column_volume(0.0);
+    let removed = (bed0 - s.bed.column_volume(0.0)) * 2000.0;
+    assert!((removed - s.removed_mass).abs() <= 1e-6 * s.removed_mass.max(1.0));
+    // The nominal cycle touches neither the hopper nor the pole.
+    assert_eq!(d.contact.counts, [0, 0, 0]);
+    assert_eq!(d.warnings.projection_not_converged, 0);
+}
+
+#[test]
+fn over_slewing_past_the_hopper_hits_the_pole_once() {
+    let m = excavator();
+    let mut d = Data::new(&m);
+    let pole = m.contact.counter_index("pole").unwrap();
+    // The cycle up to the end of its swing to the hopper, then the slew held on.
+    while d.time < 6.5 {
+        let cmd = trench_command(d.time);
+        step(&m, &mut d, &cmd);
+    }
+    assert_eq!(d.contact.counts[pole], 0);
+    let mut c = Command::default();
+    c.channels[0] = 0.7;
+    let mut first = None;
+    for k in 0..4000 {
+        step(&m, &mut d, &c);
+        if first.is_none() && d.contact.counts[pole] > 0 {
+            first = Some(k);
+        }
+    }
+    assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+    assert!(first.is_some(), "the pole was never hit");
+    // The slew drive keeps pressing against the pole: one contact, one collision.
+    assert_eq!(d.contact.counts[pole], 1);
+    let ev = d.contact.events.recent().find(|e| {
+        m.contact.pairs[e.pair as usize].counter == Some(pole)
+            && e.kind == sim_core::contact::EventKind::Begin
+    });
+    let ev = ev.expect("a begin event on a pole pair");
+    assert!(ev.impact_speed > 0.05, "impact speed {}", ev.impact_speed);
+}
