@@ -98,7 +98,11 @@ fn one_trenching_cycle_digs_sand_and_delivers_it_to_the_hopper_conserving_mass()
     assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
     let s = d.contact.soil.as_ref().unwrap();
     assert!(peak_payload > 300.0, "payload {peak_payload} kg");
-    assert!(s.delivered_mass > 300.0, "delivered {} kg", s.delivered_mass);
+    assert!(
+        s.delivered_mass > 300.0,
+        "delivered {} kg",
+        s.delivered_mass
+    );
     assert!(
         s.ledger_error().abs() <= 1e-3 * s.removed_mass,
         "ledger error {} kg of {} kg removed",

@@ -93,11 +93,7 @@ fn add_payload(model: &Model, data: &mut Data) {
     {
         let b = sm.bucket.body;
         let c = data.body_pos[b] + data.body_rot[b] * sm.bucket.payload_com;
-        data.body_inertia[b].add(&Inertia::from_com(
-            sd.payload_mass,
-            &c,
-            &Matrix3::zeros(),
-        ));
+        data.body_inertia[b].add(&Inertia::from_com(sd.payload_mass, &c, &Matrix3::zeros()));
     }
 }
 

@@ -5,9 +5,9 @@
 //! Geometry names in the compiled model are `body.geometry` (`world.geometry` for the
 //! environment's shapes, `world.NAME` for the terrain).
 
+use super::Body;
 use super::error::{ErrorKind, LoadError};
 use super::spec::*;
-use super::Body;
 use crate::contact::{ContactModel, ContactModelBuilder, MeshUse, ShapeDesc};
 use crate::terrain::bucket::{BucketSpec, SoilModel};
 use crate::terrain::soil::Soil;
@@ -90,7 +90,8 @@ pub fn compile(spec: &MachineSpec, bodies: &[Body]) -> Result<ContactModel, Load
         ground = Some(t.grid.clone());
     }
     for m in &cs.materials {
-        b.material(&m.name, m.material).map_err(|e| e.at(&m.source))?;
+        b.material(&m.name, m.material)
+            .map_err(|e| e.at(&m.source))?;
     }
     // Pairs: references expanded to geometry indices.
     for p in &cs.pairs {
@@ -169,37 +170,34 @@ pub fn compile(spec: &MachineSpec, bodies: &[Body]) -> Result<ContactModel, Load
         tire.body = body_index(bodies, &t.body, &t.source, "body")?;
         b.tire(tire).map_err(|e| e.at(&t.source))?;
     }
-    match (&cs.soil, &cs.bucket) {
-        (Some(s), Some(bk)) => {
-            let g = spec.gravity.norm();
-            let soil = Soil::new(s.params, g, s.max_depth).map_err(|e| {
-                s.source.error(ErrorKind::OutOfRange {
-                    attribute: e.parameter.into(),
-                    value: e.value,
-                    requirement: e.requirement,
-                })
-            })?;
-            let bucket = BucketSpec {
-                body: body_index(bodies, &bk.body, &bk.source, "body")?,
-                edge_a: bk.edge_a,
-                edge_b: bk.edge_b,
-                blade: bk.blade,
-                mouth: bk.mouth,
-                heaped_capacity: bk.heaped_capacity,
-                payload_com: bk.payload_com,
-                dump_angle: bk.dump_angle,
-                release_time: bk.release_time,
-            };
-            let mut sm = SoilModel::new(soil, s.bed.clone(), bucket, s.hopper)
-                .map_err(|e| bk.source.error(ErrorKind::Invalid(e.to_string())))?;
-            if let Some(v) = s.engage_speed {
-                sm.engage_speed = v;
-            }
-            b.soil(sm);
+    // A bucket without a soil bed (or a bed without a bucket) digs nothing; a machine
+    // may be loaded on a site without soil.
+    if let (Some(s), Some(bk)) = (&cs.soil, &cs.bucket) {
+        let g = spec.gravity.norm();
+        let soil = Soil::new(s.params, g, s.max_depth).map_err(|e| {
+            s.source.error(ErrorKind::OutOfRange {
+                attribute: e.parameter.into(),
+                value: e.value,
+                requirement: e.requirement,
+            })
+        })?;
+        let bucket = BucketSpec {
+            body: body_index(bodies, &bk.body, &bk.source, "body")?,
+            edge_a: bk.edge_a,
+            edge_b: bk.edge_b,
+            blade: bk.blade,
+            mouth: bk.mouth,
+            heaped_capacity: bk.heaped_capacity,
+            payload_com: bk.payload_com,
+            dump_angle: bk.dump_angle,
+            release_time: bk.release_time,
+        };
+        let mut sm = SoilModel::new(soil, s.bed.clone(), bucket, s.hopper)
+            .map_err(|e| bk.source.error(ErrorKind::Invalid(e.to_string())))?;
+        if let Some(v) = s.engage_speed {
+            sm.engage_speed = v;
         }
-        // A bucket without a soil bed (or a bed without a bucket) digs nothing; a machine
-        // may be loaded on a site without soil.
-        _ => {}
+        b.soil(sm);
     }
     b.build().map_err(|e| match cs.tires.first() {
         Some(t) => e.at(&t.source),

@@ -490,8 +490,13 @@ fn limit_soil(model: &Model, data: &mut Data) {
     }
     data.soil_y.copy_from_slice(&data.soil_jac);
     mbs::linalg::cholesky_solve(&data.lhs, model.nv, &mut data.soil_y);
-    let g: f64 = data.soil_jac.iter().zip(&data.soil_y).map(|(j, y)| j * y).sum();
-    if !(g > 0.0) {
+    let g: f64 = data
+        .soil_jac
+        .iter()
+        .zip(&data.soil_y)
+        .map(|(j, y)| j * y)
+        .sum();
+    if g.is_nan() || g <= 0.0 {
         return;
     }
     let df = (w_plus / (h * g)).min(f);

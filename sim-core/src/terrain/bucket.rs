@@ -330,7 +330,9 @@ pub fn step(
     if depth > 0.0 && rake > 0.0 && rake < 150f64.to_radians() && cut_speed > 0.0 {
         // The edge is loaded by at most `max_depth` of soil: deeper, the material above the
         // bucket flows over it instead of failing in front of the blade.
-        let r = model.soil.resistance(rake, depth.min(model.soil.max_depth), width);
+        let r = model
+            .soil
+            .resistance(rake, depth.min(model.soil.max_depth), width);
         let blend = (cut_speed / model.engage_speed).tanh();
         let f = (-forward * r.draft - up * r.vertical) * blend;
         bucket_force.add(&Force::at_point(f, &m));

@@ -154,9 +154,7 @@ fn read_material(c: &El<'_>) -> Result<ContactMaterialSpec, LoadError> {
         damping,
         friction,
     };
-    material
-        .check()
-        .map_err(|e| c.err(ErrorKind::Invalid(e)))?;
+    material.check().map_err(|e| c.err(ErrorKind::Invalid(e)))?;
     Ok(ContactMaterialSpec {
         name,
         material,
@@ -165,7 +163,11 @@ fn read_material(c: &El<'_>) -> Result<ContactMaterialSpec, LoadError> {
 }
 
 fn refs(c: &El<'_>, name: &'static str) -> Result<Vec<String>, LoadError> {
-    let v: Vec<String> = c.str(name)?.split_whitespace().map(str::to_string).collect();
+    let v: Vec<String> = c
+        .str(name)?
+        .split_whitespace()
+        .map(str::to_string)
+        .collect();
     if v.is_empty() {
         return Err(c.attr_invalid(
             name,
@@ -176,8 +178,7 @@ fn refs(c: &El<'_>, name: &'static str) -> Result<Vec<String>, LoadError> {
         let ok = r.split('.').count() <= 2
             && r.split('.').all(|p| {
                 !p.is_empty()
-                    && p
-                        .chars()
+                    && p.chars()
                         .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
             });
         if !ok {
@@ -208,7 +209,9 @@ fn read_pair(c: &El<'_>) -> Result<ContactPairSpec, LoadError> {
     })
 }
 
-const GRID_ATTRS: &[&str] = &["nx", "ny", "dx", "dy", "origin", "height", "heights", "file"];
+const GRID_ATTRS: &[&str] = &[
+    "nx", "ny", "dx", "dy", "origin", "height", "heights", "file",
+];
 
 /// The height grid of a `<terrain>` or `<soil>`: `nx ny dx dy origin` and one of `height`
 /// (flat), `heights` (row-major by y) or `file` (numbers separated by whitespace).
