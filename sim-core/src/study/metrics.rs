@@ -100,7 +100,8 @@ pub fn arm_cylinder(model: &Model, name: Option<&str>) -> Result<Option<usize>, 
         .or_else(|| c.cylinders.iter().position(|cy| cy.name.starts_with("arm"))))
 }
 
-/// Runs `model` through `cycle`; `progress` is called with steps done, every 1000 steps.
+/// Runs `model` through `cycle`; `progress` is called with steps done, every 1000 steps,
+/// and adds up to the cycle's steps.
 pub fn run_variant(
     model: &Model,
     cycle: &Cycle,
@@ -184,7 +185,8 @@ pub fn run_variant(
             ]);
         }
     }
-    progress(done % 1000);
+    // The rest, also the steps a faulted run did not take: the bar counts the sweep's work.
+    progress(steps - (done / 1000) * 1000);
     let e = &data.hydraulics.engine;
     m.steps = done;
     m.sim_time_s = data.time;

@@ -178,7 +178,7 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
     } else {
         let b = indicatif::ProgressBar::new(total_steps);
         if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{bar:40} {percent:>3}% {pos}/{len} steps, {per_sec}, eta {eta} {msg}",
+            "{bar:40} {percent:>3}% {pos}/{len} steps, {elapsed} elapsed, eta {eta}",
         ) {
             b.set_style(style);
         }
