@@ -149,3 +149,62 @@ fn over_slewing_past_the_hopper_hits_the_pole_once() {
     let ev = ev.expect("a begin event on a pole pair");
     assert!(ev.impact_speed > 0.05, "impact speed {}", ev.impact_speed);
 }
+
+/// The excavator folder copied with one extra line in `machine.xml`.
+fn excavator_with(extra: &str, tag: &str) -> Model {
+    let src = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/excavator"));
+    let dst = std::env::temp_dir().join(format!("excavator_{tag}_{}", std::process::id()));
+    copy_dir(src, &dst);
+    let machine = dst.join("machine.xml");
+    let text = std::fs::read_to_string(&machine).unwrap();
+    std::fs::write(
+        &machine,
+        text.replace("</machine>", &format!("{extra}\n</machine>")),
+    )
+    .unwrap();
+    Model::load(&dst).expect("the modified excavator loads")
+}
+
+fn copy_dir(src: &std::path::Path, dst: &std::path::Path) {
+    std::fs::create_dir_all(dst).unwrap();
+    for e in std::fs::read_dir(src).unwrap() {
+        let e = e.unwrap();
+        let to = dst.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to);
+        } else {
+            std::fs::copy(e.path(), &to).unwrap();
+        }
+    }
+}
+
+/// Carriage displacement and largest tilt (rad) after 3 s with `force` N along world x on
+/// the boom foot from t = 0.5 s on: a digging reaction as the upper structure passes it to
+/// the carriage (on the bucket itself, 250 kN would overpower the bucket drive first).
+fn pushed(force: f64, tag: &str) -> (f64, f64) {
+    let extra = format!(
+        r#"<force name="push" marker="upper.boom_foot" value="{force} 0 0" frame="world"><schedule times="0.5 0.8" values="0 1"/></force>"#
+    );
+    let m = excavator_with(&extra, tag);
+    let mut d = Data::new(&m);
+    let cb = m.body_index("carriage").unwrap();
+    let p0 = d.body_pos[cb];
+    let mut tilt: f64 = 0.0;
+    for _ in 0..3000 {
+        step(&m, &mut d, &Command::default());
+        tilt = tilt.max(d.body_rot[cb][(2, 2)].clamp(-1.0, 1.0).acos());
+    }
+    assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+    ((d.body_pos[cb] - p0).norm(), tilt)
+}
+
+#[test]
+fn a_moderate_digging_reaction_is_held_by_the_tracks_and_a_large_one_slides_the_machine() {
+    // 20 kN: well inside the tracks' grip (μ_s m g ≈ 0.7 · 200 kN).
+    let (moved, tilt) = pushed(-2e4, "held");
+    assert!(moved < 2e-3, "moved {moved} m under 20 kN");
+    assert!(tilt < 0.01, "tilted {tilt} rad under 20 kN");
+    // 250 kN: beyond the Coulomb limit, the machine slides (and pitches on its tracks).
+    let (moved, _) = pushed(-2.5e5, "slides");
+    assert!(moved > 0.1, "moved only {moved} m under 250 kN");
+}
