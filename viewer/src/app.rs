@@ -370,17 +370,23 @@ pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, String> {
         std::thread::sleep(Duration::from_millis(5));
     }
     if !viewer.opts.select.is_empty() && viewer.link.state.is_some() {
-        // The answer, then a state of the reloaded model (its step count starts over).
+        // `tick` applied `--select` once the state came; a request went out unless the
+        // configurator refused the choice itself.
+        viewer.tick();
         let asked = Instant::now();
-        while viewer.outcomes == 0 && asked.elapsed() < crate::link::CONTROL_TIMEOUT + wait {
+        while viewer.control.pending() > 0 && asked.elapsed() < crate::link::CONTROL_TIMEOUT + wait
+        {
             viewer.tick();
             std::thread::sleep(Duration::from_millis(5));
         }
-        let reloads = viewer.link.reloads + viewer.link.solver_starts;
-        let t = Instant::now();
-        while viewer.link.reloads + viewer.link.solver_starts == reloads && t.elapsed() < wait {
-            viewer.tick();
-            std::thread::sleep(Duration::from_millis(5));
+        // A state of the reloaded model (its step count starts over).
+        if viewer.configurator.status.starts_with("solver: loaded") {
+            let reloads = viewer.link.reloads + viewer.link.solver_starts;
+            let t = Instant::now();
+            while viewer.link.reloads + viewer.link.solver_starts == reloads && t.elapsed() < wait {
+                viewer.tick();
+                std::thread::sleep(Duration::from_millis(5));
+            }
         }
     }
     // Diagnostics come at a low rate: give them a moment for the HUD.

@@ -5,8 +5,9 @@
 mod support;
 use support::*;
 
-const EYE: &str = "2.0,-9.0,3.0";
-const TARGET: &str = "6.0,0.0,1.0";
+/// From above and behind the machine, so the bucket's width shows.
+const EYE: &str = "2.0,0.5,14.0";
+const TARGET: &str = "7.0,0.0,-1.0";
 
 fn bucket_pixels(png: &std::path::Path, bucket: usize) -> usize {
     Image::read(png)

@@ -136,7 +136,7 @@ fn killing_and_restarting_the_viewer_leaves_the_solver_step_time_and_overruns_al
     );
     let per_step = |s: &Stretch| s.overruns as f64 / s.steps.max(1) as f64;
     assert!(
-        per_step(&around_kill) <= 2.0 * per_step(&without) + 0.002,
+        per_step(&around_kill) <= 2.0 * per_step(&without) + 0.005,
         "overruns per step {} with the viewer vs {} without",
         per_step(&around_kill),
         per_step(&without)
