@@ -426,4 +426,10 @@ fn replay_finds_the_command_switch_hidden_in_lost_states() {
     let why = rep.stopped_early.expect("stops at the ambiguous gap");
     assert!(why.contains("states seq 300..325"), "{why}");
     assert_eq!(rep.states_identical, 299);
+
+    // A recording that starts after the first command: refused, with the reason.
+    let mut late = rec.clone();
+    late.states.retain(|(_, s)| s.seq > 100);
+    let e = replay::replay(&late, &model).unwrap_err();
+    assert!(e.contains("start the recorder before the input"), "{e}");
 }

@@ -42,6 +42,10 @@ use crate::sim::{Command, Data, step};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+/// Longest run of lost steps a command switch is searched in (the search steps it
+/// `n (n + 1) / 2` times).
+pub const MAX_SEARCHED_GAP: u64 = 2000;
+
 /// What `sim replay` is asked to do.
 #[derive(Debug, Clone, Default)]
 pub struct ReplayConfig {
@@ -223,6 +227,17 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, String> {
             model.nv
         ));
     }
+    if first.seq > 1 && first.last_command_seq != 0 {
+        return Err(format!(
+            "{} starts at state seq {} (step {}), after the solver had taken command seq {}: \
+             the commands before are not recorded, so the session cannot be replayed from \
+             the model's initial state; start the recorder before the input",
+            rec.path.display(),
+            first.seq,
+            first.step_count,
+            first.last_command_seq
+        ));
+    }
     let index = CommandIndex::new(rec);
     let gate = CommandGate::new(0);
     let mut m = Machine {
@@ -256,6 +271,15 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, String> {
             for _ in 0..n {
                 m.step(model, &cmd);
             }
+        } else if n > MAX_SEARCHED_GAP {
+            rep.stopped_early = Some(format!(
+                "states seq {}..{} ({n} steps) were not recorded and the command changed \
+                 inside them: too long a gap to search (at most {MAX_SEARCHED_GAP} steps); \
+                 the replay stops comparing there",
+                prev.seq + 1,
+                s.seq - 1
+            ));
+            break;
         } else {
             // The command switched at one of the `n` hidden steps.
             let before = index.effective(&prev)?;
