@@ -149,8 +149,8 @@ fn main() -> ExitCode {
     let r = match sub.as_str() {
         "can" => can_main(args),
         "joystick" => io_bridge::joystick::run::main(args),
-        //T
-        //M
+        "timeline" => io_bridge::timeline::main(args),
+        "motion" => io_bridge::motion::run::main(args),
         "--help" | "-h" | "help" => {
             println!("{USAGE}");
             Ok(())
