@@ -165,12 +165,16 @@ pub fn propose(
     Ok(Proposal { values: v, reason })
 }
 
-/// The metric of each variant of `slot` in a metrics.csv (mean over its rows).
+/// The metric of each of `variants` of `slot` in a metrics.csv: the mean over the
+/// combinations of the other swept slots that all of them ran without a fault (a run that
+/// faulted stopped early, and a mean over different partners would compare unlike rows).
+/// Returns `(variant, mean, rows)`.
 pub fn metric_by_variant(
     csv: &str,
     file: &Path,
     slot: &str,
     metric: &str,
+    variants: &[&str],
 ) -> Result<Vec<(String, f64, usize)>, String> {
     let mut lines = csv.lines();
     let header: Vec<&str> = lines
@@ -188,13 +192,30 @@ pub fn metric_by_variant(
         })
     };
     let (cs, cm) = (col(slot)?, col(metric)?);
-    let mut out: Vec<(String, f64, usize)> = Vec::new();
+    let fault = header.iter().position(|h| *h == "fault");
+    // The slot columns sit between `variant` and the first metric.
+    let first_metric = header
+        .iter()
+        .position(|h| *h == "sim_time_s")
+        .unwrap_or(header.len());
+    let others: Vec<usize> = (1..first_metric).filter(|&c| c != cs && c != cm).collect();
+    // (variant, partners key, value)
+    let mut rows: Vec<(String, Vec<String>, f64)> = Vec::new();
+    let mut seen: Vec<String> = Vec::new();
     for (i, line) in lines.enumerate() {
-        // metrics.csv quotes only the label and the text columns at the end.
         let cells = split_csv(line);
         let (Some(v), Some(x)) = (cells.get(cs), cells.get(cm)) else {
             return Err(format!("{} line {}: too few cells", file.display(), i + 2));
         };
+        if !seen.contains(v) {
+            seen.push(v.clone());
+        }
+        if fault
+            .and_then(|f| cells.get(f))
+            .is_some_and(|f| !f.is_empty())
+        {
+            continue;
+        }
         let x: f64 = x.parse().map_err(|_| {
             format!(
                 "{} line {}: {metric} '{x}' is not a number",
@@ -202,16 +223,45 @@ pub fn metric_by_variant(
                 i + 2
             )
         })?;
-        match out.iter_mut().find(|(n, _, _)| n == v) {
-            Some(e) => {
-                e.1 += x;
-                e.2 += 1;
-            }
-            None => out.push((v.clone(), x, 1)),
+        let key = others
+            .iter()
+            .map(|&c| cells.get(c).cloned().unwrap_or_default())
+            .collect();
+        rows.push((v.clone(), key, x));
+    }
+    for v in variants {
+        if !seen.iter().any(|s| s == v) {
+            return Err(format!(
+                "{} has no row with {slot}={v} (it has: {})",
+                file.display(),
+                seen.join(", ")
+            ));
         }
     }
-    for e in &mut out {
-        e.1 /= e.2 as f64;
+    let complete = |key: &Vec<String>| {
+        variants
+            .iter()
+            .all(|v| rows.iter().any(|(n, k, _)| n == v && k == key))
+    };
+    let mut out = Vec::new();
+    for v in variants {
+        let xs: Vec<f64> = rows
+            .iter()
+            .filter(|(n, k, _)| n == v && complete(k))
+            .map(|r| r.2)
+            .collect();
+        if xs.is_empty() {
+            return Err(format!(
+                "{}: no combination of the other slots ran without a fault for all of {}",
+                file.display(),
+                variants.join(", ")
+            ));
+        }
+        out.push((
+            v.to_string(),
+            xs.iter().sum::<f64>() / xs.len() as f64,
+            xs.len(),
+        ));
     }
     Ok(out)
 }
@@ -346,7 +396,8 @@ pub fn run(cfg: &RefineConfig) -> Result<RefineOutcome, String> {
     }
     let csv = std::fs::read_to_string(&cfg.metrics)
         .map_err(|e| format!("--metrics {}: {e}", cfg.metrics.display()))?;
-    let measured = metric_by_variant(&csv, &cfg.metrics, &cfg.slot, &cfg.metric)?;
+    let names: Vec<&str> = cfg.values.iter().map(|(n, _)| n.as_str()).collect();
+    let measured = metric_by_variant(&csv, &cfg.metrics, &cfg.slot, &cfg.metric, &names)?;
     let mut pts = [(0.0, 0.0); 3];
     for (i, (name, x)) in cfg.values.iter().enumerate() {
         let m = measured.iter().find(|(n, _, _)| n == name).ok_or_else(|| {
@@ -385,7 +436,9 @@ pub fn report_lines(cfg: &RefineConfig, o: &RefineOutcome) -> Vec<String> {
     )];
     for (name, x) in &cfg.values {
         if let Some((_, m, n)) = o.measured.iter().find(|(v, _, _)| v == name) {
-            out.push(format!("  {name} = {x}: {m:.6} (mean of {n} rows)"));
+            out.push(format!(
+                "  {name} = {x}: {m:.6} (mean of {n} rows: the partners all three ran without a fault)"
+            ));
         }
     }
     let v = o.proposal.values;
@@ -551,6 +604,37 @@ mod tests {
         let p = propose(&[(1.0, 5.0), (2.0, 5.0), (3.0, 5.0)], true, None, None).unwrap();
         assert_eq!(p.values, [0.0, 2.0, 4.0]);
         assert!(propose(&[(1.0, 5.0), (1.0, 6.0), (3.0, 5.0)], true, None, None).is_err());
+    }
+
+    #[test]
+    fn the_metric_is_compared_over_partners_every_variant_ran_without_a_fault() {
+        let csv = "variant,bucket,arm,sim_time_s,fuel_l,fault\n\
+                   x,a,s,1,10,\nx,a,l,1,1,\nx,b,s,1,0.5,\"boom\"\nx,b,l,1,2,\nx,c,s,1,30,\nx,c,l,1,3,\n";
+        let m = metric_by_variant(
+            csv,
+            Path::new("m.csv"),
+            "bucket",
+            "fuel_l",
+            &["a", "b", "c"],
+        )
+        .unwrap();
+        assert_eq!(
+            m,
+            [
+                ("a".into(), 1.0, 1),
+                ("b".into(), 2.0, 1),
+                ("c".into(), 3.0, 1)
+            ]
+        );
+        let e = metric_by_variant(
+            csv,
+            Path::new("m.csv"),
+            "bucket",
+            "fuel_l",
+            &["a", "z", "c"],
+        )
+        .unwrap_err();
+        assert!(e.contains("no row with bucket=z"), "{e}");
     }
 
     #[test]
