@@ -184,6 +184,18 @@ pub fn run(
                 fresh && matches!(last_safety, SafetyState::Ok | SafetyState::WatchdogNeutral);
             let (state, target) = platform.update(dt, healthy, &washout.pose());
             let (pose, lengths, flags) = stewart.step(&target, dt);
+            // Parked means the legs are there, not only the ramp.
+            let lag = pose
+                .as_array()
+                .iter()
+                .zip(target.as_array())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let state = if state == PlatformState::Parked && lag > 1e-9 {
+                PlatformState::Disengaging
+            } else {
+                state
+            };
             if flags != 0 {
                 limited += 1;
             }
