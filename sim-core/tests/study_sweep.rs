@@ -1,15 +1,16 @@
 //! `sim study` on a 2 × 2 sweep (arm cylinder small/large × bucket light/heavy) of the
 //! hydraulic excavator: a row per combination with the documented columns, the series,
-//! plots and summary; the bigger arm cylinder gives the higher peak pick force; the
-//! refinement proposer's variant folders load; bad input gets a clear message.
+//! plots and summary; the bigger arm cylinder gives the higher peak pick force; a bucket
+//! sweep on the excavator's soil site carries and delivers more with the bigger bucket;
+//! the refinement proposer's variant folders load; bad input gets a clear message.
 //!
 //! The model is `benches/models/excavator_hydraulic` copied with its bucket made a slot
 //! (it has none), and the cycle a short timeline that pushes the arm into its end stop,
 //! where the cylinder's stall force (relief pressure × area) is the pick force.
 //!
-//! Payload per cycle (bigger bucket → more payload) is not asserted yet: the hydraulic
-//! excavator publishes no soil. Add the assertion when the soil stage fills
-//! `StateMsg::payload_mass` for it.
+//! Payload: the hydraulic excavator has no soil site, so the payload ordering (bigger
+//! bucket → more payload per cycle, and more delivered) is checked on `models/excavator`,
+//! whose site has the sand pit and the hopper (servo-driven: no arm cylinder there).
 
 use sim_core::study::{self, StudyConfig, cycle::CycleSource, report::METRIC_COLUMNS};
 use std::path::{Path, PathBuf};
@@ -204,6 +205,65 @@ fn a_2x2_sweep_has_a_row_per_combination_and_the_bigger_arm_cylinder_picks_harde
         "{md}"
     );
     assert!(md.contains("![arm_force.png](arm_force.png)"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `models/excavator` on its contact site (sand pit, hopper, pole; servo-driven, so no arm
+/// cylinder): one trenching cycle digs and dumps into the hopper with each bucket.
+#[test]
+fn a_bucket_sweep_on_the_site_carries_and_delivers_more_with_the_bigger_bucket() {
+    let dir = temp_dir("site");
+    let out = dir.join("out");
+    let model_path = root().join("models/excavator");
+    let cfg = StudyConfig {
+        model: model_path.clone(),
+        sweep: vec![("bucket".to_owned(), None)],
+        cycle: CycleSource::Trench,
+        out: out.clone(),
+        threads: Some(2),
+        plots: false,
+        quiet: true,
+        ..StudyConfig::default()
+    };
+    let res = study::run(&cfg).expect("study");
+    let by = |b: &str| {
+        &res.runs
+            .iter()
+            .find(|r| r.metrics.choices[0].1 == b)
+            .expect("bucket run")
+            .metrics
+    };
+    for b in ["small", "medium", "large"] {
+        let m = by(b);
+        println!(
+            "bucket {b}: payload per cycle {:.0} kg, delivered {:.0} kg in {} dump(s), {:.0} \
+             kg/h, collisions {:?} {:?}",
+            m.payload_per_cycle_kg,
+            m.delivered_kg,
+            m.dumps,
+            m.productivity_kg_per_h,
+            m.pair_names,
+            m.collisions
+        );
+        assert!(m.fault.is_none(), "{b}: {:?}", m.fault);
+        assert_eq!(m.dumps, 1, "{b}");
+        assert!(m.delivered_kg > 0.0 && m.productivity_kg_per_h > 0.0, "{b}");
+    }
+    let (s, md, l) = (by("small"), by("medium"), by("large"));
+    assert!(s.payload_per_cycle_kg < md.payload_per_cycle_kg);
+    assert!(md.payload_per_cycle_kg < l.payload_per_cycle_kg);
+    assert!(s.delivered_kg < md.delivered_kg && md.delivered_kg < l.delivered_kg);
+    // One column per named collision counter of the model.
+    let model = sim_core::model::Model::load(&model_path).expect("model");
+    let header = std::fs::read_to_string(out.join("metrics.csv")).expect("csv");
+    let header = header.lines().next().expect("header");
+    assert!(!model.contact.counters.is_empty());
+    for c in &model.contact.counters {
+        assert!(
+            header.contains(&format!(",collisions_{c},")),
+            "{c}: {header}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

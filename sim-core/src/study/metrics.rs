@@ -34,10 +34,12 @@ pub struct Metrics {
     pub dumps: u32,
     pub delivered_kg: f64,
     pub productivity_kg_per_h: f64,
-    /// Mean over the cycles of the largest payload in each, kg.
+    /// Mean payload carried to a dump (in the bucket when the dump starts), kg; without a
+    /// dump the most the bucket held.
     pub payload_per_cycle_kg: f64,
-    /// Collisions per named pair (published order).
+    /// Collisions per named collision counter (published order), and the counters' names.
     pub collisions: Vec<u64>,
+    pub pair_names: Vec<String>,
     /// Highest pressure of any hydraulic node, Pa.
     pub peak_pressure_pa: f64,
     /// Highest pressure in the arm cylinder's piston (A) and rod (B) chambers, Pa.
@@ -121,8 +123,10 @@ pub fn run_variant(
     let (mut f_peak, mut f_sum) = (0.0f64, 0.0f64);
     let (mut pa_peak, mut pb_peak, mut p_peak) = (f64::MIN, f64::MIN, f64::MIN);
     let mut series = Vec::with_capacity((steps / series_every.max(1)) as usize + 2);
-    let mut cycle_payload_max =
-        vec![0.0f64; (steps as f64 * model.timestep / cycle_len).ceil().max(1.0) as usize];
+    // Payload carried to each dump: in the bucket at the dump's first sample plus what that
+    // sample already delivered. Without a dump, the most the bucket held.
+    let mut carried: Vec<f64> = Vec::new();
+    let mut payload_max = 0.0f64;
     let mut dump_onsets: Vec<f64> = Vec::new();
     let (mut last_delivered, mut last_rise_t) = (0.0f64, f64::NEG_INFINITY);
     let mut collisions = [0u64; MAX_PAIRS];
@@ -161,11 +165,11 @@ pub fn run_variant(
             };
             fill_state(&mut st, model, &data, &inputs);
             let t = data.time;
-            let k = ((t / cycle_len) as usize).min(cycle_payload_max.len() - 1);
-            cycle_payload_max[k] = cycle_payload_max[k].max(st.payload_mass);
+            payload_max = payload_max.max(st.payload_mass);
             if st.delivered_mass > last_delivered + 1e-9 {
                 if t - last_rise_t > 1.0 {
                     dump_onsets.push(t);
+                    carried.push(st.payload_mass + st.delivered_mass - last_delivered);
                 }
                 last_rise_t = t;
                 last_delivered = st.delivered_mass;
@@ -205,9 +209,11 @@ pub fn run_variant(
     } else {
         0.0
     };
-    let full_cycles = ((data.time / cycle_len) + 1e-9).floor().max(1.0) as usize;
-    let used = &cycle_payload_max[..full_cycles.min(cycle_payload_max.len())];
-    m.payload_per_cycle_kg = used.iter().sum::<f64>() / used.len() as f64;
+    m.payload_per_cycle_kg = if carried.is_empty() {
+        payload_max
+    } else {
+        carried.iter().sum::<f64>() / carried.len() as f64
+    };
     m.dumps = dump_onsets.len() as u32;
     m.cycle_time_s = if dump_onsets.len() >= 2 {
         (dump_onsets[dump_onsets.len() - 1] - dump_onsets[0]) / (dump_onsets.len() - 1) as f64
@@ -215,6 +221,16 @@ pub fn run_variant(
         cycle_len
     };
     m.collisions = collisions[..pair_count].to_vec();
+    m.pair_names = (0..pair_count)
+        .map(|i| {
+            model
+                .contact
+                .counters
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("pair{i}"))
+        })
+        .collect();
     let w = &data.warnings;
     let hw = &data.hydraulics.warnings;
     let counted = [

@@ -41,9 +41,13 @@ fn quote(s: &str) -> String {
     }
 }
 
-/// `pair0`.. until the model names its contact pairs in the state.
-pub fn pair_names(n: usize) -> Vec<String> {
-    (0..n).map(|i| format!("pair{i}")).collect()
+/// The collision counters' names of the run with the most (the model's
+/// `contact.counters`, e.g. `bucket-hopper`), for the `collisions_<name>` columns.
+pub fn pair_names(rows: &[Metrics]) -> Vec<String> {
+    rows.iter()
+        .max_by_key(|m| m.pair_names.len())
+        .map(|m| m.pair_names.clone())
+        .unwrap_or_default()
 }
 
 /// A metric of a row by its column name (numbers only).
@@ -70,7 +74,7 @@ pub fn metric_value(m: &Metrics, column: &str) -> Option<f64> {
 
 /// The CSV text of the metrics.
 pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
-    let pairs = pair_names(rows.iter().map(|m| m.collisions.len()).max().unwrap_or(0));
+    let pairs = pair_names(rows);
     let mut s = String::from("variant");
     for sl in slots {
         s.push(',');
