@@ -13,6 +13,9 @@
 //!
 //! The byte formats and wiring are in `docs/io-bridge.md`.
 
+// Parallel fixed-size arrays (legs, axes, valves) read clearer indexed.
+#![allow(clippy::needless_range_loop)]
+
 pub mod can;
 pub mod joystick;
 pub mod motion;

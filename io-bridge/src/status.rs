@@ -37,7 +37,7 @@ impl Reporter {
     pub fn problem(&mut self, kind: &'static str, msg: &str) {
         let n = self.counts.entry(kind).or_insert(0);
         *n += 1;
-        if !self.quiet && (*n <= 5 || *n % 100 == 0) {
+        if !self.quiet && (*n <= 5 || n.is_multiple_of(100)) {
             eprintln!("{}: rejected ({kind} #{n}): {msg}", self.name);
         }
     }

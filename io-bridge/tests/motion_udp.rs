@@ -3,6 +3,8 @@
 //! pose and leg lengths agree with the inverse kinematics and keep the limits, a stale
 //! solver state ramps the platform to neutral, and SIGTERM parks it.
 
+#![allow(clippy::needless_range_loop)]
+
 mod support;
 use io_bridge::motion::Pose;
 use io_bridge::motion::config::MotionConfig;

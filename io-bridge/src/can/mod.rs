@@ -99,7 +99,7 @@ pub(crate) fn hex_digit(c: u8) -> Option<u8> {
 
 /// Hex pairs to bytes; `None` on an odd count, a non-hex digit or more than 8 bytes.
 pub(crate) fn hex_bytes(s: &[u8]) -> Option<([u8; 8], u8)> {
-    if s.len() % 2 != 0 || s.len() > 16 {
+    if !s.len().is_multiple_of(2) || s.len() > 16 {
         return None;
     }
     let mut d = [0u8; 8];

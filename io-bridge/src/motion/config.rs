@@ -100,9 +100,8 @@ impl MotionConfig {
                 o.rate_hz
             ));
         }
-        if !(o.stale_ms.is_finite() && o.stale_ms > 0.0)
-            || !(o.ramp_s.is_finite() && o.ramp_s > 0.0)
-        {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(o.stale_ms) || !positive(o.ramp_s) {
             return Err("output.stale_ms and output.ramp_s must be positive".into());
         }
         c.destinations()?;
