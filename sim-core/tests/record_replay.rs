@@ -1,5 +1,6 @@
 //! Recording and replay over real processes: `sim record` next to a real-time `sim solver`
-//! driven by `sim script`, stopped by SIGTERM (complete file) and a second recorder killed
+//! driven by `sim script` (the hydraulic excavator, and the servo excavator on its soil
+//! site), stopped by SIGTERM (complete file) and a second recorder killed
 //! with SIGKILL (cut file); the file read back by this crate and by the Python `mcap`
 //! package (`tests/python/read_recording.py`, skipped with the reason when `import mcap`
 //! fails; `.ci/run` installs it); `sim replay` reproducing every recorded state bit for
@@ -305,6 +306,57 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
         "{}",
         text(&o)
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The servo excavator on its soil site (`models/excavator`: contact pairs, sand pit,
+/// hopper): the recorded states carry payload, delivered mass and collision counts, and the
+/// replay reproduces them bit for bit.
+#[test]
+fn a_live_session_on_the_soil_site_replays_bit_for_bit() {
+    let prefix = prefix("site");
+    let dir = temp_dir("site");
+    let file = dir.join("site.mcap");
+    let f = file.to_string_lossy();
+    let args = [
+        "record",
+        "--prefix",
+        &prefix,
+        "--out",
+        &f,
+        "--core",
+        "1",
+        "--priority",
+        "60",
+    ];
+    let mut recorder = Sim::spawn("record", &args);
+    wait_stdout(&mut recorder, "recording");
+    let mut solver = Sim::solver(&prefix, &["--core", "1"]);
+    let client = Client::new(&prefix);
+    client.wait_state("from the solver", || solver.assert_running(), |_| true);
+    let mut script = Sim::script(&prefix, &["--seconds", "9.5"]);
+    assert!(script.wait().success(), "{}", script.stderr());
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(recorder.terminate().success(), "{}", recorder.stderr());
+    solver.terminate();
+    let r = record::read(&file).expect("read");
+    let last = r.states.last().expect("a state").1;
+    println!(
+        "site: {} states, payload {:.0} kg, delivered {:.0} kg, collisions {:?}",
+        r.states.len(),
+        last.payload_mass,
+        last.delivered_mass,
+        &last.pair_collisions[..last.pair_count as usize]
+    );
+    assert!(last.pair_count > 0);
+    assert!(
+        r.states.iter().any(|(_, s)| s.payload_mass > 0.0),
+        "the bucket never held soil"
+    );
+    assert!(last.delivered_mass > 0.0, "nothing delivered in 9.5 s");
+    let model = replay::recording_model(&r, None, None).expect("model");
+    let rep = replay::replay(&r, &model).expect("replay");
+    assert_reproduced(&rep, "site recording");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
