@@ -439,3 +439,49 @@ fn read_full(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
     }
     Ok(n)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What another writer (or `mcap recover`) makes: chunked, uncompressed, indexed.
+    #[test]
+    fn chunked_files_of_other_writers_read_too() {
+        let path = std::env::temp_dir().join(format!("chunked_{}.mcap", std::process::id()));
+        let file = File::create(&path).unwrap();
+        let mut w = mcap::WriteOptions::new()
+            .compression(None)
+            .chunk_size(Some(20_000))
+            .create(BufWriter::new(file))
+            .unwrap();
+        let text = schema::ros2msg(StateMsg::TYPE_NAME, STATE_FIELDS);
+        let sid = w
+            .add_schema(STATE_SCHEMA, "ros2msg", text.as_bytes())
+            .unwrap();
+        let ch = w
+            .add_channel(sid, "x/state", "cdr", &BTreeMap::new())
+            .unwrap();
+        let mut buf = Vec::new();
+        for k in 1..=10u64 {
+            let mut s = StateMsg::new();
+            s.seq = k;
+            s.q[1] = k as f64 * 0.5;
+            schema::encode(&s, &mut buf);
+            let h = MessageHeader {
+                channel_id: ch,
+                sequence: k as u32,
+                log_time: k,
+                publish_time: k,
+            };
+            w.write_to_known_channel(&h, &buf).unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        let r = read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert!(r.truncated.is_none());
+        assert_eq!(r.states.len(), 10);
+        assert_eq!(r.states[9].1.q[1], 5.0);
+        assert!(r.commands.is_empty() && r.metadata.is_empty());
+    }
+}
