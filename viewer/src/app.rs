@@ -142,6 +142,14 @@ impl Viewer {
         }
     }
 
+    /// Names of the counted contact pairs (the state's `pair_*` order).
+    pub fn pair_names(&self) -> Vec<String> {
+        self.model
+            .as_ref()
+            .map(|m| m.contact.counters.clone())
+            .unwrap_or_default()
+    }
+
     /// The new geometry to upload, once.
     pub fn take_new_scene(&mut self) -> Option<SceneModel> {
         self.new_scene.take()
@@ -389,6 +397,14 @@ pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, String> {
             }
         }
     }
+    // Some history for the real-time factor and the plots (a frame every 16 ms, as the
+    // window would take them).
+    let t = Instant::now();
+    let history = Duration::from_secs_f64(viewer.opts.history_s);
+    while viewer.link.state.is_some() && t.elapsed() < history {
+        viewer.tick();
+        std::thread::sleep(Duration::from_millis(16));
+    }
     // Diagnostics come at a low rate: give them a moment for the HUD.
     let t = Instant::now();
     while viewer.link.state.is_some()
@@ -477,6 +493,7 @@ pub fn run_window(opts: Options) -> Result<(), String> {
         initial_size: Some(opts.size),
         surface_settings: SurfaceSettings {
             vsync: opts.vsync,
+            multisamples: opts.msaa,
             ..Default::default()
         },
         ..Default::default()

@@ -34,6 +34,8 @@ pub struct Options {
     pub pick: bool,
     /// How long `--screenshot` waits for a first state, s.
     pub wait_s: f64,
+    /// How long `--screenshot` takes states before drawing (plots, real-time factor), s.
+    pub history_s: f64,
     /// Choices to apply through the configurator once the solver answers (the same code
     /// path as its Apply button).
     pub select: Vec<(String, String)>,
@@ -44,6 +46,9 @@ pub struct Options {
     /// Frame-rate cap of the window (0: none); a display without vertical blank (Xvfb)
     /// would otherwise draw as fast as the CPU allows.
     pub max_fps: f64,
+    /// Multisampling of the window (0, 2, 4, 8). Off by default: on a software renderer
+    /// (Mesa llvmpipe, Xvfb) 4x costs a large part of the frame rate.
+    pub msaa: u8,
     pub quiet: bool,
 }
 
@@ -60,10 +65,12 @@ impl Default for Options {
             target: None,
             pick: false,
             wait_s: 10.0,
+            history_s: 0.5,
             select: Vec::new(),
             seconds: None,
             vsync: true,
             max_fps: 60.0,
+            msaa: 0,
             quiet: false,
         }
     }
@@ -91,10 +98,12 @@ OPTIONS:
     --target X,Y,Z        orbit camera target, m
     --pick                colour-coded bodies, no lighting and no panels (tests)
     --wait S              --screenshot: wait at most S s for a first state (default: 10)
+    --history S           --screenshot: take states for S s before drawing (default: 0.5)
     --select SLOT=NAME    apply this variant through the configurator at start, repeatable
     --seconds S           close the window after S s and print the frame rate
     --no-vsync            do not wait for the display's vertical blank
     --max-fps F           frame-rate cap, 0 = none (default: 60)
+    --msaa N              window multisampling 0, 2, 4 or 8 (default: 0)
     --quiet               no banner
 ";
 
@@ -181,10 +190,20 @@ pub fn parse(args: &[String]) -> Result<Parsed, String> {
             "--target" => o.target = Some(triple(f, &value()?)?),
             "--pick" => o.pick = true,
             "--wait" => o.wait_s = number(f, &value()?, 0.0, 3600.0)?,
+            "--history" => o.history_s = number(f, &value()?, 0.0, 3600.0)?,
             "--select" => o.select.push(slot_variant(f, &value()?)?),
             "--seconds" => o.seconds = Some(number(f, &value()?, 0.0, 1e7)?),
             "--no-vsync" => o.vsync = false,
             "--max-fps" => o.max_fps = number(f, &value()?, 0.0, 1000.0)?,
+            "--msaa" => {
+                o.msaa = match value()?.as_str() {
+                    "0" => 0,
+                    "2" => 2,
+                    "4" => 4,
+                    "8" => 8,
+                    other => return Err(format!("--msaa: '{other}' is not 0, 2, 4 or 8")),
+                }
+            }
             "--quiet" => o.quiet = true,
             other => return Err(format!("unknown argument '{other}' (see viewer --help)")),
         }

@@ -70,6 +70,10 @@ pub struct SceneModel {
     pub seat: Option<(usize, Isometry3<f64>)>,
     /// The world has no visual geometry: draw a ground backdrop at z = 0.
     pub backdrop: bool,
+    /// Names of the counted contact pairs, in the order of the state's `pair_*` entries
+    /// (`ContactModel::counters`), and the moving bodies each joins.
+    pub counter_names: Vec<String>,
+    pub counter_bodies: Vec<Vec<usize>>,
     /// Shapes that could not be drawn, as sentences.
     pub warnings: Vec<String>,
 }
@@ -117,7 +121,25 @@ impl SceneModel {
                 point_b: c.point_b,
             })
             .collect();
+        let cm = &model.contact;
+        let counter_bodies = (0..cm.counters.len())
+            .map(|c| {
+                let mut bodies: Vec<usize> = cm
+                    .pairs
+                    .iter()
+                    .filter(|p| p.counter == Some(c))
+                    .flat_map(|p| [p.geom_a, p.geom_b])
+                    .filter_map(|g| cm.geoms.get(g).map(|g| g.body))
+                    .filter(|&b| b != 0)
+                    .collect();
+                bodies.sort_unstable();
+                bodies.dedup();
+                bodies
+            })
+            .collect();
         SceneModel {
+            counter_names: cm.counters.clone(),
+            counter_bodies,
             backdrop: model.bodies.first().is_none_or(|w| w.visuals.is_empty()),
             items,
             cylinders,
@@ -204,6 +226,8 @@ fn lit(context: &Context, mesh: &TriMesh, rgba: [f32; 4]) -> Gm<Mesh, PhysicalMa
                 albedo: srgba(rgba),
                 roughness: 0.7,
                 metallic: 0.0,
+                // Much cheaper than the default Cook-Torrance on a software renderer.
+                lighting_model: three_d::LightingModel::Blinn,
                 ..Default::default()
             },
         ),
@@ -222,6 +246,8 @@ pub struct Scene {
     /// A unit box (half extents 1) for the payload.
     payload: Gm<Mesh, PhysicalMaterial>,
     ground: Gm<Mesh, PhysicalMaterial>,
+    /// Bodies of a counted pair in contact are drawn in this.
+    highlight: PhysicalMaterial,
     ambient: AmbientLight,
     sun: DirectionalLight,
     /// Bodies not drawn (the cabin in the seat view).
@@ -244,7 +270,18 @@ impl Scene {
             [0.55, 0.47, 0.33, 1.0],
         );
         ground.set_transformation(Mat4::from_translation(vec3(0.0, 0.0, -0.05)));
+        let highlight = PhysicalMaterial::new_opaque(
+            context,
+            &CpuMaterial {
+                albedo: Srgba::new(235, 30, 30, 255),
+                emissive: Srgba::new(120, 0, 0, 255),
+                roughness: 0.7,
+                lighting_model: three_d::LightingModel::Blinn,
+                ..Default::default()
+            },
+        );
         Scene {
+            highlight,
             parts,
             cylinder: lit(
                 context,
@@ -271,6 +308,20 @@ impl Scene {
             }
         }
         placed
+    }
+
+    /// The moving bodies of the counted pairs that are in contact in `st`.
+    pub fn touching(&self, st: &StateMsg) -> Vec<usize> {
+        let n = (st.pair_count as usize)
+            .min(st.pair_in_contact.len())
+            .min(self.model.counter_bodies.len());
+        let mut v: Vec<usize> = (0..n)
+            .filter(|&i| st.pair_in_contact[i] != 0)
+            .flat_map(|i| self.model.counter_bodies[i].iter().copied())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
     }
 
     /// A camera for `mode` in `viewport`: the orbit camera as given, or the seat's view.
@@ -387,12 +438,24 @@ impl Scene {
             return;
         };
         let hidden = self.hidden;
+        let touching = self.touching(s);
         let visible = self
             .parts
             .iter()
-            .filter(|(b, _, _)| body_pose(s, *b).is_some() && Some(*b) != hidden)
+            .filter(|(b, _, _)| {
+                body_pose(s, *b).is_some() && Some(*b) != hidden && !touching.contains(b)
+            })
             .map(|(_, _, gm)| gm);
         target.render_partially(scissor, camera, visible, &lights);
+        for (_, _, gm) in self.parts.iter().filter(|(b, _, _)| touching.contains(b)) {
+            target.render_partially_with_material(
+                scissor,
+                &self.highlight,
+                camera,
+                [&gm.geometry],
+                &lights,
+            );
+        }
         for t in self.cylinder_transforms(s) {
             self.cylinder.set_transformation(t);
             target.render_partially(scissor, camera, [&self.cylinder], &lights);
@@ -453,6 +516,14 @@ mod tests {
             "medium bucket is 0.9 m wide: {h}"
         );
         assert!(s.seat.is_some());
+        // The counted pairs of the site, with the moving bodies they join.
+        let bucket_hopper = s
+            .counter_names
+            .iter()
+            .position(|n| n == "bucket-hopper")
+            .expect("bucket-hopper counter");
+        assert_eq!(s.counter_bodies[bucket_hopper], [b]);
+        assert!(!s.backdrop, "the site has its own ground");
         let mut st = StateMsg::new();
         assert!(
             s.bucket_centre(&st).is_none(),

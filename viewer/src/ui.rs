@@ -87,12 +87,13 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
             };
             ui.separator();
             if let Some(st) = v.link.state.as_deref() {
+                let names = v.pair_names();
                 let lines = status::hud_lines(
                     st,
                     v.link.diag.as_ref(),
                     v.rtf.value(),
                     v.cycle.last_cycle_s,
-                    &[],
+                    &names,
                 );
                 egui::Grid::new("hud_grid")
                     .num_columns(2)
@@ -107,9 +108,11 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
                             }
                             ui.end_row();
                         }
-                        ui.label("viewer");
-                        ui.label(format!("{:.0} fps", v.fps));
-                        ui.end_row();
+                        if v.fps > 0.0 {
+                            ui.label("viewer");
+                            ui.label(format!("{:.0} fps", v.fps));
+                            ui.end_row();
+                        }
                     });
             } else {
                 ui.label("no state yet");
@@ -193,9 +196,10 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
     }
     if let Some(st) = v.link.state.as_deref() {
         let n = (st.pair_count as usize).min(st.pair_in_contact.len());
+        let names = v.pair_names();
         let touching: Vec<String> = (0..n)
             .filter(|&i| st.pair_in_contact[i] != 0)
-            .map(|i| format!("pair {i}"))
+            .map(|i| names.get(i).cloned().unwrap_or_else(|| format!("pair {i}")))
             .collect();
         if !touching.is_empty() {
             let p = ctx.layer_painter(egui::LayerId::new(
