@@ -52,7 +52,9 @@ fn pty() -> (i32, std::path::PathBuf) {
         assert_eq!(libc::unlockpt(m), 0);
         let mut name = [0 as libc::c_char; 128];
         assert_eq!(libc::ptsname_r(m, name.as_mut_ptr(), name.len()), 0);
-        let s = std::ffi::CStr::from_ptr(name.as_ptr()).to_string_lossy().into_owned();
+        let s = std::ffi::CStr::from_ptr(name.as_ptr())
+            .to_string_lossy()
+            .into_owned();
         (m, s.into())
     }
 }
@@ -66,7 +68,8 @@ fn can_bench(n: usize) {
     let bridge = std::thread::spawn(move || {
         let mut port = SlcanPort::open(&slave, 115_200, 250_000).expect("slcan on the pty");
         let mut b = ValveBridge::new(ValveBridgeConfig::default());
-        let mut publisher = CommandPublisher::new(&p2, "iobench_bridge", CommandSource::Can).expect("publisher");
+        let mut publisher =
+            CommandPublisher::new(&p2, "iobench_bridge", CommandSource::Can).expect("publisher");
         while !stop2.load(Ordering::Relaxed) {
             if let Ok(Some(PortEvent::Frame(f))) = port.recv(Duration::from_millis(5))
                 && let FrameOutcome::Command(s) = b.on_frame(&f, ipc::monotonic_ns())
@@ -76,7 +79,8 @@ fn can_bench(n: usize) {
         }
     });
     let node = ipc::node("iobench_rx").expect("node");
-    let sub = ipc::subscriber(&ipc::open_command(&node, &prefix).expect("service"), None).expect("sub");
+    let sub =
+        ipc::subscriber(&ipc::open_command(&node, &prefix).expect("service"), None).expect("sub");
     std::thread::sleep(Duration::from_millis(300));
     // Drain the bridge's C/S/O from the master side.
     let mut junk = [0u8; 256];
@@ -88,7 +92,14 @@ fn can_bench(n: usize) {
     let (mut to_pub, mut to_rx) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for k in 0..n + 50 {
         let flow = (k % 250) as f64 * 0.4;
-        let f: CanFrame = encode_aux_valve_command(1, 0x80, flow, ValveState::Extend, FailSafeMode::Block, false);
+        let f: CanFrame = encode_aux_valve_command(
+            1,
+            0x80,
+            flow,
+            ValveState::Extend,
+            FailSafeMode::Block,
+            false,
+        );
         let mut line = [0u8; 28];
         let len = slcan::encode(&f, &mut line);
         let t0 = ipc::monotonic_ns();
@@ -120,19 +131,44 @@ fn can_bench(n: usize) {
 
 fn joystick_bench(n: usize) {
     let prefix = format!("iobench_js_{}", std::process::id());
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/logitech_extreme_3d_pro_pair.toml"))
-        .expect("mapping");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/logitech_extreme_3d_pro_pair.toml"
+    ))
+    .expect("mapping");
     let mut mapper = Mapper::new(Mapping::parse(&text, "logitech", None).expect("mapping"));
-    let mut publisher = CommandPublisher::new(&prefix, "iobench_js", CommandSource::Joystick).expect("publisher");
+    let mut publisher =
+        CommandPublisher::new(&prefix, "iobench_js", CommandSource::Joystick).expect("publisher");
+    // A subscriber on the service, as the solver would be, so the publish delivers.
+    let node = ipc::node("iobench_js_rx").expect("node");
+    let sub =
+        ipc::subscriber(&ipc::open_command(&node, &prefix).expect("service"), None).expect("sub");
     let mut v = Vec::with_capacity(n);
     for k in 0..n {
         let y = (k % 1024) as i32;
         let t0 = ipc::monotonic_ns();
-        mapper.on_event(1, &InputEvent { time_us: 0, kind: EV_ABS, code: 1, value: y });
-        if let Some(s) = mapper.on_event(1, &InputEvent { time_us: 0, kind: EV_SYN, code: SYN_REPORT, value: 0 }) {
+        mapper.on_event(
+            1,
+            &InputEvent {
+                time_us: 0,
+                kind: EV_ABS,
+                code: 1,
+                value: y,
+            },
+        );
+        if let Some(s) = mapper.on_event(
+            1,
+            &InputEvent {
+                time_us: 0,
+                kind: EV_SYN,
+                code: SYN_REPORT,
+                value: 0,
+            },
+        ) {
             let _ = publisher.publish(&s);
         }
         v.push(ipc::monotonic_ns() - t0);
+        while let Ok(Some(_)) = sub.receive() {}
     }
     summary("joystick report -> command published (in process)", &mut v);
 }
@@ -144,7 +180,11 @@ fn motion_bench(n: usize) {
     let (mut wo, mut both) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for k in 0..n {
         let t = k as f64 * dt;
-        let f = [2.0 * (0.7 * t).sin(), 1.0 * (1.3 * t).cos(), G + 0.5 * (2.0 * t).sin()];
+        let f = [
+            2.0 * (0.7 * t).sin(),
+            1.0 * (1.3 * t).cos(),
+            G + 0.5 * (2.0 * t).sin(),
+        ];
         let om = [0.1 * (0.9 * t).sin(), 0.05 * t.cos(), 0.4 * (0.3 * t).sin()];
         let t0 = ipc::monotonic_ns();
         let pose = w.step(f, om);
