@@ -96,7 +96,7 @@ OPTIONS:
     --camera orbit|seat   starting camera (default: orbit; key C switches)
     --eye X,Y,Z           orbit camera position, m (world frame)
     --target X,Y,Z        orbit camera target, m
-    --pick                colour-coded bodies, no lighting and no panels (tests)
+    --pick                colour-coded moving bodies, no lighting, site or panels (tests)
     --wait S              --screenshot: wait at most S s for a first state (default: 10)
     --history S           --screenshot: take states for S s before drawing (default: 0.5)
     --select SLOT=NAME    apply this variant through the configurator at start, repeatable

@@ -361,7 +361,7 @@ impl Scene {
             let b = pb * Point3::from(c.point_b);
             let d = b - a;
             let len = d.norm();
-            if !(len > 1e-6) {
+            if !len.is_finite() || len <= 1e-6 {
                 continue;
             }
             let rot = UnitQuaternion::rotation_between(&Vector3::z(), &d).unwrap_or_else(|| {
@@ -377,7 +377,7 @@ impl Scene {
     /// The payload as a heap on the bucket's visual box: its footprint, the height the soil
     /// volume takes on it.
     fn payload_transform(&self, st: &StateMsg) -> Option<Mat4> {
-        if !(st.payload_mass > 0.5) {
+        if !st.payload_mass.is_finite() || st.payload_mass <= 0.5 {
             return None;
         }
         let (b, local, h) = self.model.bucket.as_ref()?;
@@ -397,8 +397,8 @@ impl Scene {
     }
 
     /// Clears `viewport` of `target` and draws the scene of `st` (or the bare site without a
-    /// state) with `camera`; `pick` draws every body in its [`pick_colour`] on black, unlit,
-    /// without the backdrop, cylinders and payload.
+    /// state) with `camera`; `pick` draws every moving body in its [`pick_colour`] on black,
+    /// unlit, without the site, cylinders and payload.
     pub fn render(
         &mut self,
         target: &RenderTarget,
@@ -417,8 +417,9 @@ impl Scene {
         let lights: [&dyn three_d::Light; 2] = [&self.ambient, &self.sun];
         if pick {
             if let Some((s, _)) = st_placed {
+                // Moving bodies only: the site (world) would hide a bucket in the pit.
                 for (body, _, gm) in &self.parts {
-                    if body_pose(s, *body).is_none() || Some(*body) == self.hidden {
+                    if *body == 0 || body_pose(s, *body).is_none() || Some(*body) == self.hidden {
                         continue;
                     }
                     let [r, g, b] = pick_colour(*body);

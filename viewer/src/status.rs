@@ -137,17 +137,17 @@ pub fn hud_lines(
     if pairs == 0 {
         v.push(line("collisions", "no counted pairs".to_owned()));
     }
-    for i in 0..pairs {
+    let counts = st.pair_collisions.iter().zip(&st.pair_in_contact);
+    for (i, (count, in_contact)) in counts.take(pairs).enumerate() {
         let name = pair_names
             .get(i)
             .cloned()
             .unwrap_or_else(|| format!("pair {i}"));
-        let touching = st.pair_in_contact[i] != 0;
+        let touching = *in_contact != 0;
         v.push(Line {
             label: "collisions",
             value: format!(
-                "{name}: {}{}",
-                st.pair_collisions[i],
+                "{name}: {count}{}",
                 if touching { " IN CONTACT" } else { "" }
             ),
             alarm: touching,
