@@ -108,7 +108,7 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
                             }
                             ui.end_row();
                         }
-                        if v.fps > 0.0 {
+                        if v.frames > 30 {
                             ui.label("viewer");
                             ui.label(format!("{:.0} fps", v.fps));
                             ui.end_row();
