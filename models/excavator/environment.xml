@@ -10,7 +10,7 @@
   <terrain name="ground" nx="3" ny="3" dx="20" dy="20" origin="-20 -20" height="0"/>
   <visual name="ground" shape="box" size="40 40 0.02" xyz="0 0 -0.011" rgba="0.45 0.42 0.36 1"/>
 
-  <!-- The hopper: an open box 2.4 x 2.4 x 1.2 m, its walls a triangle mesh. -->
+  <!-- The hopper: an open box 2.4 x 2.4 x 1.0 m, its walls a triangle mesh. -->
   <collision name="hopper" shape="mesh" file="site/hopper.obj"/>
   <visual name="hopper" shape="mesh" file="site/hopper.obj" rgba="0.2 0.35 0.6 1"/>
 
@@ -24,7 +24,7 @@
   <soil name="sand" density="2000" cohesion="0" friction_angle="0.6109" tool_friction_angle="0.384"
         adhesion="0" surcharge="0" max_depth="1.0" engage_speed="0.05"
         nx="51" ny="41" dx="0.1" dy="0.1" origin="5 -2" height="0">
-    <hopper min="4.2 4.8 0.0" max="6.6 7.2 1.2"/>
+    <hopper min="4.2 4.8 0.0" max="6.6 7.2 1.0"/>
   </soil>
 
   <contact>

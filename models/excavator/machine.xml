@@ -1,5 +1,10 @@
-<!-- A 20-tonne class crawler excavator, multibody part: 10 bodies, the bucket linkage
-     closed by a cut joint. Values and their sources: README.md beside this file. -->
+<!-- A 20-tonne class crawler excavator on the trenching site of the excavator paper: 10
+     bodies with the bucket linkage closed by a cut joint, driven by a load-sensing
+     hydraulic circuit (boom, arm and bucket cylinders, slew motor, valve block, pump,
+     relief valve, diesel engine), standing on its tracks and digging sand. Command
+     channels 0 slew, 1 boom, 2 arm, 3 bucket (+1 turns the joint the positive way), the
+     throttle sets the engine speed. Slots: arm_cylinder (medium = the paper's Table 1) and
+     bucket. -->
 <machine name="excavator">
   <solver timestep="0.001" integrator="semi_implicit_euler"/>
   <environment file="environment.xml"/>
@@ -7,17 +12,17 @@
   <component name="upper" path="upper"/>
   <component name="boom" path="boom"/>
   <component name="arm" path="arm"/>
+  <component name="hydraulics" path="hydraulics"/>
+  <slot name="arm_cylinder" default="medium">
+    <variant name="small" path="arm_cylinder/small"/>
+    <variant name="medium" path="arm_cylinder/medium"/>
+    <variant name="large" path="arm_cylinder/large"/>
+  </slot>
   <slot name="bucket" default="medium">
     <variant name="small" path="bucket/small"/>
     <variant name="medium" path="bucket/medium"/>
     <variant name="large" path="bucket/large"/>
   </slot>
-  <!-- Ideal velocity servos on the joints, command channels 0-3, until the hydraulics
-       issue drives the joints with cylinders. -->
-  <servo name="slew_drive" joint="slew" channel="0" max_speed="0.8" gain="4e5" max_effort="1.5e5"/>
-  <servo name="boom_drive" joint="boom_pin" channel="1" max_speed="0.4" gain="3e6" max_effort="6e5"/>
-  <servo name="arm_drive" joint="arm_pin" channel="2" max_speed="0.6" gain="1e6" max_effort="2.5e5"/>
-  <servo name="bucket_drive" joint="bucket_pin" channel="3" max_speed="1.0" gain="2e5" max_effort="6e4"/>
   <!-- Contact pairs: only these are tested. The tracks stand on the ground; the counted
        pairs are the excavator paper's collision scores (bucket-hopper, and boom, arm or
        bucket against the pole). -->

@@ -4,6 +4,8 @@
     <inertial mass="900" com="1.2 0 0.1" inertia="40 630.75 630.75"/>
     <marker name="tip" xyz="2.9 0 0"/>
     <marker name="rocker_pivot" xyz="2.45 0 0.35"/>
+    <marker name="arm_cyl" xyz="-0.55 0 0"/>
+    <marker name="bucket_cyl" xyz="0.5 0 0.55"/>
     <visual shape="box" size="2.9 0.4 0.45" xyz="1.45 0 0.05" rgba="0.95 0.7 0.1 1"/>
     <collision shape="box" size="2.9 0.4 0.45" xyz="1.45 0 0.05"/>
   </body>

@@ -4,6 +4,8 @@
     <inertial mass="5500" com="-0.8 0 0.5" inertia="3524.58 4785 6989.58"/>
     <marker name="boom_foot" xyz="0.3 0 0.9"/>
     <marker name="cabin_mount" xyz="0.4 0.8 0.6"/>
+    <marker name="boom_cyl_left" xyz="1.2 0.4 0.25"/>
+    <marker name="boom_cyl_right" xyz="1.2 -0.4 0.25"/>
     <visual shape="box" size="3.0 2.5 1.2" xyz="-0.8 0 0.5" rgba="0.95 0.7 0.1 1"/>
     <collision shape="box" size="3.0 2.5 1.2" xyz="-0.8 0 0.5"/>
   </body>

@@ -23,6 +23,7 @@ pub mod control;
 pub mod exchange;
 pub mod launcher;
 pub mod offline;
+pub mod operator;
 pub mod script;
 pub mod signals;
 pub mod solver;

@@ -23,9 +23,9 @@ const RAMP_S: f64 = 0.3;
 /// cycle returns near its start; the drives' force limits under load make that approximate.
 const PHASES: [(f64, f64, [f64; 4]); 8] = [
     // Penetrate: boom down, arm in.
-    (0.0, 2.1, [0.0, -0.25, 0.5, 0.0]),
+    (0.0, 2.1, [0.0, -0.6, 0.8, 0.0]),
     // Fill: curl the bucket (towards the machine: negative on the bucket pin), arm in.
-    (2.1, 4.2, [0.0, 0.0, 0.3, -0.6]),
+    (2.1, 4.2, [0.0, 0.0, 0.3, -0.9]),
     // Lift out of the pit.
     (4.2, 5.0, [0.0, 1.0, 0.0, 0.0]),
     // Swing to the hopper, still lifting.
@@ -37,7 +37,7 @@ const PHASES: [(f64, f64, [f64; 4]); 8] = [
     // Swing back clear of the hopper.
     (8.7, 10.5, [-0.7, 0.0, 0.0, 0.0]),
     // Boom down, arm out, back to the start.
-    (10.5, 12.3, [0.0, -0.3, -0.85, 0.0]),
+    (10.5, 12.3, [0.0, -0.5, -1.0, 0.3]),
 ];
 
 /// The trenching command at `t` seconds into the script (channels 0-3: slew, boom, arm,

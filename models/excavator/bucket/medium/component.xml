@@ -1,12 +1,12 @@
-<!-- Bucket, medium: breadth 0.9 m. The pin joint hangs it on the arm tip; the cut joint
+<!-- Bucket, medium: breadth 0.75 m. The pin joint hangs it on the arm tip; the cut joint
      at the link pin closes the bucket linkage loop (arm, rocker, connector, bucket). -->
 <component name="bucket">
   <body name="bucket">
-    <inertial mass="700" com="0.6 0 -0.2" inertia="94.5 131.25 131.25"/>
+    <inertial mass="605" com="0.6 0 -0.2" inertia="69.2 113.4 101.0"/>
     <marker name="link_pin" xyz="0.144943 0 0.372816"/>
     <marker name="cutting_edge" xyz="1.35 0 -0.55"/>
-    <visual shape="box" size="1.2 0.9 0.9" xyz="0.7 0 -0.2" rgba="0.35 0.35 0.35 1"/>
-    <collision shape="box" size="1.2 0.9 0.9" xyz="0.7 0 -0.2"/>
+    <visual shape="box" size="1.2 0.75 0.9" xyz="0.7 0 -0.2" rgba="0.35 0.35 0.35 1"/>
+    <collision shape="box" size="1.2 0.75 0.9" xyz="0.7 0 -0.2"/>
   </body>
   <joint name="bucket_pin" type="revolute" parent="arm.tip" child="bucket" axis="0 -1 0" q0="0">
     <limit lower="-2.0" upper="1.2" stiffness="1e7" damping="2e5"/>
@@ -16,9 +16,9 @@
        equations close the loop with the same mobility at 3/5 of the cost. -->
   <joint name="link_pin" type="spherical" parent="connector.tip" child="bucket.link_pin" cut="true"/>
   <!-- The soil stage's view: cutting edge across the lip, blade from the edge into the
-       bucket, mouth normal out of the opening; heaped capacity 0.85 m³ (SAE J296 heaped,
-       for a 0.9 m breadth). -->
-  <bucket body="bucket" edge_a="1.3 -0.45 -0.55" edge_b="1.3 0.45 -0.55" blade="-0.7 0 0.7"
-          mouth="-0.3 0 -1" heaped_capacity="0.85" payload_com="0.7 0 -0.3" dump_angle="1.92"
+       bucket, mouth normal out of the opening; heaped capacity 0.525 m³ (SAE J296 heaped,
+       0.7 m³ per metre of breadth, see README.md). -->
+  <bucket body="bucket" edge_a="1.3 -0.375 -0.55" edge_b="1.3 0.375 -0.55" blade="-0.7 0 0.7"
+          mouth="-0.3 0 -1" heaped_capacity="0.525" payload_com="0.7 0 -0.3" dump_angle="1.75"
           release_time="1.2"/>
 </component>

@@ -1,0 +1,143 @@
+<!-- The excavator's hydraulic circuit: a load-sensing pump on the diesel engine feeds a
+     four-section valve block of pressure-compensated closed-centre valves (slew, boom,
+     arm, bucket) with a relief valve on the supply line, crossover reliefs on the slew
+     motor, port reliefs on the boom lines and anti-cavitation checks from the tank on the
+     slew, boom and arm lines. The arm cylinder itself is in the arm_cylinder slot.
+     Valve A ports drive the joints the positive way: the arm and bucket cylinders are
+     connected crossed, because extending them turns their joints the negative way. -->
+<component name="hydraulics">
+  <hydraulics>
+    <fluid bulk_modulus="1.6e9" laminar_pressure="1e5" min_pressure="-1e5"/>
+
+    <engine name="diesel" inertia="1.5" idle_speed="95" rated_speed="209"
+            governor_gain="150" governor_integral_gain="1500" fuel_density="832">
+      <torque_curve speeds="95 120 150 180 209 230" torques="450 560 650 640 590 0"/>
+      <fuel_map speeds="95 130 170 209 230" torques="0 100 250 400 550 700"
+                bsfc_g_per_kwh="900 330 245 225 230 240
+                                950 320 235 215 218 228
+                                1000 325 232 210 212 222
+                                1080 340 240 214 215 225
+                                1150 360 252 224 224 232"/>
+    </engine>
+
+    <tank name="tank" pressure="0"/>
+    <signal name="ls_line"/>
+    <pump name="pump" type="load_sensing" displacement="2.5e-5" ratio="1" margin="2e6"
+          tau="0.05" max_pressure="30e6" leakage="1e-12" efficiency="0.92"/>
+    <hose name="supply" volume="1e-3" wall_bulk_modulus="2e9"/>
+    <relief name="relief" setting="32e6" rated_flow="5e-3" override="1e6"/>
+    <connect from="pump.shaft" to="diesel"/>
+    <connect from="pump.in" to="tank"/>
+    <connect from="pump.out" to="supply"/>
+    <connect from="pump.LS" to="ls_line"/>
+    <connect from="relief.in" to="supply"/>
+    <connect from="relief.out" to="tank"/>
+
+    <!-- Valve block: one section per function. -->
+    <valve name="valve_slew" channel="0" tau="0.05" compensated="true" margin="2e6" ls="true"
+           cv_pa="1e-6" cv_pb="1e-6" cv_at="2e-6" cv_bt="2e-6"/>
+    <valve name="valve_boom" channel="1" tau="0.05" compensated="true" margin="2e6" ls="true"
+           cv_pa="3.2e-6" cv_pb="2.2e-6" cv_at="2.4e-6" cv_bt="4e-6"/>
+    <valve name="valve_arm" channel="2" tau="0.05" compensated="true" margin="2e6" ls="true"
+           cv_pa="2.1e-6" cv_pb="2.1e-6" cv_at="4e-6" cv_bt="4e-6"/>
+    <valve name="valve_bucket" channel="3" tau="0.05" compensated="true" margin="2e6" ls="true"
+           cv_pa="0.8e-6" cv_pb="1.1e-6" cv_at="3e-6" cv_bt="3e-6"/>
+    <connect from="valve_slew.P" to="supply"/>
+    <connect from="valve_boom.P" to="supply"/>
+    <connect from="valve_arm.P" to="supply"/>
+    <connect from="valve_bucket.P" to="supply"/>
+    <connect from="valve_slew.T" to="tank"/>
+    <connect from="valve_boom.T" to="tank"/>
+    <connect from="valve_arm.T" to="tank"/>
+    <connect from="valve_bucket.T" to="tank"/>
+    <connect from="valve_slew.LS" to="ls_line"/>
+    <connect from="valve_boom.LS" to="ls_line"/>
+    <connect from="valve_arm.LS" to="ls_line"/>
+    <connect from="valve_bucket.LS" to="ls_line"/>
+
+    <!-- Slew: motor 100 cm³/rev through a 120:1 gearbox and slew ring. -->
+    <motor name="slew_motor" joint="slew" displacement="1.6e-5" ratio="120" efficiency="0.95"
+           leakage="2e-13" viscous_damping="0.05" port_volume="1e-4"/>
+    <hose name="slew_a" volume="5e-4" wall_bulk_modulus="2e9"/>
+    <hose name="slew_b" volume="5e-4" wall_bulk_modulus="2e9"/>
+    <connect from="valve_slew.A" to="slew_a"/>
+    <connect from="slew_motor.A" to="slew_a"/>
+    <connect from="valve_slew.B" to="slew_b"/>
+    <connect from="slew_motor.B" to="slew_b"/>
+    <!-- Crossover reliefs: they brake the upper structure when the valve closes. -->
+    <relief name="slew_relief_ab" setting="25e6" rated_flow="2e-3" override="1e6"/>
+    <relief name="slew_relief_ba" setting="25e6" rated_flow="2e-3" override="1e6"/>
+    <connect from="slew_relief_ab.in" to="slew_a"/>
+    <connect from="slew_relief_ab.out" to="slew_b"/>
+    <connect from="slew_relief_ba.in" to="slew_b"/>
+    <connect from="slew_relief_ba.out" to="slew_a"/>
+
+    <!-- Boom: two cylinders in parallel on shared lines. -->
+    <cylinder name="boom_cyl_left" a="upper.boom_cyl_left" b="boom.boom_cyl_left"
+              piston_diameter="0.12" rod_diameter="0.085" piston_length="0.1"
+              attachment_length="1.05" stroke_min="0.05" stroke_max="1.5"
+              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
+    <cylinder name="boom_cyl_right" a="upper.boom_cyl_right" b="boom.boom_cyl_right"
+              piston_diameter="0.12" rod_diameter="0.085" piston_length="0.1"
+              attachment_length="1.05" stroke_min="0.05" stroke_max="1.5"
+              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
+    <hose name="boom_a" volume="1.5e-3" wall_bulk_modulus="2e9" initial_pressure="5.5e6"/>
+    <hose name="boom_b" volume="1.5e-3" wall_bulk_modulus="2e9"/>
+    <connect from="valve_boom.A" to="boom_a"/>
+    <connect from="boom_cyl_left.A" to="boom_a"/>
+    <connect from="boom_cyl_right.A" to="boom_a"/>
+    <connect from="valve_boom.B" to="boom_b"/>
+    <connect from="boom_cyl_left.B" to="boom_b"/>
+    <connect from="boom_cyl_right.B" to="boom_b"/>
+    <!-- Port reliefs on the boom lines. -->
+    <relief name="boom_relief_a" setting="34e6" rated_flow="2e-3" override="1e6"/>
+    <relief name="boom_relief_b" setting="34e6" rated_flow="2e-3" override="1e6"/>
+    <connect from="boom_relief_a.in" to="boom_a"/>
+    <connect from="boom_relief_a.out" to="tank"/>
+    <connect from="boom_relief_b.in" to="boom_b"/>
+    <connect from="boom_relief_b.out" to="tank"/>
+
+    <!-- Arm: valve A to the rod side (arm out), B to the piston side (arm in). -->
+    <hose name="arm_rod" volume="1e-3" wall_bulk_modulus="2e9"/>
+    <hose name="arm_piston" volume="1e-3" wall_bulk_modulus="2e9"/>
+    <connect from="valve_arm.A" to="arm_rod"/>
+    <connect from="arm_cyl.B" to="arm_rod"/>
+    <connect from="valve_arm.B" to="arm_piston"/>
+    <connect from="arm_cyl.A" to="arm_piston"/>
+
+    <!-- Bucket: cylinder from the arm to the rocker tip; crossed like the arm. -->
+    <cylinder name="bucket_cyl" a="arm.bucket_cyl" b="rocker.tip"
+              piston_diameter="0.115" rod_diameter="0.08" piston_length="0.1"
+              attachment_length="1.95" stroke_min="0.12" stroke_max="0.53"
+              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
+    <hose name="bucket_rod" volume="8e-4" wall_bulk_modulus="2e9"/>
+    <hose name="bucket_piston" volume="8e-4" wall_bulk_modulus="2e9"/>
+    <connect from="valve_bucket.A" to="bucket_rod"/>
+    <connect from="bucket_cyl.B" to="bucket_rod"/>
+    <connect from="valve_bucket.B" to="bucket_piston"/>
+    <connect from="bucket_cyl.A" to="bucket_piston"/>
+
+    <!-- Make-up checks from the tank on the slew, boom and arm lines. -->
+    <check name="makeup_slew_a" cv="2e-5" cracking_pressure="2e4"/>
+    <check name="makeup_slew_b" cv="2e-5" cracking_pressure="2e4"/>
+    <connect from="makeup_slew_a.in" to="tank"/>
+    <connect from="makeup_slew_a.out" to="slew_a"/>
+    <connect from="makeup_slew_b.in" to="tank"/>
+    <connect from="makeup_slew_b.out" to="slew_b"/>
+    <check name="makeup_boom_a" cv="2e-5" cracking_pressure="2e4"/>
+    <check name="makeup_boom_b" cv="2e-5" cracking_pressure="2e4"/>
+    <check name="makeup_arm_rod" cv="2e-5" cracking_pressure="2e4"/>
+    <check name="makeup_arm_piston" cv="2e-5" cracking_pressure="2e4"/>
+    <connect from="makeup_boom_a.in" to="tank"/>
+    <connect from="makeup_boom_a.out" to="boom_a"/>
+    <connect from="makeup_boom_b.in" to="tank"/>
+    <connect from="makeup_boom_b.out" to="boom_b"/>
+    <connect from="makeup_arm_rod.in" to="tank"/>
+    <connect from="makeup_arm_rod.out" to="arm_rod"/>
+    <connect from="makeup_arm_piston.in" to="tank"/>
+    <connect from="makeup_arm_piston.out" to="arm_piston"/>
+  </hydraulics>
+</component>
