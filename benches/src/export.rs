@@ -727,7 +727,7 @@ mod tests {
     use std::path::PathBuf;
 
     fn excavator() -> Model {
-        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/excavator");
+        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../benches/models/excavator_rigid");
         Model::load(p).unwrap_or_else(|e| panic!("{e}"))
     }
 

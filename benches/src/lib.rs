@@ -16,8 +16,14 @@ pub fn workspace_root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(".."))
 }
 
-/// The default excavator model folder.
+/// The rigid-body excavator (servos, no hydraulics, contact or soil): the multibody
+/// benchmarks' and the peer comparisons' model.
 pub fn excavator_path() -> PathBuf {
+    workspace_root().join("benches/models/excavator_rigid")
+}
+
+/// The full excavator of `models/excavator` (hydraulics, contact, soil).
+pub fn excavator_full_path() -> PathBuf {
     workspace_root().join("models/excavator")
 }
 

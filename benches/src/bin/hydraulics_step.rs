@@ -1,7 +1,7 @@
 //! What the hydraulic circuit adds to the step: the excavator of
 //! `benches/models/excavator_hydraulic` (two boom cylinders in parallel, arm and bucket
 //! cylinders, slew motor, four-section valve block, load-sensing pump, relief valves,
-//! diesel engine) against the servo excavator of `models/excavator`, whose bodies, joints
+//! diesel engine) against the servo excavator of `benches/models/excavator_rigid`, whose bodies, joints
 //! and loop are the same (without its circuit the hydraulic machine has nothing holding
 //! the linkage up). One thread.
 //!
@@ -97,7 +97,7 @@ fn load(path: &PathBuf) -> Model {
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let hydraulic = load(&root.join("benches/models/excavator_hydraulic"));
-    let servo = load(&root.join("models/excavator"));
+    let servo = load(&root.join("benches/models/excavator_rigid"));
     println!("command: cargo run --release -p sim-benches --bin hydraulics_step");
     println!(
         "{REPEATS} repeats of {STEPS} steps after 1000 warm-up steps; times in microseconds per step"

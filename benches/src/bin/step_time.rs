@@ -1,5 +1,6 @@
-//! Step time of the multibody solver: the excavator, the harvester-like tree and chains of
-//! 5 to 100 bodies, one thread.
+//! Step time of the solver: the rigid excavator (multibody only), the full excavator
+//! (multibody + hydraulics + contact + soil, driven through its trenching cycle by the
+//! scripted operator), the harvester-like tree and chains of 5 to 100 bodies, one thread.
 //!
 //! `cargo run --release -p sim-benches --bin step_time`
 //!
@@ -30,6 +31,42 @@ fn command(t: f64) -> Command {
     c.channels[3] = 0.5 * (1.1 * t).sin();
     c.throttle = 0.8;
     c
+}
+
+/// As [`measure`], with the scripted operator's trenching cycle as the input (each
+/// repeat runs on from the last: the cycle and the dug trench go on).
+fn measure_operated(model: &Model) -> Figures {
+    use sim_core::app::operator::Operator;
+    let mut data = Data::new(model);
+    let Ok(mut op) = Operator::trench(model) else {
+        return measure(model);
+    };
+    for _ in 0..1000 {
+        let c = op.command(data.q(), data.time);
+        step(model, &mut data, &c);
+    }
+    let mut means = Vec::with_capacity(REPEATS);
+    let mut singles = Vec::with_capacity(REPEATS * STEPS);
+    for _ in 0..REPEATS {
+        let start = Instant::now();
+        for _ in 0..STEPS {
+            let c = op.command(data.q(), data.time);
+            let t0 = Instant::now();
+            step(model, &mut data, &c);
+            singles.push(t0.elapsed().as_secs_f64());
+        }
+        means.push(start.elapsed().as_secs_f64() / STEPS as f64);
+        assert!(data.fault.is_none(), "{:?}", data.fault_message(model));
+    }
+    means.sort_by(f64::total_cmp);
+    singles.sort_by(f64::total_cmp);
+    let pct = |p: f64| singles[((singles.len() as f64 - 1.0) * p) as usize] * 1e6;
+    Figures {
+        mean_median_us: means[REPEATS / 2] * 1e6,
+        mean_best_us: means[0] * 1e6,
+        p50_us: pct(0.5),
+        p99_us: pct(0.99),
+    }
 }
 
 fn measure(model: &Model) -> Figures {
@@ -121,7 +158,7 @@ fn main() {
         "model", "bod", "nv", "nc", "median", "best", "p50", "p99", "target", "ratio"
     );
     let files = [
-        ("excavator", "models/excavator", 5.0),
+        ("excavator_rigid", "benches/models/excavator_rigid", 5.0),
         ("harvester_like", "benches/models/harvester_like", 25.0),
     ];
     for (name, path, target) in files {
@@ -132,6 +169,15 @@ fn main() {
         match Model::load(&path) {
             Ok(m) => row(name, &m, &measure(&m), Some(target)),
             Err(e) => println!("{name}: {e}"),
+        }
+    }
+    // The full excavator (hydraulics, contact with the ground, hopper and pole, soil)
+    // driven by the scripted operator through its trenching cycle.
+    let full = root.join("models/excavator");
+    if wanted("excavator_full") && full.exists() {
+        match Model::load(&full) {
+            Ok(m) => row("excavator_full", &m, &measure_operated(&m), Some(20.0)),
+            Err(e) => println!("excavator_full: {e}"),
         }
     }
     let mut per_body = Vec::new();

@@ -1,0 +1,17 @@
+<!-- Upper structure (revolving frame, engine, counterweight) and the cabin. -->
+<component name="upper">
+  <body name="upper">
+    <inertial mass="5500" com="-0.8 0 0.5" inertia="3524.58 4785 6989.58"/>
+    <marker name="boom_foot" xyz="0.3 0 0.9"/>
+    <marker name="cabin_mount" xyz="0.4 0.8 0.6"/>
+    <visual shape="box" size="3.0 2.5 1.2" xyz="-0.8 0 0.5" rgba="0.95 0.7 0.1 1"/>
+    <collision shape="box" size="3.0 2.5 1.2" xyz="-0.8 0 0.5"/>
+  </body>
+  <body name="cabin">
+    <inertial mass="500" com="0 0 0.8" inertia="148.333 148.333 83.3333"/>
+    <marker name="operator_seat" xyz="0 0 0.6"/>
+    <visual shape="box" size="1.0 1.0 1.6" xyz="0 0 0.8" rgba="0.3 0.4 0.5 1"/>
+  </body>
+  <joint name="slew" type="revolute" parent="carriage.slew_ring" child="upper" axis="0 0 1"/>
+  <joint name="cabin_mount" type="fixed" parent="upper.cabin_mount" child="cabin"/>
+</component>
