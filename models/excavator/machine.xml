@@ -25,8 +25,10 @@
   </slot>
   <!-- Contact pairs: only these are tested. The tracks stand on the ground; the counted
        pairs are the excavator paper's collision scores (bucket-hopper, and boom, arm or
-       bucket against the pole). -->
-  <contact release_gap="0.01">
+       bucket against the pole). A contact ends when the parts are 5 cm apart: a machine
+       part rocking against the pole after an impact is one collision, as an observer
+       would count it. -->
+  <contact release_gap="0.05">
     <pair name="tracks" a="track_left track_right" b="world.ground" material="track_ground"/>
     <pair name="bucket-hopper" a="bucket" b="world.hopper" material="steel" counter="bucket-hopper"/>
     <pair name="arm-hopper" a="arm boom" b="world.hopper" material="steel" counter="hopper"/>

@@ -85,11 +85,17 @@ OPTIONS:
 const SCRIPT_HELP: &str = "\
 sim script - the scripted input client
 
-Publishes commands on {prefix}/command: the trenching cycle (12.3 s: penetrate, fill, lift
-and swing, dump, swing back) or constant channel values, then a neutral command.
+Publishes commands on {prefix}/command: the trenching cycle (penetrate, fill, lift, swing
+to the hopper, dump, swing back, lower; each pass deeper) steered by the joint angles in
+{prefix}/state, the open-loop lever timeline (12.3 s), or constant channel values; then a
+neutral command.
 
 OPTIONS:
     --prefix P            service prefix (default: sim)
+    --model PATH          the solver's model, for the operator's joints (default:
+                          models/excavator)
+    --variant SLOT=NAME   its variants, repeatable
+    --open-loop           the lever timeline instead of steering by the state
     --rate HZ             publish rate (default: 100)
     --cycles N            trenching cycles (default: until stopped)
     --forever             until stopped (the default)
@@ -231,6 +237,9 @@ fn parse_script(mut a: Args) -> Result<Job, String> {
                 .push(channel_value(&a.value(&f)?, sim_core::ipc::MAX_CHANNELS)?),
             "--throttle" => c.throttle = a.number(&f, 0.0, 1.0)?,
             "--quiet" => c.quiet = true,
+            "--model" => c.model = Some(a.value(&f)?.into()),
+            "--variant" => c.variants.push(a.value(&f)?),
+            "--open-loop" => c.model = None,
             other => {
                 return Err(format!(
                     "unknown argument '{other}' (see sim script --help)"

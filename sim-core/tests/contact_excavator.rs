@@ -1,7 +1,7 @@
 //! The excavator on its site (models/excavator): contact, tracks, soil and counted pairs
 //! wired through the loader into `sim::step`.
 
-use sim_core::app::script::{TRENCH_CYCLE_S, trench_command};
+use sim_core::app::operator::Operator;
 use sim_core::model::{Loader, Model};
 use sim_core::sim::{Command, Data, step};
 
@@ -88,13 +88,15 @@ fn the_upper_structure_slews_against_the_grip_of_the_tracks() {
 fn one_trenching_cycle_digs_sand_and_delivers_it_to_the_hopper_conserving_mass() {
     let m = excavator();
     let mut d = Data::new(&m);
-    let steps = (TRENCH_CYCLE_S / m.timestep).round() as usize;
+    let mut op = Operator::trench(&m).unwrap();
     let mut peak_payload: f64 = 0.0;
-    for _ in 0..steps {
-        let cmd = trench_command(d.time);
+    while op.cycles == 0 && d.time < 40.0 {
+        let cmd = op.command(d.q(), d.time);
         step(&m, &mut d, &cmd);
         peak_payload = peak_payload.max(d.contact.soil.as_ref().unwrap().payload_mass);
     }
+    assert_eq!(op.cycles, 1, "the cycle did not end in 40 s");
+    assert_eq!(op.timeouts, 0);
     assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
     let s = d.contact.soil.as_ref().unwrap();
     assert!(peak_payload > 300.0, "payload {peak_payload} kg");
@@ -113,7 +115,7 @@ fn one_trenching_cycle_digs_sand_and_delivers_it_to_the_hopper_conserving_mass()
     let bed0 = m.contact.soil.as_ref().unwrap().bed.column_volume(0.0);
     let removed = (bed0 - s.bed.column_volume(0.0)) * 2000.0;
     assert!((removed - s.removed_mass).abs() <= 1e-6 * s.removed_mass.max(1.0));
-    // The nominal cycle touches neither the hopper nor the pole.
+    // The operator's cycle touches neither the hopper nor the pole.
     assert_eq!(d.contact.counts, [0, 0, 0]);
     assert_eq!(d.warnings.projection_not_converged, 0);
 }
@@ -123,9 +125,10 @@ fn over_slewing_past_the_hopper_hits_the_pole_once() {
     let m = excavator();
     let mut d = Data::new(&m);
     let pole = m.contact.counter_index("pole").unwrap();
-    // The cycle up to the end of its swing to the hopper, then the slew held on.
-    while d.time < 6.5 {
-        let cmd = trench_command(d.time);
+    // The cycle up to the hopper, then the slew lever held on.
+    let mut op = Operator::trench(&m).unwrap();
+    while op.phase().name != "dump" && d.time < 30.0 {
+        let cmd = op.command(d.q(), d.time);
         step(&m, &mut d, &cmd);
     }
     assert_eq!(d.contact.counts[pole], 0);
@@ -136,11 +139,14 @@ fn over_slewing_past_the_hopper_hits_the_pole_once() {
         step(&m, &mut d, &c);
         if first.is_none() && d.contact.counts[pole] > 0 {
             first = Some(k);
+            // The operator feels the hit and lets go of the slew lever.
+            c.channels[0] = 0.0;
         }
     }
     assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
     assert!(first.is_some(), "the pole was never hit");
-    // The slew drive keeps pressing against the pole: one contact, one collision.
+    // One impact, one collision: resting against the pole or rocking within the release
+    // gap after it counts no more.
     assert_eq!(d.contact.counts[pole], 1);
     let ev = d.contact.events.recent().find(|e| {
         m.contact.pairs[e.pair as usize].counter == Some(pole)

@@ -208,8 +208,8 @@ fn a_2x2_sweep_has_a_row_per_combination_and_the_bigger_arm_cylinder_picks_harde
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `models/excavator` on its contact site (sand pit, hopper, pole; servo-driven, so no arm
-/// cylinder): one trenching cycle digs and dumps into the hopper with each bucket.
+/// `models/excavator` on its contact site (sand pit, hopper, pole): one cycle of the
+/// scripted operator digs and dumps into the hopper with each bucket.
 #[test]
 fn a_bucket_sweep_on_the_site_carries_and_delivers_more_with_the_bigger_bucket() {
     let dir = temp_dir("site");
@@ -218,7 +218,7 @@ fn a_bucket_sweep_on_the_site_carries_and_delivers_more_with_the_bigger_bucket()
     let cfg = StudyConfig {
         model: model_path.clone(),
         sweep: vec![("bucket".to_owned(), None)],
-        cycle: CycleSource::Trench,
+        cycle: CycleSource::Operator,
         out: out.clone(),
         threads: Some(2),
         plots: false,
@@ -474,17 +474,18 @@ fn refinement_proposes_three_values_and_writes_variants_that_load() {
 
 /// The benchmark of BENCHMARKS.md (not a test: it asserts nothing about time):
 /// `cargo test --release -p sim-core --test study_sweep -- --ignored --nocapture`.
-/// The full 3 × 3 sweep (arm cylinder small/table1/large × bucket light/medium/heavy) of
-/// a 30 s trenching cycle on every core, with plots and series, as `sim study` runs it.
+/// The full 3 × 3 sweep of `models/excavator` (arm cylinder × bucket, small/medium/large)
+/// through 30 s of the scripted operator's trenching on every core, with plots and series,
+/// as `sim study` runs it.
 #[test]
 #[ignore = "benchmark: run with --release -- --ignored --nocapture"]
 fn three_by_three_sweep_of_a_30_s_trenching_cycle() {
     let dir = temp_dir("bench");
-    let model = excavator_with_bucket_slot(&dir);
+    let model = root().join("models/excavator");
     let out = dir.join("out");
     let cfg = StudyConfig {
         model,
-        cycle: CycleSource::Trench,
+        cycle: CycleSource::Operator,
         seconds: Some(30.0),
         out: out.clone(),
         quiet: true,

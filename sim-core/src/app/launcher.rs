@@ -434,7 +434,13 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         "--quiet".to_owned(),
         "--prefix".to_owned(),
         cfg.prefix.clone(),
+        "--model".to_owned(),
+        cfg.model.display().to_string(),
     ];
+    for v in &cfg.variants {
+        script_args.push("--variant".to_owned());
+        script_args.push(v.clone());
+    }
     match cfg.cycles {
         Some(n) => {
             script_args.push("--cycles".to_owned());

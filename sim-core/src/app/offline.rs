@@ -1,7 +1,8 @@
 //! `sim offline`: the model stepped in this process, as fast as possible, with the scripted
-//! trenching input, and a summary (bodies, degrees of freedom, steps per second, energy, loop
+//! trenching operator (or the lever timeline for a model without its joints), and a summary (bodies, degrees of freedom, steps per second, energy, loop
 //! closure, warnings). No iceoryx2, no real-time requests: the quick look at a model.
 
+use super::operator::Operator;
 use super::script::trench_command;
 use super::solver::model_label;
 use crate::mbs::constraints::mobility;
@@ -37,12 +38,17 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
         model.loops.iter().map(|l| l.rows).sum::<usize>(),
         dof,
     );
+    // The scripted operator where the model has its joints, else the lever timeline.
+    let mut operator = Operator::trench(&model).ok();
     let e0 = data.energy();
     let steps = (cfg.seconds / model.timestep).round() as u64;
     let start = Instant::now();
     let mut worst_loop: f64 = 0.0;
     for _ in 0..steps {
-        let cmd = trench_command(data.time);
+        let cmd = match &mut operator {
+            Some(op) => op.command(data.q(), data.time),
+            None => trench_command(data.time),
+        };
         step(&model, &mut data, &cmd);
         worst_loop = worst_loop.max(data.loop_violation_length);
         if data.fault.is_some() {
@@ -73,5 +79,33 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
         "warnings: {} non-finite and {} clamped command values, {} projections not converged",
         w.command_nonfinite, w.command_clamped, w.projection_not_converged
     );
+    if let Some(soil) = &data.contact.soil {
+        println!(
+            "soil: dug {:.0} kg, delivered {:.0} kg, spilled {:.0} kg, in the bucket {:.0} kg",
+            soil.removed_mass, soil.delivered_mass, soil.spilled_mass, soil.payload_mass
+        );
+    }
+    if !model.contact.counters.is_empty() {
+        let counts: Vec<String> = model
+            .contact
+            .counters
+            .iter()
+            .zip(&data.contact.counts)
+            .map(|(n, c)| format!("{n} {c}"))
+            .collect();
+        println!("collisions: {}", counts.join(", "));
+    }
+    if !model.hydraulics.is_empty() {
+        println!(
+            "fuel: {:.3} kg ({:.3} L)",
+            data.hydraulics.engine.fuel_used_kg, data.hydraulics.engine.fuel_used_l
+        );
+    }
+    if let Some(op) = &operator {
+        println!(
+            "operator: {} trenching cycles, {} phases ended by their time limit",
+            op.cycles, op.timeouts
+        );
+    }
     Ok(())
 }

@@ -36,12 +36,7 @@ pub struct Waypoint {
     pub boom_per_cycle: f64,
 }
 
-const fn wp(
-    name: &'static str,
-    target: [Option<f64>; 4],
-    dwell: f64,
-    timeout: f64,
-) -> Waypoint {
+const fn wp(name: &'static str, target: [Option<f64>; 4], dwell: f64, timeout: f64) -> Waypoint {
     Waypoint {
         name,
         target,
@@ -73,7 +68,12 @@ pub const TRENCH: [Waypoint; 8] = [
     wp("dump", [None, None, None, Some(0.0)], 1.0, 3.5),
     wp("clear", [None, Some(0.68), None, None], 0.0, 1.5),
     wp("return", [Some(0.0), None, None, None], 0.0, 4.0),
-    wp("lower", [Some(0.0), Some(0.6), Some(-2.0), Some(0.0)], 0.0, 3.0),
+    wp(
+        "lower",
+        [Some(0.0), Some(0.6), Some(-2.0), Some(0.0)],
+        0.0,
+        3.0,
+    ),
 ];
 
 /// Lever gain per joint, 1/rad (full lever beyond 1/k of error); the slew is gentler, its
@@ -229,11 +229,9 @@ mod tests {
 
     #[test]
     fn the_trench_waypoints_stay_within_the_joint_limits_of_the_excavator() {
-        let m = crate::model::Model::load(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../models/excavator"
-        ))
-        .unwrap();
+        let m =
+            crate::model::Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/excavator"))
+                .unwrap();
         for (k, name) in JOINTS.iter().enumerate() {
             let dof = m.bodies[m.joint_body(name).unwrap()].joint.v_adr;
             if let Some(l) = m.joint_limits.iter().find(|l| l.dof == dof) {
@@ -248,16 +246,18 @@ mod tests {
 
     #[test]
     fn levers_point_at_the_target_and_the_phase_advances_when_there() {
-        let m = crate::model::Model::load(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../models/excavator"
-        ))
-        .unwrap();
+        let m =
+            crate::model::Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/excavator"))
+                .unwrap();
         let mut op = Operator::trench(&m).unwrap();
         let mut q = m.q0.clone();
         let c = op.command(&q, 0.0);
         // Penetrate: boom down (0.6 -> 0.30), arm in (-2.0 -> -1.62).
-        assert!(c.channels[1] < -0.9 && c.channels[2] > 0.9, "{:?}", c.channels);
+        assert!(
+            c.channels[1] < -0.9 && c.channels[2] > 0.9,
+            "{:?}",
+            c.channels
+        );
         assert_eq!(op.phase().name, "penetrate");
         for (k, x) in [(1, 0.30), (2, -1.62), (3, 0.0)] {
             q[op.q_index[k]] = x;

@@ -19,7 +19,9 @@ OPTIONS:
     --sweep SLOT[=A,B]    sweep this slot (all its variants, or those listed), repeatable;
                           default: every slot the model declares, all combinations
     --variant SLOT=NAME   hold a slot at one variant, repeatable
-    --cycle C             trench (default), a keyframe timeline FILE.csv, or a recorded
+    --cycle C             operator (default: the scripted operator's trenching, closed
+                          loop on the joint angles), trench (the lever timeline), a
+                          keyframe timeline FILE.csv, or a recorded
                           session FILE.mcap (docs/study.md)
     --cycles N            repeats of a scripted cycle (default: 1)
     --seconds S           run S simulated seconds instead (scripted cycles repeat)

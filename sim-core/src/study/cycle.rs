@@ -1,6 +1,9 @@
 //! Work cycles a study runs every variant through: (cycle, step index, time) => Command.
 //!
-//! - `trench`: the scripted trenching cycle of `sim script` ([`trench_command`], 10.5 s).
+//! - `operator` (default): the scripted operator's trenching cycle ([`Operator`]), closed
+//!   loop on the joint angles, so that every variant digs the same path at its own speed;
+//!   one cycle is nominally [`OPERATOR_CYCLE_S`] long.
+//! - `trench`: the open-loop lever timeline ([`trench_command`], 12.3 s).
 //! - a timeline file (`.csv`): keyframes, linearly interpolated, one cycle ending at the
 //!   last keyframe (format in docs/study.md);
 //! - a recording (`.mcap`): the command each step of a live session used
@@ -9,6 +12,7 @@
 //!
 //! Scripted cycles repeat (`cycles`), a recording runs once.
 
+use crate::app::operator::Operator;
 use crate::app::script::{TRENCH_CYCLE_S, trench_command};
 use crate::sim::{Command, MAX_CHANNELS};
 use std::path::{Path, PathBuf};
@@ -16,6 +20,9 @@ use std::path::{Path, PathBuf};
 /// Where the cycle comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CycleSource {
+    /// The scripted operator's trenching cycle, closed loop on the joint angles
+    /// ([`crate::app::operator`]): every variant runs the same path at its own speed.
+    Operator,
     Trench,
     Timeline(PathBuf),
     Recording(PathBuf),
@@ -27,12 +34,15 @@ impl CycleSource {
         if arg == "trench" {
             return Ok(CycleSource::Trench);
         }
+        if arg == "operator" {
+            return Ok(CycleSource::Operator);
+        }
         let p = PathBuf::from(arg);
         match p.extension().and_then(|e| e.to_str()) {
             Some("mcap") => Ok(CycleSource::Recording(p)),
             Some("csv") => Ok(CycleSource::Timeline(p)),
             _ => Err(format!(
-                "--cycle '{arg}': 'trench', a timeline FILE.csv or a recording FILE.mcap"
+                "--cycle '{arg}': 'operator', 'trench', a timeline FILE.csv or a recording FILE.mcap"
             )),
         }
     }
@@ -47,6 +57,7 @@ pub struct Keyframe {
 
 #[derive(Debug, Clone)]
 enum Kind {
+    Operator,
     Trench,
     Keyframes(Vec<Keyframe>),
     Steps(Vec<Command>),
@@ -210,6 +221,14 @@ impl Cycle {
             )
         };
         match source {
+            CycleSource::Operator => Ok(Cycle {
+                name: "operator".to_owned(),
+                // Nominal: the operator's cycles take as long as the variant needs.
+                length_s: OPERATOR_CYCLE_S,
+                repeats,
+                duration_s: None,
+                kind: Kind::Operator,
+            }),
             CycleSource::Trench => Ok(Cycle {
                 name: "trench".to_owned(),
                 length_s: TRENCH_CYCLE_S,
@@ -276,12 +295,43 @@ impl Cycle {
         }
     }
 
-    /// The command of step `index` (0-based), which starts at time `t`.
+    /// What drives a run of this cycle on `model`: the cycle itself, or an operator that
+    /// steers by the state.
+    pub fn driver(&self, model: &crate::model::Model) -> Result<Driver<'_>, String> {
+        Ok(match self.kind {
+            Kind::Operator => Driver::Operator(Box::new(Operator::trench(model)?)),
+            _ => Driver::Cycle(self),
+        })
+    }
+
+    /// The command of step `index` (0-based), which starts at time `t` (an operator cycle
+    /// needs the state: [`Cycle::driver`]).
     pub fn command(&self, index: u64, t: f64) -> Command {
         match &self.kind {
+            Kind::Operator => Command::default(),
             Kind::Trench => trench_command(t),
             Kind::Keyframes(f) => interpolate(f, t.rem_euclid(self.length_s)),
             Kind::Steps(s) => s.get(index as usize).copied().unwrap_or_default(),
+        }
+    }
+}
+
+/// Nominal length of one operator cycle, s (about what the default excavator takes).
+pub const OPERATOR_CYCLE_S: f64 = 20.0;
+
+/// Commands for one run: from the cycle, or from the operator watching the state.
+#[derive(Debug)]
+pub enum Driver<'a> {
+    Cycle(&'a Cycle),
+    Operator(Box<Operator>),
+}
+
+impl Driver<'_> {
+    /// The command of step `index`, at the state `data`.
+    pub fn command(&mut self, index: u64, data: &crate::sim::Data) -> Command {
+        match self {
+            Driver::Cycle(c) => c.command(index, data.time),
+            Driver::Operator(op) => op.command(data.q(), data.time),
         }
     }
 }

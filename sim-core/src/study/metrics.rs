@@ -132,8 +132,15 @@ pub fn run_variant(
     let mut collisions = [0u64; MAX_PAIRS];
     let mut pair_count = 0usize;
     let mut done = 0u64;
+    let mut driver = match cycle.driver(model) {
+        Ok(d) => d,
+        Err(e) => {
+            m.fault = Some(format!("the cycle cannot drive this model: {e}"));
+            return (m, series);
+        }
+    };
     for i in 0..steps {
-        let cmd = cycle.command(i, data.time);
+        let cmd = driver.command(i, &data);
         step(model, &mut data, &cmd);
         if data.fault.is_some() {
             m.fault = data.fault_message(model);

@@ -65,7 +65,7 @@ impl Default for StudyConfig {
             model: crate::app::default_model(),
             sweep: Vec::new(),
             fixed: Vec::new(),
-            cycle: CycleSource::Trench,
+            cycle: CycleSource::Operator,
             cycles: 1,
             seconds: None,
             out: PathBuf::from("study"),
