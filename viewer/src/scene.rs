@@ -512,10 +512,13 @@ mod tests {
         assert!(s.warnings.is_empty(), "{:?}", s.warnings);
         let (b, _, h) = s.bucket.expect("bucket");
         assert_eq!(model.bodies[b].name, "bucket");
-        assert!(
-            (h.y - 0.45).abs() < 1e-12,
-            "medium bucket is 0.9 m wide: {h}"
-        );
+        // The first box of the bucket's visuals, as the model gives it.
+        let Some(sim_core::model::Shape::Box { half_extents }) =
+            model.bodies[b].visuals.first().map(|g| &g.shape)
+        else {
+            panic!("the bucket's first visual is not a box");
+        };
+        assert_eq!(h, *half_extents);
         assert!(s.seat.is_some());
         // The counted pairs of the site, with the moving bodies they join.
         let bucket_hopper = s

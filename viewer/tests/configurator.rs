@@ -78,11 +78,13 @@ fn choosing_a_bucket_in_the_configurator_reloads_the_solver_with_it() {
     assert_eq!(none, None, "the solver restarted on its own");
     let (large_png, out, restarted) = shot("large.png", &["--select", "bucket=large"]);
 
-    // The solver's own answer, relayed by the viewer.
-    assert!(
-        out.contains("configurator: bucket=large -> solver: loaded excavator (bucket=large)"),
-        "{out}"
-    );
+    // The solver's own answer, relayed by the viewer: it loaded the large bucket (with
+    // every other group as the panel shows it).
+    let answer = out
+        .lines()
+        .find(|l| l.contains("-> solver: loaded excavator ("))
+        .unwrap_or_else(|| panic!("no reload answer in:\n{out}"));
+    assert!(answer.contains("bucket=large"), "{answer}");
     // The state starts over on the reloaded model: its step count went back while the
     // viewer ran, and the same solver process keeps stepping.
     assert!(restarted.is_some(), "the state never started over\n{out}");
