@@ -33,56 +33,40 @@ fn command(t: f64) -> Command {
     c
 }
 
-/// As [`measure`], with the scripted operator's trenching cycle as the input (each
-/// repeat runs on from the last: the cycle and the dug trench go on).
+/// With the scripted operator's trenching cycle as the input (each repeat runs on from the
+/// last: the cycle and the dug trench go on); the sweeping commands where the model lacks
+/// the operator's joints.
 fn measure_operated(model: &Model) -> Figures {
     use sim_core::app::operator::Operator;
-    let mut data = Data::new(model);
-    let Ok(mut op) = Operator::trench(model) else {
-        return measure(model);
-    };
-    for _ in 0..1000 {
-        let c = op.command(data.q(), data.time);
-        step(model, &mut data, &c);
-    }
-    let mut means = Vec::with_capacity(REPEATS);
-    let mut singles = Vec::with_capacity(REPEATS * STEPS);
-    for _ in 0..REPEATS {
-        let start = Instant::now();
-        for _ in 0..STEPS {
-            let c = op.command(data.q(), data.time);
-            let t0 = Instant::now();
-            step(model, &mut data, &c);
-            singles.push(t0.elapsed().as_secs_f64());
-        }
-        means.push(start.elapsed().as_secs_f64() / STEPS as f64);
-        assert!(data.fault.is_none(), "{:?}", data.fault_message(model));
-    }
-    means.sort_by(f64::total_cmp);
-    singles.sort_by(f64::total_cmp);
-    let pct = |p: f64| singles[((singles.len() as f64 - 1.0) * p) as usize] * 1e6;
-    Figures {
-        mean_median_us: means[REPEATS / 2] * 1e6,
-        mean_best_us: means[0] * 1e6,
-        p50_us: pct(0.5),
-        p99_us: pct(0.99),
+    match Operator::trench(model) {
+        Ok(mut op) => timed(model, false, |data| op.command(data.q(), data.time)),
+        Err(_) => measure(model),
     }
 }
 
+/// With commands sweeping on every channel, from a reset state each repeat.
 fn measure(model: &Model) -> Figures {
+    timed(model, true, |data| command(data.time))
+}
+
+/// 1000 warm-up steps, then `REPEATS` × `STEPS` timed steps with the commands of `input`;
+/// `reset` starts each repeat from the initial state.
+fn timed(model: &Model, reset: bool, mut input: impl FnMut(&Data) -> Command) -> Figures {
     let mut data = Data::new(model);
     for _ in 0..1000 {
-        let c = command(data.time);
+        let c = input(&data);
         step(model, &mut data, &c);
     }
     let mut means = Vec::with_capacity(REPEATS);
     let mut singles = Vec::with_capacity(REPEATS * STEPS);
     for _ in 0..REPEATS {
-        // Long enough to settle, short enough to stay in the model's working range.
-        data.reset(model);
+        if reset {
+            // Long enough to settle, short enough to stay in the model's working range.
+            data.reset(model);
+        }
         let start = Instant::now();
         for _ in 0..STEPS {
-            let c = command(data.time);
+            let c = input(&data);
             let t0 = Instant::now();
             step(model, &mut data, &c);
             singles.push(t0.elapsed().as_secs_f64());
