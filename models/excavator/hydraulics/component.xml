@@ -1,8 +1,9 @@
 <!-- The excavator's hydraulic circuit: a load-sensing pump on the diesel engine feeds a
      four-section valve block of pressure-compensated closed-centre valves (slew, boom,
      arm, bucket) with a relief valve on the supply line, crossover reliefs on the slew
-     motor, port reliefs on the boom lines and anti-cavitation checks from the tank on the
-     slew, boom and arm lines. The arm cylinder itself is in the arm_cylinder slot.
+     motor, port reliefs on the boom, arm and bucket lines and anti-cavitation checks from
+     the tank on the slew, boom, arm and bucket lines. The arm cylinder itself is in the
+     arm_cylinder slot.
      Valve A ports drive the joints the positive way: the arm and bucket cylinders are
      connected crossed, because extending them turns their joints the negative way. -->
 <component name="hydraulics">
@@ -139,5 +140,26 @@
     <connect from="makeup_arm_rod.out" to="arm_rod"/>
     <connect from="makeup_arm_piston.in" to="tank"/>
     <connect from="makeup_arm_piston.out" to="arm_piston"/>
+    <check name="makeup_bucket_rod" cv="2e-5" cracking_pressure="2e4"/>
+    <check name="makeup_bucket_piston" cv="2e-5" cracking_pressure="2e4"/>
+    <connect from="makeup_bucket_rod.in" to="tank"/>
+    <connect from="makeup_bucket_rod.out" to="bucket_rod"/>
+    <connect from="makeup_bucket_piston.in" to="tank"/>
+    <connect from="makeup_bucket_piston.out" to="bucket_piston"/>
+
+    <!-- Port reliefs on the arm and bucket lines: an overrunning load (the arm swung out,
+         the bucket pressed into the soil) cannot raise a line above 34 MPa. -->
+    <relief name="arm_relief_rod" setting="34e6" rated_flow="2e-3" override="1e6"/>
+    <relief name="arm_relief_piston" setting="34e6" rated_flow="2e-3" override="1e6"/>
+    <relief name="bucket_relief_rod" setting="34e6" rated_flow="1.5e-3" override="1e6"/>
+    <relief name="bucket_relief_piston" setting="34e6" rated_flow="1.5e-3" override="1e6"/>
+    <connect from="arm_relief_rod.in" to="arm_rod"/>
+    <connect from="arm_relief_rod.out" to="tank"/>
+    <connect from="arm_relief_piston.in" to="arm_piston"/>
+    <connect from="arm_relief_piston.out" to="tank"/>
+    <connect from="bucket_relief_rod.in" to="bucket_rod"/>
+    <connect from="bucket_relief_rod.out" to="tank"/>
+    <connect from="bucket_relief_piston.in" to="bucket_piston"/>
+    <connect from="bucket_relief_piston.out" to="tank"/>
   </hydraulics>
 </component>
