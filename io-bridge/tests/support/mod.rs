@@ -289,18 +289,22 @@ pub fn skip_or_fail(why: &str) {
     eprintln!("SKIP: {why}");
 }
 
-/// The `q` and `v` index of the joint the excavator's servo on `channel` drives.
+/// The `q` and `v` index of the joint the excavator's `channel` drives: the servo on that
+/// channel if the model has one, else the joint of the command convention (channels 0-3:
+/// slew, boom, arm, bucket), which the hydraulic valves follow.
 pub fn driven_coordinate(channel: usize) -> (usize, usize) {
     let model =
         sim_core::model::Model::load(workspace_root().join("models/excavator")).expect("model");
-    let s = model
-        .servos
-        .iter()
-        .find(|s| s.channel == channel)
-        .expect("a servo on the channel");
-    let body = model.dofs[s.dof].body;
+    let (body, dof) = match model.servos.iter().find(|s| s.channel == channel) {
+        Some(s) => (model.dofs[s.dof].body, s.dof),
+        None => {
+            let name = sim_core::app::operator::JOINTS[channel];
+            let b = model.joint_body(name).expect("joint of the channel");
+            (b, model.bodies[b].joint.v_adr)
+        }
+    };
     let j = &model.bodies[body].joint;
-    (j.q_adr + (s.dof - j.v_adr), s.dof)
+    (j.q_adr + (dof - j.v_adr), dof)
 }
 
 /// Runs a python helper to its end; returns its stdout parsed as JSON.
