@@ -105,6 +105,72 @@ pub fn time_steps(
     }
 }
 
+/// Repeats and steps per repeat of the `step_time` and `hydraulics_step` benches.
+pub const REPEATS: usize = 7;
+pub const STEPS: usize = 20_000;
+
+/// Mean step time per repeat (median and best of the repeats) and percentiles of single
+/// steps, µs.
+#[derive(Debug, Clone, Copy)]
+pub struct StepFigures {
+    pub median_us: f64,
+    pub best_us: f64,
+    pub p50_us: f64,
+    pub p99_us: f64,
+}
+
+/// Every function moving at half command, throttle 0.8: the benches' sweeping input.
+pub fn sweep_command(t: f64) -> Command {
+    let mut c = Command::default();
+    c.channels[0] = 0.5 * (0.7 * t).sin();
+    c.channels[1] = 0.5 * (0.5 * t).sin();
+    c.channels[2] = 0.5 * (0.9 * t).cos();
+    c.channels[3] = 0.5 * (1.1 * t).sin();
+    c.throttle = 0.8;
+    c
+}
+
+/// 1000 warm-up steps, then [`REPEATS`] × [`STEPS`] timed steps with the commands of
+/// `input`; `reset` starts each repeat from the initial state (else it runs on). Panics if
+/// the model faults: a bench of a faulted run measures nothing.
+pub fn time_repeats(
+    model: &Model,
+    reset: bool,
+    mut input: impl FnMut(&Data) -> Command,
+) -> StepFigures {
+    let mut data = Data::new(model);
+    for _ in 0..1000 {
+        let c = input(&data);
+        step(model, &mut data, &c);
+    }
+    let mut means = Vec::with_capacity(REPEATS);
+    let mut singles = Vec::with_capacity(REPEATS * STEPS);
+    for _ in 0..REPEATS {
+        if reset {
+            // Long enough to settle, short enough to stay in the model's working range.
+            data.reset(model);
+        }
+        let start = Instant::now();
+        for _ in 0..STEPS {
+            let c = input(&data);
+            let t0 = Instant::now();
+            step(model, &mut data, &c);
+            singles.push(t0.elapsed().as_secs_f64());
+        }
+        means.push(start.elapsed().as_secs_f64() / STEPS as f64);
+        assert!(data.fault.is_none(), "{:?}", data.fault_message(model));
+    }
+    means.sort_by(f64::total_cmp);
+    singles.sort_by(f64::total_cmp);
+    let pct = |p: f64| singles[((singles.len() as f64 - 1.0) * p) as usize] * 1e6;
+    StepFigures {
+        median_us: means[REPEATS / 2] * 1e6,
+        best_us: means[0] * 1e6,
+        p50_us: pct(0.5),
+        p99_us: pct(0.99),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

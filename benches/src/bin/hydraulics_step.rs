@@ -14,62 +14,15 @@
 //! machine is a shared VM that stalls now and then: compare the medians; the p99 shows the
 //! noise.
 
+use sim_benches::{REPEATS, STEPS, StepFigures as Figures, sweep_command, time_repeats};
 use sim_core::model::Model;
-use sim_core::sim::{Command, Data, step};
 use std::path::PathBuf;
-use std::time::Instant;
 
-const REPEATS: usize = 7;
-const STEPS: usize = 20_000;
 const TARGET_US: f64 = 3.0;
 
-struct Figures {
-    median_us: f64,
-    best_us: f64,
-    p50_us: f64,
-    p99_us: f64,
-}
-
-/// Every function moving at half command, as in `step_time`.
-fn command(t: f64) -> Command {
-    let mut c = Command::default();
-    c.channels[0] = 0.5 * (0.7 * t).sin();
-    c.channels[1] = 0.5 * (0.5 * t).sin();
-    c.channels[2] = 0.5 * (0.9 * t).cos();
-    c.channels[3] = 0.5 * (1.1 * t).sin();
-    c.throttle = 0.8;
-    c
-}
-
+/// Every function moving at half command, as in `step_time`, from a reset state each repeat.
 fn measure(model: &Model) -> Figures {
-    let mut data = Data::new(model);
-    for _ in 0..1000 {
-        let c = command(data.time);
-        step(model, &mut data, &c);
-    }
-    let mut means = Vec::with_capacity(REPEATS);
-    let mut singles = Vec::with_capacity(REPEATS * STEPS);
-    for _ in 0..REPEATS {
-        data.reset(model);
-        let start = Instant::now();
-        for _ in 0..STEPS {
-            let c = command(data.time);
-            let t0 = Instant::now();
-            step(model, &mut data, &c);
-            singles.push(t0.elapsed().as_secs_f64());
-        }
-        means.push(start.elapsed().as_secs_f64() / STEPS as f64);
-        assert!(data.fault.is_none(), "{:?}", data.fault_message(model));
-    }
-    means.sort_by(f64::total_cmp);
-    singles.sort_by(f64::total_cmp);
-    let pct = |p: f64| singles[((singles.len() as f64 - 1.0) * p) as usize] * 1e6;
-    Figures {
-        median_us: means[REPEATS / 2] * 1e6,
-        best_us: means[0] * 1e6,
-        p50_us: pct(0.5),
-        p99_us: pct(0.99),
-    }
+    time_repeats(model, true, |data| sweep_command(data.time))
 }
 
 fn row(name: &str, model: &Model, f: &Figures) {

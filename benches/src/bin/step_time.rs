@@ -8,30 +8,9 @@
 //! single-step times. This machine is a shared VM that stalls now and then: the median of
 //! repeat means is the figure to compare, the p99 shows the noise.
 
+use sim_benches::{REPEATS, STEPS, StepFigures as Figures, sweep_command, time_repeats};
 use sim_core::model::Model;
-use sim_core::sim::{Command, Data, step};
 use std::path::PathBuf;
-use std::time::Instant;
-
-const REPEATS: usize = 7;
-const STEPS: usize = 20_000;
-
-struct Figures {
-    mean_median_us: f64,
-    mean_best_us: f64,
-    p50_us: f64,
-    p99_us: f64,
-}
-
-fn command(t: f64) -> Command {
-    let mut c = Command::default();
-    c.channels[0] = 0.5 * (0.7 * t).sin();
-    c.channels[1] = 0.5 * (0.5 * t).sin();
-    c.channels[2] = 0.5 * (0.9 * t).cos();
-    c.channels[3] = 0.5 * (1.1 * t).sin();
-    c.throttle = 0.8;
-    c
-}
 
 /// With the scripted operator's trenching cycle as the input (each repeat runs on from the
 /// last: the cycle and the dug trench go on); the sweeping commands where the model lacks
@@ -39,53 +18,16 @@ fn command(t: f64) -> Command {
 fn measure_operated(model: &Model) -> Figures {
     use sim_core::app::operator::Operator;
     match Operator::trench(model) {
-        Ok(mut op) => timed(model, false, |data| op.command(data.q(), data.time)),
+        Ok(mut op) => time_repeats(model, false, |data| op.command(data.q(), data.time)),
         Err(_) => measure(model),
     }
 }
 
 /// With commands sweeping on every channel, from a reset state each repeat.
 fn measure(model: &Model) -> Figures {
-    timed(model, true, |data| command(data.time))
+    time_repeats(model, true, |data| sweep_command(data.time))
 }
 
-/// 1000 warm-up steps, then `REPEATS` × `STEPS` timed steps with the commands of `input`;
-/// `reset` starts each repeat from the initial state.
-fn timed(model: &Model, reset: bool, mut input: impl FnMut(&Data) -> Command) -> Figures {
-    let mut data = Data::new(model);
-    for _ in 0..1000 {
-        let c = input(&data);
-        step(model, &mut data, &c);
-    }
-    let mut means = Vec::with_capacity(REPEATS);
-    let mut singles = Vec::with_capacity(REPEATS * STEPS);
-    for _ in 0..REPEATS {
-        if reset {
-            // Long enough to settle, short enough to stay in the model's working range.
-            data.reset(model);
-        }
-        let start = Instant::now();
-        for _ in 0..STEPS {
-            let c = input(&data);
-            let t0 = Instant::now();
-            step(model, &mut data, &c);
-            singles.push(t0.elapsed().as_secs_f64());
-        }
-        means.push(start.elapsed().as_secs_f64() / STEPS as f64);
-        assert!(data.fault.is_none(), "{:?}", data.fault_message(model));
-    }
-    means.sort_by(f64::total_cmp);
-    singles.sort_by(f64::total_cmp);
-    let pct = |p: f64| singles[((singles.len() as f64 - 1.0) * p) as usize] * 1e6;
-    Figures {
-        mean_median_us: means[REPEATS / 2] * 1e6,
-        mean_best_us: means[0] * 1e6,
-        p50_us: pct(0.5),
-        p99_us: pct(0.99),
-    }
-}
-
-/// A spatial chain of `n` links, axes alternating between y and x, hanging from the world.
 fn chain(n: usize) -> Model {
     let mut xml = String::from(r#"<machine name="chain">"#);
     for k in 0..n {
@@ -113,15 +55,15 @@ fn chain(n: usize) -> Model {
 
 fn row(name: &str, model: &Model, f: &Figures, target_us: Option<f64>) {
     let target = target_us
-        .map(|t| format!("{:>6.1} {:>6.2}", t, f.mean_median_us / t))
+        .map(|t| format!("{:>6.1} {:>6.2}", t, f.median_us / t))
         .unwrap_or_else(|| format!("{:>6} {:>6}", "-", "-"));
     println!(
         "{name:<22} {:>4} {:>4} {:>4} {:>9.3} {:>9.3} {:>8.3} {:>8.3} {target}",
         model.body_count(),
         model.nv,
         model.nc,
-        f.mean_median_us,
-        f.mean_best_us,
+        f.median_us,
+        f.best_us,
         f.p50_us,
         f.p99_us,
     );
@@ -172,7 +114,7 @@ fn main() {
         }
         let m = chain(n);
         let f = measure(&m);
-        per_body.push((n, f.mean_median_us));
+        per_body.push((n, f.median_us));
         row(&name, &m, &f, None);
     }
     println!("scaling (median us per body): ");
