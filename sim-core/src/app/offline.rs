@@ -39,7 +39,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
         dof,
     );
     // The scripted operator where the model has its joints, else the lever timeline.
-    let mut operator = Operator::trench(&model).ok();
+    let mut operator = Operator::for_model(&model).ok();
     let e0 = data.energy();
     let steps = (cfg.seconds / model.timestep).round() as u64;
     let start = Instant::now();

@@ -120,7 +120,7 @@ fn operator(cfg: &ScriptConfig) -> Result<Option<Operator>, String> {
         loader = loader.variant_arg(v)?;
     }
     let model = loader.load().map_err(|e| e.to_string())?;
-    Operator::trench(&model).map(Some)
+    Operator::for_model(&model).map(Some)
 }
 
 pub fn run(cfg: &ScriptConfig) -> Result<u64, String> {

@@ -20,7 +20,7 @@
 
 use super::geometry::{CollisionShape, Compiled, Convex, to_na};
 use nalgebra::Vector3;
-use parry3d_f64::bounding_volume::BoundingVolume;
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::ContactManifold;
 use parry3d_f64::query::epa::EPA;
@@ -159,10 +159,11 @@ fn ball_points(n: usize) -> Vec<Vector> {
         .collect()
 }
 
-/// One side of a convex pair.
-struct Side<'a> {
+/// One side of a convex pair. The core's type is concrete where the caller knows it (a mesh
+/// triangle, a matched convex), so GJK's support calls are inlined rather than dispatched.
+struct Side<'a, T: PolygonalFeatureMap + ?Sized> {
     pose: &'a Pose,
-    core: &'a dyn PolygonalFeatureMap,
+    core: &'a T,
     radius: f64,
     point: bool,
 }
@@ -178,9 +179,9 @@ fn push_world(out: &mut PointSet, w1: Vector, w2: Vector, n: Vector, depth: f64,
 }
 
 /// Convex core pair with rounding radii: GJK/EPA then feature clipping.
-fn pfm_pair(
-    s1: &Side<'_>,
-    s2: &Side<'_>,
+fn pfm_pair<A: PolygonalFeatureMap + ?Sized, B: PolygonalFeatureMap + ?Sized>(
+    s1: &Side<'_, A>,
+    s2: &Side<'_, B>,
     prediction: f64,
     scratch: &mut NarrowScratch,
     out: &mut PointSet,
@@ -250,7 +251,7 @@ fn pfm_pair(
     Some(dist)
 }
 
-fn side<'a>(c: &'a Convex, pose: &'a Pose) -> Side<'a> {
+fn side<'a>(c: &'a Convex, pose: &'a Pose) -> Side<'a, dyn PolygonalFeatureMap + 'a> {
     let (core, radius) = c.core();
     Side {
         pose,
@@ -274,17 +275,53 @@ fn mesh_convex(
 ) -> Option<f64> {
     let local = pose_m.inv_mul(pose_c);
     let aabb = conv.aabb_at(&local).loosened(prediction);
-    let s2 = side(conv, pose_c);
+    let (_, radius) = conv.core();
+    let point = conv.is_point_core();
+    let args = (
+        mesh, pose_m, pose_c, &local, &aabb, prediction, radius, point, flip,
+    );
+    match conv {
+        Convex::Cuboid(s) => mesh_core(s, args, scratch, out),
+        Convex::Cylinder(s) => mesh_core(s, args, scratch, out),
+        Convex::Rounded { core, .. } => mesh_core(core, args, scratch, out),
+        Convex::Hull(s) => mesh_core(s, args, scratch, out),
+    }
+}
+
+type MeshArgs<'a> = (
+    &'a TriMesh,
+    &'a Pose,
+    &'a Pose,
+    &'a Pose,
+    &'a Aabb,
+    f64,
+    f64,
+    bool,
+    bool,
+);
+
+/// [`mesh_convex`] for one concrete core type.
+fn mesh_core<T: PolygonalFeatureMap>(
+    core: &T,
+    (mesh, pose_m, pose_c, local, aabb, prediction, radius, point, flip): MeshArgs<'_>,
+    scratch: &mut NarrowScratch,
+    out: &mut PointSet,
+) -> Option<f64> {
+    let s2 = Side {
+        pose: pose_c,
+        core,
+        radius,
+        point,
+    };
     let mut best: Option<f64> = None;
-    let (core, radius) = conv.core();
     let rot_inv = local.rotation.inverse();
-    for id in mesh.bvh().leaves(|node| node.aabb().intersects(&aabb)) {
+    for id in mesh.bvh().leaves(|node| node.aabb().intersects(aabb)) {
         let tri: Triangle = mesh.triangle(id);
         // The shape entirely on one side of the triangle's plane, beyond the prediction
         // distance: no GJK needed.
         if let Some(n) = tri.normal() {
-            let above = (local * core.local_support_point(rot_inv * -n) - tri.a).dot(n) - radius;
-            let below = (tri.a - local * core.local_support_point(rot_inv * n)).dot(n) - radius;
+            let above = (*local * core.local_support_point(rot_inv * -n) - tri.a).dot(n) - radius;
+            let below = (tri.a - *local * core.local_support_point(rot_inv * n)).dot(n) - radius;
             if above > prediction || below > prediction {
                 continue;
             }
@@ -303,25 +340,54 @@ fn mesh_convex(
     best
 }
 
-/// The heightfield triangle under `p` (hf frame), with its upward normal.
-fn triangle_under(hf: &HeightField, p: Vector) -> Option<(Triangle, Vector)> {
-    let (i, j) = hf.cell_at_point(p)?;
-    let (t1, t2) = hf.triangles_at(i, j);
-    let mut fallback = None;
-    for tri in [t1, t2].into_iter().flatten() {
-        let Some(mut n) = tri.normal() else {
-            continue;
-        };
-        if n.y < 0.0 {
-            n = -n;
-        }
-        let up = Vector::Y;
-        if inside_triangle(&tri, p - up * (p - tri.a).dot(up), up) {
-            return Some((tri, n));
-        }
-        fallback = Some((tri, n));
+/// The two triangles of the last heightfield cell looked up, so that the feature vertices
+/// of one shape that fall in the same cell (a box's corners on a coarse site grid) build
+/// them once.
+#[derive(Default)]
+struct CellCache {
+    cell: Option<(usize, usize)>,
+    tris: [Option<Triangle>; 2],
+}
+
+/// The heightfield triangle under `p` (hf frame, y up), with its upward unit normal.
+///
+/// The inside test is done in the ground plane (x, z), whatever the triangle's winding; only
+/// the chosen triangle's normal is computed. Off the cell's two triangles (on an edge within
+/// rounding), the last valid one is used.
+fn triangle_under(
+    hf: &HeightField,
+    p: Vector,
+    cache: &mut CellCache,
+) -> Option<(Triangle, Vector)> {
+    let cell = hf.cell_at_point(p)?;
+    if cache.cell != Some(cell) {
+        let (t1, t2) = hf.triangles_at(cell.0, cell.1);
+        cache.cell = Some(cell);
+        cache.tris = [t1, t2];
     }
-    fallback
+    let mut chosen = None;
+    for tri in cache.tris.iter().flatten() {
+        chosen = Some(*tri);
+        if inside_xz(tri, p) {
+            break;
+        }
+    }
+    let tri = chosen?;
+    let mut n = (tri.b - tri.a).cross(tri.c - tri.a).try_normalize()?;
+    if n.y < 0.0 {
+        n = -n;
+    }
+    Some((tri, n))
+}
+
+/// `p` inside triangle `t` seen from above (projected on the x-z plane), either winding.
+fn inside_xz(t: &Triangle, p: Vector) -> bool {
+    let cross = |a: Vector, b: Vector| (b.x - a.x) * (p.z - a.z) - (b.z - a.z) * (p.x - a.x);
+    let d1 = cross(t.a, t.b);
+    let d2 = cross(t.b, t.c);
+    let d3 = cross(t.c, t.a);
+    const EPS: f64 = 1e-12;
+    (d1 >= -EPS && d2 >= -EPS && d3 >= -EPS) || (d1 <= EPS && d2 <= EPS && d3 <= EPS)
 }
 
 /// Convex shape against a static heightfield, one-sided along the ground's up normal.
@@ -348,7 +414,8 @@ fn heightfield_convex(
     let rot_inv = local.rotation.inverse();
     // Ground normal under the shape's lowest point.
     let low = local * core.local_support_point(rot_inv * -Vector::Y);
-    let (_, n0) = triangle_under(hf, low)?;
+    let mut cache = CellCache::default();
+    let (_, n0) = triangle_under(hf, low, &mut cache)?;
     let dir_c = rot_inv * -n0;
     let mut feature = PolygonalFeature::default();
     if conv.is_point_core() {
@@ -365,7 +432,7 @@ fn heightfield_convex(
     let mut best: Option<f64> = None;
     for v in &feature.vertices[..feature.num_vertices.min(4)] {
         let p = local * *v - n0 * radius;
-        let Some((tri, n)) = triangle_under(hf, p) else {
+        let Some((tri, n)) = triangle_under(hf, p, &mut cache) else {
             continue;
         };
         // Depth along the local triangle normal, of the shape's point nearest that plane.
@@ -386,12 +453,6 @@ fn heightfield_convex(
         }
     }
     best
-}
-
-fn inside_triangle(t: &Triangle, p: Vector, n: Vector) -> bool {
-    let e = [(t.a, t.b), (t.b, t.c), (t.c, t.a)];
-    e.iter()
-        .all(|(a, b)| (*b - *a).cross(p - *a).dot(n) >= -1e-12)
 }
 
 /// Contact between `a` at `pose_a` and `b` at `pose_b` (parry shape poses in the world):

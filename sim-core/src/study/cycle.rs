@@ -299,7 +299,7 @@ impl Cycle {
     /// steers by the state.
     pub fn driver(&self, model: &crate::model::Model) -> Result<Driver<'_>, String> {
         Ok(match self.kind {
-            Kind::Operator => Driver::Operator(Box::new(Operator::trench(model)?)),
+            Kind::Operator => Driver::Operator(Box::new(Operator::for_model(model)?)),
             _ => Driver::Cycle(self),
         })
     }
