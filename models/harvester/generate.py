@@ -468,7 +468,8 @@ files["log/spruce/component.xml"] = f'''<!-- A {LOG_L:.0f} m spruce log, {2 * LO
   <body name="log">
     <inertial mass="{R(LOG_M)}" inertia="{vec(*li)}"/>
     <visual shape="cylinder" radius="{R(LOG_R)}" length="{R(LOG_L)}" rpy="0 {R(HALF_PI)} 0" rgba="0.55 0.4 0.25 1"/>
-    <collision name="wood" shape="cylinder" radius="{R(LOG_R)}" length="{R(LOG_L)}" rpy="0 {R(HALF_PI)} 0"/>
+    <!-- A capsule as long as the log: rounded ends, and the cheapest exact contact. -->
+    <collision name="wood" shape="capsule" radius="{R(LOG_R)}" length="{R(LOG_L - 2 * LOG_R)}" rpy="0 {R(HALF_PI)} 0"/>
   </body>
   <joint name="log_float" type="free" parent="world.log_start" child="log"/>
   <contact>

@@ -1,6 +1,8 @@
 //! Step time of the solver: the rigid excavator (multibody only), the full excavator
 //! (multibody + hydraulics + contact + soil, driven through its trenching cycle by the
-//! scripted operator), the harvester-like tree and chains of 5 to 100 bodies, one thread.
+//! scripted operator), the harvester-like tree, the full harvester (multibody + hydraulics
+//! + tires + contact, driven through its crane cycle with the log) and chains of 5 to 100
+//! bodies, one thread.
 //!
 //! `cargo run --release -p sim-benches --bin step_time`
 //!
@@ -12,12 +14,12 @@ use sim_benches::{REPEATS, STEPS, StepFigures as Figures, sweep_command, time_re
 use sim_core::model::Model;
 use std::path::PathBuf;
 
-/// With the scripted operator's trenching cycle as the input (each repeat runs on from the
-/// last: the cycle and the dug trench go on); the sweeping commands where the model lacks
-/// the operator's joints.
+/// With the scripted operator's cycle of the model as the input (each repeat runs on from
+/// the last: the cycle, the dug trench, the log's travels go on); the sweeping commands
+/// where the model lacks the operator's joints.
 fn measure_operated(model: &Model) -> Figures {
     use sim_core::app::operator::Operator;
-    match Operator::trench(model) {
+    match Operator::for_model(model) {
         Ok(mut op) => time_repeats(model, false, |data| op.command(data.q(), data.time)),
         Err(_) => measure(model),
     }
@@ -104,6 +106,15 @@ fn main() {
         match Model::load(&full) {
             Ok(m) => row("excavator_full", &m, &measure_operated(&m), Some(20.0)),
             Err(e) => println!("excavator_full: {e}"),
+        }
+    }
+    // The harvester (tires on uneven ground, crane hydraulics, grip and log contact) driven
+    // by the scripted operator through its crane cycle.
+    let harvester = root.join("models/harvester");
+    if wanted("harvester_full") && harvester.exists() {
+        match Model::load(&harvester) {
+            Ok(m) => row("harvester_full", &m, &measure_operated(&m), Some(50.0)),
+            Err(e) => println!("harvester_full: {e}"),
         }
     }
     let mut per_body = Vec::new();

@@ -5,7 +5,8 @@
   <body name="log">
     <inertial mass="308.6928941" inertia="4.46061232 413.8208317 413.8208317"/>
     <visual shape="cylinder" radius="0.17" length="4" rpy="0 1.570796327 0" rgba="0.55 0.4 0.25 1"/>
-    <collision name="wood" shape="cylinder" radius="0.17" length="4" rpy="0 1.570796327 0"/>
+    <!-- A capsule as long as the log: rounded ends, and the cheapest exact contact. -->
+    <collision name="wood" shape="capsule" radius="0.17" length="3.66" rpy="0 1.570796327 0"/>
   </body>
   <joint name="log_float" type="free" parent="world.log_start" child="log"/>
   <contact>
