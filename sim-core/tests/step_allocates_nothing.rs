@@ -102,3 +102,33 @@ fn step_allocates_nothing_over_10000_steps_of_the_hydraulic_excavator() {
     assert!(data.hydraulics.oil.pumped > 0.0 && data.hydraulics.engine.fuel_used_l > 0.0);
     assert_eq!(allocations, 0, "step allocated {allocations} times");
 }
+
+#[test]
+fn step_allocates_nothing_over_20000_steps_of_the_harvester_gripping_its_log() {
+    use sim_core::app::operator::Operator;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/harvester");
+    let model = Model::load(path).expect("harvester loads");
+    let mut data = Data::new(&model);
+    let mut op = Operator::for_model(&model).expect("crane cycle");
+    // Commands prepared outside the watch would hide nothing: the operator allocates
+    // nothing either, so the whole loop is watched (tires, grip and log contact, the
+    // crane hydraulics, two closed loops and the grip link).
+    let ((), allocations) = watched(|| {
+        for _ in 0..20_000 {
+            let c = op.command(data.q(), data.time);
+            step(&model, &mut data, &c);
+        }
+    });
+    assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+    // 20 s in, the log hangs in the closed grip: the grip-log pairs carry it.
+    let gripping: f64 = model
+        .contact
+        .pairs
+        .iter()
+        .zip(&data.contact.response)
+        .filter(|(p, _)| p.name.starts_with("grip-log"))
+        .map(|(_, r)| r.normal)
+        .sum();
+    assert!(gripping > 1000.0, "grip force {gripping} N at 20 s");
+    assert_eq!(allocations, 0, "step allocated {allocations} times");
+}
