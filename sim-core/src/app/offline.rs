@@ -1,6 +1,8 @@
 //! `sim offline`: the model stepped in this process, as fast as possible, with the scripted
-//! trenching operator (or the lever timeline for a model without its joints), and a summary (bodies, degrees of freedom, steps per second, energy, loop
-//! closure, warnings). No iceoryx2, no real-time requests: the quick look at a model.
+//! operator's cycle of the model (trenching for the excavator, the crane cycle for the
+//! harvester; the lever timeline for a model without the cycle's joints), and a summary
+//! (bodies, degrees of freedom, steps per second, energy, loop closure, warnings). No
+//! iceoryx2, no real-time requests: the quick look at a model.
 
 use super::operator::Operator;
 use super::script::trench_command;
@@ -96,15 +98,21 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
         println!("collisions: {}", counts.join(", "));
     }
     if !model.hydraulics.is_empty() {
+        let hw = data.hydraulics.warnings;
         println!(
-            "fuel: {:.3} kg ({:.3} L)",
-            data.hydraulics.engine.fuel_used_kg, data.hydraulics.engine.fuel_used_l
+            "hydraulics: {} cavitating steps, {} active sets not converged; fuel {:.3} kg ({:.3} L)",
+            hw.cavitating_steps,
+            hw.active_set_not_converged,
+            data.hydraulics.engine.fuel_used_kg,
+            data.hydraulics.engine.fuel_used_l
         );
     }
     if let Some(op) = &operator {
         println!(
-            "operator: {} trenching cycles, {} phases ended by their time limit",
-            op.cycles, op.timeouts
+            "operator: {} {} cycles, {} phases ended by their time limit",
+            op.cycles,
+            op.cycle().name,
+            op.timeouts
         );
     }
     Ok(())
