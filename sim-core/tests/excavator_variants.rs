@@ -1,7 +1,8 @@
 //! The nine excavator variants (bucket small/medium/large × arm cylinder small/medium/large)
 //! through one trenching cycle of the scripted operator: each completes it without a safety
 //! event and delivers sand to the hopper; a bigger bucket carries more; a smaller arm
-//! cylinder cycles faster (the trade-off of the excavator paper's Fig. 7).
+//! cylinder cycles faster and a bigger one picks harder at stall (the trade-off of the
+//! excavator paper's Figs. 7 and 9a).
 
 use sim_core::app::operator::Operator;
 use sim_core::model::Loader;
@@ -96,13 +97,92 @@ fn all_nine_variants_complete_the_cycle_deliver_and_order_by_bucket_and_cylinder
     }
     // At the same spool opening a smaller arm cylinder moves faster: the cycle is shorter.
     // (Its pull in the nominal cut is the soil's demand, not its capacity, so it is not
-    // ordered by bore here; at stall the bigger bore pulls harder: the study test
-    // `a_2x2_sweep_has_a_row_per_combination_and_the_bigger_arm_cylinder_picks_harder`
-    // pushes the arm into its end stop.)
+    // ordered by bore here; at stall the bigger bore pulls harder:
+    // `the_bigger_arm_cylinder_picks_harder_at_stall` below.)
     for (b, name) in sizes.iter().enumerate() {
         assert!(
             at(b, 0).cycle_s < at(b, 1).cycle_s && at(b, 1).cycle_s < at(b, 2).cycle_s,
             "cycle time must grow with the arm cylinder (bucket {name})"
+        );
+    }
+}
+
+/// The pick force of the excavator paper's Fig. 9a is the arm's capacity: what the arm
+/// cylinder pulls when the operator holds the lever against a load that does not give. Each
+/// arm cylinder of `models/excavator` is driven into its end stop both ways (arm in, then
+/// arm out) and held there; the peak force is ordered by bore, and each is the line
+/// pressure the circuit allows (pump cut-off 30 MPa, port reliefs 34 MPa) times the
+/// chamber's area, within 15 %.
+#[test]
+fn the_bigger_arm_cylinder_picks_harder_at_stall() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/excavator");
+    let mut peaks = Vec::new();
+    for arm in ["small", "medium", "large"] {
+        let m = Loader::new(path)
+            .variant("arm_cylinder", arm)
+            .load()
+            .expect("variant loads");
+        let k = m
+            .hydraulics
+            .cylinders
+            .iter()
+            .position(|c| c.name == "arm_cyl")
+            .expect("arm cylinder");
+        let (bore, rod) = {
+            let c = &m.hydraulics.cylinders[k];
+            (c.params.piston_diameter, c.params.rod_diameter)
+        };
+        let piston = std::f64::consts::FRAC_PI_4 * bore * bore;
+        let annulus = piston - std::f64::consts::FRAC_PI_4 * rod * rod;
+        let mut d = Data::new(&m);
+        let mut cmd = sim_core::sim::Command {
+            throttle: 1.0,
+            ..Default::default()
+        };
+        let (mut push, mut pull) = (0.0f64, 0.0f64);
+        for lever in [1.0, -1.0] {
+            cmd.channels[2] = lever;
+            // Until the cylinder has stood still for half a second (the pump gives only
+            // 50 L/min: a full stroke of the large cylinder takes most of a minute).
+            let mut still = 0;
+            for i in 0..90_000 {
+                step(&m, &mut d, &cmd);
+                assert!(d.fault.is_none(), "{arm}: {:?}", d.fault_message(&m));
+                let f = d.hydraulics.force[k];
+                push = push.max(f);
+                pull = pull.max(-f);
+                still = if d.hydraulics.stroke_rate[k].abs() < 1e-4 {
+                    still + 1
+                } else {
+                    0
+                };
+                if i > 1000 && still > 500 {
+                    break;
+                }
+            }
+            assert!(
+                still > 500,
+                "{arm}: the arm cylinder never stalled (lever {lever})"
+            );
+        }
+        println!(
+            "arm cylinder {arm}: bore {bore} m, peak push {:.0} kN, pull {:.0} kN",
+            push / 1e3,
+            pull / 1e3
+        );
+        for (what, f, area) in [("push", push, piston), ("pull", pull, annulus)] {
+            let p = f / area;
+            assert!(
+                (25.5e6..39e6).contains(&p),
+                "{arm}: {what} {f} N over {area} m² is {p} Pa"
+            );
+        }
+        peaks.push((push, pull));
+    }
+    for w in peaks.windows(2) {
+        assert!(
+            w[0].0 < w[1].0 && w[0].1 < w[1].1,
+            "the pick force must grow with the arm cylinder: {peaks:?}"
         );
     }
 }
