@@ -251,16 +251,6 @@ fn pfm_pair<A: PolygonalFeatureMap + ?Sized, B: PolygonalFeatureMap + ?Sized>(
     Some(dist)
 }
 
-fn side<'a>(c: &'a Convex, pose: &'a Pose) -> Side<'a, dyn PolygonalFeatureMap + 'a> {
-    let (core, radius) = c.core();
-    Side {
-        pose,
-        core,
-        radius,
-        point: c.is_point_core(),
-    }
-}
-
 /// Convex shape against a static triangle mesh, two-sided per triangle.
 #[allow(clippy::too_many_arguments)]
 fn mesh_convex(
@@ -455,6 +445,50 @@ fn heightfield_convex(
     best
 }
 
+/// Calls `$f` with the concrete core of a [`Convex`] (and its rounding radius), so that
+/// GJK's support calls on it are inlined rather than dispatched.
+macro_rules! with_core {
+    ($c:expr, |$core:ident| $body:expr) => {
+        match $c {
+            Convex::Cuboid($core) => $body,
+            Convex::Cylinder($core) => $body,
+            Convex::Rounded { core: $core, .. } => $body,
+            Convex::Hull($core) => $body,
+        }
+    };
+}
+
+/// Two convex shapes: [`pfm_pair`] on their concrete core types.
+fn convex_convex(
+    ca: &Convex,
+    pose_a: &Pose,
+    cb: &Convex,
+    pose_b: &Pose,
+    prediction: f64,
+    scratch: &mut NarrowScratch,
+    out: &mut PointSet,
+) -> Option<f64> {
+    let (ra, rb) = (ca.core().1, cb.core().1);
+    let (pa, pb) = (ca.is_point_core(), cb.is_point_core());
+    with_core!(ca, |core_a| {
+        let s1 = Side {
+            pose: pose_a,
+            core: core_a,
+            radius: ra,
+            point: pa,
+        };
+        with_core!(cb, |core_b| {
+            let s2 = Side {
+                pose: pose_b,
+                core: core_b,
+                radius: rb,
+                point: pb,
+            };
+            pfm_pair(&s1, &s2, prediction, scratch, out, false, Vector::ZERO)
+        })
+    })
+}
+
 /// Contact between `a` at `pose_a` and `b` at `pose_b` (parry shape poses in the world):
 /// appends penetrating points (normal from a to b) to `out` and returns the smallest signed
 /// distance found within `prediction`, `None` when farther (or a static-static pair).
@@ -468,15 +502,9 @@ pub fn collide(
     out: &mut PointSet,
 ) -> Option<f64> {
     match (&a.compiled, &b.compiled) {
-        (Compiled::Convex(ca), Compiled::Convex(cb)) => pfm_pair(
-            &side(ca, pose_a),
-            &side(cb, pose_b),
-            prediction,
-            scratch,
-            out,
-            false,
-            Vector::ZERO,
-        ),
+        (Compiled::Convex(ca), Compiled::Convex(cb)) => {
+            convex_convex(ca, pose_a, cb, pose_b, prediction, scratch, out)
+        }
         (Compiled::TriMesh(m), Compiled::Convex(c)) => {
             mesh_convex(m, pose_a, c, pose_b, prediction, scratch, out, false)
         }
