@@ -231,6 +231,120 @@ fn relief_valve_holds_the_supply_at_its_setting_within_2_percent() {
     assert!(peak < 1.02 * setting, "overshoot to {peak}");
 }
 
+/// The rig's load lowered on the valve's meter-out edge (A to tank) with the rod side fed
+/// through a meter-in edge far too small for the speed: the annulus draws ~1.3 L/s, the
+/// valve feeds ~0.16 L/s. The mass is released onto lines at 0 Pa, so in the first step the
+/// mechanism draws the small rod-side volume more than 1 bar down from a prediction made at
+/// rest, with the make-up check still closed. `make_up`: a check from the return tank on the
+/// rod line.
+fn overrun_circuit(make_up: bool) -> String {
+    let check = if make_up {
+        r#"
+    <check name="makeup_b" cv="2e-5" cracking_pressure="2e4"/>
+    <connect from="makeup_b.in" to="return"/>
+    <connect from="makeup_b.out" to="line_b"/>"#
+    } else {
+        ""
+    };
+    format!(
+        r#"
+    <tank name="supply" pressure="10e6"/>
+    <tank name="return" pressure="0"/>
+    <valve name="v" channel="0" tau="0.02" cv_pa="2e-6" cv_pb="1e-7" cv_at="2e-6" cv_bt="2e-6"/>
+    <hose name="line_a" volume="1e-4"/>
+    <hose name="line_b" volume="5e-5"/>
+    <connect from="v.P" to="supply"/>
+    <connect from="v.T" to="return"/>
+    <connect from="v.A" to="line_a"/>
+    <connect from="cyl.A" to="line_a"/>
+    <connect from="v.B" to="line_b"/>
+    <connect from="cyl.B" to="line_b"/>{check}"#
+    )
+}
+
+/// Lowers the overrunning load for 2 s; returns the model, data, and the rod line's
+/// pressure over the last second.
+fn lower_overrunning_load(make_up: bool) -> (sim_core::model::Model, Data, Vec<f64>) {
+    let mut rig = Rig::new(&overrun_circuit(make_up));
+    rig.x0 = 1.95;
+    let model = rig.model();
+    let mut data = Data::new(&model);
+    let line_b = model.hydraulics.net("line_b").unwrap();
+    let mut p_b = Vec::new();
+    run(
+        &model,
+        &mut data,
+        2.0,
+        |_| spool(-0.5),
+        |_, d| {
+            if d.time > 1.0 {
+                p_b.push(d.hydraulics.pressure[line_b]);
+            }
+        },
+    );
+    (model, data, p_b)
+}
+
+#[test]
+fn make_up_check_holds_an_overrun_rod_line_on_its_flow_law_without_cavitation() {
+    let (crack, cv, p_tr) = (2e4, 2e-5, 1e5);
+    let (model, data, p_b) = lower_overrunning_load(true);
+    let h = &data.hydraulics;
+    let (x, v) = slide(&model, &data);
+    let q = h.link_flow[model.hydraulics.link("makeup_b").unwrap()];
+    let fed = h.link_flow[model.hydraulics.link("v.PB").unwrap()];
+    let p = *p_b.last().unwrap();
+    // The check's law, Q = Cv s(−p − p_crack), at the line pressure the step ended with.
+    let d = -p - crack;
+    let r = d / p_tr;
+    let law = cv * d / p_tr.sqrt() * (1.25 - 0.25 * r * r);
+    let demand = -v * Rig::new("").area_b();
+    let o = h.oil;
+    println!(
+        "overrun with make-up: v {v:.3} m/s at x {x:.2} m, rod line {:.1}..{:.1} kPa, check {q:.3e} m³/s (law {law:.3e}) + valve {fed:.3e} of {demand:.3e} drawn; {} cavitating steps, {} made up after the step, oil residual {:.1e} m³",
+        p_b.iter().cloned().fold(f64::INFINITY, f64::min) / 1e3,
+        p_b.iter().cloned().fold(f64::NEG_INFINITY, f64::max) / 1e3,
+        h.warnings.cavitating_steps,
+        h.warnings.make_up_steps,
+        o.residual(),
+    );
+    assert!(v < -0.2, "the load is lowered: {v}");
+    assert_eq!(h.warnings.cavitating_steps, 0);
+    assert_eq!(o.cavitation, 0.0);
+    assert!(
+        h.warnings.make_up_steps >= 1,
+        "the release is made up after the step"
+    );
+    for &p in &p_b {
+        assert!(p < -crack && p > -crack - 2e4, "rod line at {p} Pa");
+    }
+    assert!(
+        (q - law).abs() < 0.02 * law,
+        "check flow {q} vs its law {law}"
+    );
+    assert!(
+        (q + fed - demand).abs() < 1e-3 * demand,
+        "make-up {q} + feed {fed} of {demand}"
+    );
+    assert!(o.residual().abs() < 1e-12, "oil ledger {}", o.residual());
+}
+
+#[test]
+fn overrun_rod_line_without_a_make_up_check_cavitates() {
+    let (_, data, p_b) = lower_overrunning_load(false);
+    let h = &data.hydraulics;
+    println!(
+        "overrun without make-up: {} cavitating steps, vapour {:.3} L, rod line at {:.1} kPa",
+        h.warnings.cavitating_steps,
+        h.oil.cavitation * 1e3,
+        p_b.last().unwrap() / 1e3
+    );
+    assert!(h.warnings.cavitating_steps > 1000);
+    assert!(h.oil.cavitation > 0.0);
+    assert_eq!(*p_b.last().unwrap(), -1e5);
+    assert!(h.oil.residual().abs() < 1e-12);
+}
+
 #[test]
 fn stiff_circuit_at_1_6_gpa_with_0_2_l_hoses_survives_60_s_of_valve_reversals_without_growth() {
     let circuit = r#"

@@ -43,9 +43,11 @@
 //! compensator's load check, a load-sensing pump at full or zero displacement, a node at the
 //! cavitation floor) are settled by an active-set iteration inside the step (usually one
 //! solve, at most [`MAX_ACTIVE_SET_ITERATIONS`]), so a relief valve opens in the step its
-//! setting is reached instead of letting the pressure overshoot by `Be/V · Q h`. One sparse
-//! LU of a ~10 × 10 matrix a step (nodes in minimum-degree order, [`sparse`]) costs far
-//! less than sub-stepping.
+//! setting is reached instead of letting the pressure overshoot by `Be/V · Q h`. (The active
+//! set is chosen at the start-of-step velocities; a make-up check from a tank that the
+//! mechanism's step then draws past its cracking pressure opens in [`finish`], see
+//! [`check`].) One sparse LU of a ~10 × 10 matrix a step (nodes in minimum-degree order,
+//! [`sparse`]) costs far less than sub-stepping.
 //!
 //! **Coupling to the mechanism.** The same solve gives `p_{n+1} = p* + S (ẋ_{n+1} − ẋ_n)`,
 //! so the actuator forces are linear in the new actuator velocities:
@@ -480,6 +482,21 @@ pub struct HydraulicWarnings {
     /// Pressure solves done by the active-set iterations (one per step when no element
     /// changes branch): a statistic, not a warning.
     pub pressure_solves: u64,
+    /// Steps in which a make-up check from a tank, closed in the active set, opened after
+    /// the mechanism's step to hold its line (see [`check`]): a statistic, not a warning.
+    pub make_up_steps: u64,
+}
+
+/// Where and how one net cavitated: steps counted in [`HydraulicWarnings::cavitating_steps`]
+/// broken down by net, to find the line that lacks oil.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NetCavitation {
+    /// Steps in which the pressure solve's active set held the net at the floor.
+    pub floored_steps: u64,
+    /// Steps in which the stroke-rate correction after the mechanism's step drew the net
+    /// below the floor and it was lifted to it: it has no make-up check from a tank, or the
+    /// demand exceeded what the check passes at the floor.
+    pub lifted_steps: u64,
 }
 
 /// Operating mode of a pump in the pressure solve.
@@ -590,6 +607,9 @@ pub struct State {
     pub engine: EngineState,
     pub oil: OilBalance,
     pub warnings: HydraulicWarnings,
+    /// Per net (free nets first, as [`Circuit::nets`]; tanks stay zero): the cavitating
+    /// steps of [`HydraulicWarnings::cavitating_steps`] it took part in, since reset.
+    pub net_cavitation: Vec<NetCavitation>,
     pub(crate) scratch: Scratch,
 }
 
@@ -674,6 +694,7 @@ impl State {
             engine: EngineState::default(),
             oil: OilBalance::default(),
             warnings: HydraulicWarnings::default(),
+            net_cavitation: vec![NetCavitation::default(); nn],
             scratch,
         };
         s.reset(c);
@@ -702,6 +723,7 @@ impl State {
         };
         self.oil = OilBalance::default();
         self.warnings = HydraulicWarnings::default();
+        self.net_cavitation.fill(NetCavitation::default());
         self.scratch.predicted = false;
     }
 

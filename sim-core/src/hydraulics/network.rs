@@ -441,6 +441,7 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), FaultKind
                 }
             }
             void += h * lhs;
+            s.net_cavitation[i].floored_steps += 1;
         }
     }
     for i in 0..nf {
@@ -497,13 +498,46 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), FaultKind
             oil.returned -= dvb;
         }
     }
+    // Make-up from a tank: the correction is linear on the active set chosen at the
+    // start-of-step velocities. A check from a tank that was closed there, but whose line
+    // the correction drew below its opening pressure, opens now and holds the line with the
+    // other flows into it as solved; its oil is drawn from the tank.
+    let floor = c.fluid.min_pressure;
+    let mut made_up = false;
+    for (l, link) in c.links[..nvar].iter().enumerate() {
+        let LinkLaw::Check(check) = link.law else {
+            continue;
+        };
+        let (t, i) = (link.a, link.b);
+        if t < nf || i >= nf || sc.link_open[l] || sc.floored[i] {
+            continue;
+        }
+        let c_h = sc.compliance[i] / h;
+        let q = check.make_up_flow(
+            sc.p_new[t],
+            sc.p_new[i],
+            c_h,
+            floor,
+            c.fluid.laminar_pressure,
+        );
+        if q > 0.0 {
+            s.link_flow[l] = q;
+            oil.returned += h * q * link.tank_sign;
+            oil.stored += h * q;
+            sc.p_new[i] += q / c_h;
+            made_up = true;
+        }
+    }
+    if made_up {
+        s.warnings.make_up_steps += 1;
+    }
     for i in 0..nf {
-        let floor = c.fluid.min_pressure;
         if !sc.floored[i] && sc.p_new[i] < floor {
             let lift = sc.compliance[i] * (floor - sc.p_new[i]);
             void += lift;
             oil.stored += lift;
             sc.p_new[i] = floor;
+            s.net_cavitation[i].lifted_steps += 1;
         }
     }
     if void != 0.0 {

@@ -22,6 +22,19 @@ pub fn chord(dp: f64, p_tr: f64) -> f64 {
     }
 }
 
+/// `ds/d(dp)`, the tangent of eq. (19)'s flow function: `1/(2√|dp|)` above `p_tr`, below it
+/// `(5/4 − 3 dp²/(4 p_tr²))/√p_tr`. Positive and finite everywhere.
+#[inline]
+pub fn slope(dp: f64, p_tr: f64) -> f64 {
+    let a = dp.abs();
+    if a >= p_tr {
+        0.5 / a.sqrt()
+    } else {
+        let r = a / p_tr;
+        (1.25 - 0.75 * r * r) / p_tr.sqrt()
+    }
+}
+
 /// Eq. (19): flow `Cv U s(dp)` through an opening `cv_u = Cv · U`, signed like `dp`.
 #[inline]
 pub fn flow(cv_u: f64, dp: f64, p_tr: f64) -> f64 {
@@ -72,6 +85,14 @@ mod tests {
         assert!((slope_below / slope_above - 1.0).abs() < 1e-4);
         // Finite slope at zero, monotone in between.
         assert!((chord(0.0, p_tr) - 1.25 / p_tr.sqrt()).abs() < 1e-15);
+        for dp in [0.0, 1e3, 5e4, 0.999 * p_tr, 1.001 * p_tr, 3e5, 2e7] {
+            let e = 1e-3 * dp.max(1.0);
+            let numeric = (flow(1.0, dp + e, p_tr) - flow(1.0, dp - e, p_tr)) / (2.0 * e);
+            assert!(
+                (slope(dp, p_tr) / numeric - 1.0).abs() < 1e-4,
+                "slope at {dp}"
+            );
+        }
         let mut last = 0.0;
         for k in 1..=1000 {
             let q = flow(1.0, p_tr * k as f64 / 1000.0, p_tr);
