@@ -1,7 +1,8 @@
 //! The nine excavator variants (bucket small/medium/large × arm cylinder small/medium/large)
 //! through one trenching cycle of the scripted operator: each completes it without a safety
-//! event and delivers sand to the hopper; a bigger bucket carries more; a smaller arm
-//! cylinder cycles faster (the trade-off of the excavator paper's Fig. 7).
+//! event or a counted warning (no line cavitates) and delivers sand to the hopper; a bigger
+//! bucket carries more; a smaller arm cylinder cycles faster (the trade-off of the excavator
+//! paper's Fig. 7).
 
 use sim_core::app::operator::Operator;
 use sim_core::model::Loader;
@@ -44,11 +45,24 @@ fn run(bucket: &str, arm: &str) -> Run {
     assert_eq!(op.cycles, 1, "{tag}: no full cycle in 40 s");
     assert_eq!(op.timeouts, 0, "{tag}: a phase timed out");
     assert_eq!(d.contact.counts, [0, 0, 0], "{tag}: collisions");
-    let w = &d.warnings;
+    let (w, hw) = (&d.warnings, &d.hydraulics.warnings);
+    let cavitating: Vec<&str> = m
+        .hydraulics
+        .nets
+        .iter()
+        .zip(&d.hydraulics.net_cavitation)
+        .filter(|(_, n)| n.floored_steps + n.lifted_steps > 0)
+        .map(|(net, _)| net.name.as_str())
+        .collect();
     assert_eq!(
-        (w.projection_not_converged, w.command_nonfinite),
-        (0, 0),
-        "{tag}: warnings"
+        (
+            w.projection_not_converged,
+            w.command_nonfinite,
+            hw.active_set_not_converged,
+            hw.cavitating_steps
+        ),
+        (0, 0, 0, 0),
+        "{tag}: warnings (cavitating: {cavitating:?})"
     );
     let s = d.contact.soil.as_ref().unwrap();
     assert!(

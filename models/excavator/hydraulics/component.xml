@@ -131,7 +131,12 @@
     <check name="makeup_boom_a" cv="2e-5" cracking_pressure="2e4"/>
     <check name="makeup_boom_b" cv="2e-5" cracking_pressure="2e4"/>
     <check name="makeup_arm_rod" cv="2e-5" cracking_pressure="2e4"/>
-    <check name="makeup_arm_piston" cv="2e-5" cracking_pressure="2e4"/>
+    <!-- The arm falling in (the operator's "lower") overruns its valve: the small arm
+         cylinder extends at up to 0.56 m/s, its piston side draws 8.6 L/s and the valve
+         meters in 2.6 L/s. At cv 2e-5 the check passes 5.5 L/s with the line at the
+         cavitation floor (-1 bar) and the line cavitated; at 4e-5 it holds the line above
+         -0.7 bar on every variant. -->
+    <check name="makeup_arm_piston" cv="4e-5" cracking_pressure="2e4"/>
     <connect from="makeup_boom_a.in" to="tank"/>
     <connect from="makeup_boom_a.out" to="boom_a"/>
     <connect from="makeup_boom_b.in" to="tank"/>
