@@ -155,8 +155,8 @@ fn the_bigger_arm_cylinder_picks_harder_at_stall() {
         let (mut push, mut pull) = (0.0f64, 0.0f64);
         for lever in [1.0, -1.0] {
             cmd.channels[2] = lever;
-            // Until the cylinder has stood still for half a second (the pump gives only
-            // 50 L/min: a full stroke of the large cylinder takes most of a minute).
+            // Until the cylinder has stood still for half a second (the arm section passes
+            // ~180 L/min at full lever: a full stroke of the large cylinder takes ~17 s).
             let mut still = 0;
             for i in 0..90_000 {
                 step(&m, &mut d, &cmd);
