@@ -78,6 +78,18 @@ fn the_machine_has_the_counts_of_table_1() {
     assert_eq!(names, ["lift_eye", "fold_eye", "fold_link", "grip_sync"]);
     let total: f64 = m.bodies.iter().map(|b| b.mass).sum();
     assert!((19_000.0..21_000.0).contains(&total), "mass {total} kg");
+    // The state vector of README.md (127 numbers for the machine alone): q and v, the node
+    // pressures, spools, the pump's displacement, the engine's speed and governor integral,
+    // and the tires' longitudinal and lateral bristles per disc.
+    let h = &m.hydraulics;
+    assert_eq!((h.free, h.valves.len(), h.pumps.len()), (17, 8, 1));
+    assert!(h.engine.is_some());
+    let discs: usize = m.contact.tires.iter().map(|t| t.discs).sum();
+    assert_eq!((m.contact.tires.len(), discs), (6, 18));
+    assert_eq!(
+        m.nq + m.nv + h.free + h.valves.len() + 1 + 2 + 2 * discs,
+        127
+    );
 }
 
 #[test]
