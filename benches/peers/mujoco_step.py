@@ -15,6 +15,13 @@ reached after --warmup steps from qpos0):
   with no per-step state recording. Reported as extra keys.
 * pyloop: `for _ in range(N): mujoco.mj_step(m, d)` -- includes the Python
   interpreter and binding overhead per step; for reference only.
+
+With --ctrl FILE (raw little-endian float64, one row of nu controls per step,
+at least warmup + repeats * steps rows) the model follows that control
+sequence: the warm-up takes the first rows, and the repeats run on, each from
+the state the previous one ended in, over the rows that follow (a scripted
+work cycle goes on as in the engine it was recorded from). Batch is skipped
+then (it has no per-step controls).
 """
 
 import argparse
@@ -59,6 +66,8 @@ def main():
                     help="steps run before timing; their end state is the start of every repeat")
     ap.add_argument("--disable-contact", action="store_true",
                     help="set mjDSBL_CONTACT (skip collision detection entirely)")
+    ap.add_argument("--ctrl", metavar="FILE",
+                    help="per-step controls, raw float64 rows of nu values (see above)")
     args = ap.parse_args()
     if args.steps <= 0 or args.repeats <= 0 or args.warmup < 0:
         ap.error("--steps and --repeats must be > 0, --warmup >= 0")
@@ -77,13 +86,27 @@ def main():
     if args.disable_contact:
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     d = mujoco.MjData(m)
+    ctrl_seq = None
+    if args.ctrl:
+        if m.nu == 0:
+            ap.error("--ctrl given but the model has no actuators")
+        raw = np.fromfile(args.ctrl, dtype="<f8")
+        if raw.size % m.nu:
+            ap.error(f"--ctrl {args.ctrl}: {raw.size} values are not rows of nu = {m.nu}")
+        ctrl_seq = raw.reshape(-1, m.nu)
+        need = args.warmup + args.repeats * args.steps
+        if ctrl_seq.shape[0] < need:
+            ap.error(f"--ctrl {args.ctrl}: {ctrl_seq.shape[0]} rows, warmup + repeats * steps "
+                     f"needs {need}")
     log(f"mujoco {mujoco.__version__}: nq={m.nq} nv={m.nv} nbody={m.nbody} neq={m.neq} "
         f"integrator={enum_name(mujoco.mjtIntegrator, m.opt.integrator)} dt={m.opt.timestep}")
 
     # ---- warmup from qpos0, capture the common start state -----------------
     mujoco.mj_resetData(m, d)
     mujoco.mj_forward(m, d)
-    for _ in range(args.warmup):
+    for i in range(args.warmup):
+        if ctrl_seq is not None:
+            d.ctrl[:] = ctrl_seq[i]
         mujoco.mj_step(m, d)
     spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
     nstate = mujoco.mj_stateSize(m, spec)
@@ -104,15 +127,30 @@ def main():
     sd_out = np.empty((1, n, m.nsensordata), dtype=np.float64)
     ctrl = np.zeros((1, n, m.nu), dtype=np.float64) if m.nu > 0 else None
     roll_times = []
+
+    def segment(r):
+        """Controls of timed repeat r (a run-on sequence), or the constant zeros."""
+        if ctrl_seq is None:
+            return ctrl
+        a = args.warmup + r * n
+        return np.ascontiguousarray(ctrl_seq[a:a + n].reshape(1, n, m.nu))
+
     with mj_rollout.Rollout(nthread=0) as ro:
         # one untimed call to validate shapes (skip_checks=False) and warm caches
-        ro.rollout(m, d, init, ctrl, nstep=n, initial_warmstart=initw,
+        ro.rollout(m, d, init, segment(0), nstep=n, initial_warmstart=initw,
                    state=st_out, sensordata=sd_out)
-        for _ in range(args.repeats):
+        start, startw = init, initw
+        for r in range(args.repeats):
+            seg = segment(r)
             t0 = time.perf_counter_ns()
-            ro.rollout([m], [d], init, ctrl, nstep=n, initial_warmstart=initw,
+            ro.rollout([m], [d], start, seg, nstep=n, initial_warmstart=startw,
                        state=st_out, sensordata=sd_out, skip_checks=True)
             roll_times.append((time.perf_counter_ns() - t0) / 1e3 / n)
+            if ctrl_seq is not None:
+                # Run on: the next repeat starts where this one ended; the rollout's
+                # data holds the last step's warm start.
+                start = np.ascontiguousarray(st_out[0, -1].reshape(1, nstate))
+                startw = np.ascontiguousarray(d.qacc_warmstart.reshape(1, m.nv))
     roll_final_qpos = st_out[0, -1, 1:1 + m.nq].copy()  # FULLPHYSICS = [time, qpos, ...]
     log("rollout us/step:", ["%.3f" % x for x in roll_times])
 
@@ -123,7 +161,9 @@ def main():
         from mujoco import batch as mj_batch
     except ImportError:
         mj_batch = None
-    if mj_batch is not None:
+    if mj_batch is not None and ctrl_seq is not None:
+        log("batch skipped: it runs constant controls, --ctrl gives a sequence")
+    elif mj_batch is not None:
         ispec = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # includes warmstart
         restore()
         istate0 = np.empty(mujoco.mj_stateSize(m, ispec), dtype=np.float64)
@@ -143,13 +183,25 @@ def main():
     step = mujoco.mj_step
     py_times = []
     nefc = []
-    for _ in range(args.repeats):
+    ncon = []
+    if ctrl_seq is not None:
         restore()
-        t0 = time.perf_counter_ns()
-        for _ in range(n):
-            step(m, d)
+    for r in range(args.repeats):
+        if ctrl_seq is None:
+            restore()
+            t0 = time.perf_counter_ns()
+            for _ in range(n):
+                step(m, d)
+        else:
+            rows = ctrl_seq[args.warmup + r * n:args.warmup + (r + 1) * n]
+            dctrl = d.ctrl
+            t0 = time.perf_counter_ns()
+            for row in rows:
+                dctrl[:] = row
+                step(m, d)
         py_times.append((time.perf_counter_ns() - t0) / 1e3 / n)
         nefc.append(int(d.nefc))
+        ncon.append(int(d.ncon))
     py_final_qpos = d.qpos.copy()
     log("pyloop  us/step:", ["%.3f" % x for x in py_times])
 
@@ -204,6 +256,8 @@ def main():
         "solver": enum_name(mujoco.mjtSolver, m.opt.solver),
         "timestep": float(m.opt.timestep),
         "nefc_end": nefc[-1],
+        "ncon_end": ncon[-1],
+        "ctrl_file": args.ctrl,
         "eq_residual_end": eq_resid,
         "c_loops_vs_pyloop_max_qpos_diff": diff,
         "contact_disabled": bool(m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)),

@@ -20,7 +20,12 @@
 //! `range` (MuJoCo's soft limit constraint, not our penalty stop); velocity servos become
 //! `general` actuators with `force = kv (ctrl max_speed - v)` clamped to the effort limit.
 //! [`MjcfOptions::command`] bakes a constant command into the actuator bias, for a run
-//! that leaves `ctrl` at zero. Timestep, gravity, `integrator="Euler"`, contacts off.
+//! that leaves `ctrl` at zero. [`MjcfOptions::position_servos`] adds position actuators
+//! (`ctrl` is the target coordinate) for joints ours drives otherwise (a hydraulic
+//! cylinder, say). Timestep, gravity, `integrator="Euler"`, contacts off unless
+//! [`MjcfOptions::contacts`]: then the configured contact pairs' geometries with
+//! `contype`/`conaffinity` so that MuJoCo tests exactly those pairs ([`contact`]).
+//! Hydraulics, soil and tires are not exported (a note says so).
 //!
 //! # URDF
 //!
@@ -36,6 +41,21 @@ use sim_core::model::{JointKind, Model};
 use sim_core::sim::{Command, Data};
 use std::fmt::Write;
 
+pub mod contact;
+
+/// A servo on a joint path: `force = kp (q* - q) + kv (q̇* - q̇)` on one scalar joint, as
+/// two MJCF actuators, `{joint}_position` (`ctrl` = q*) and `{joint}_velocity` (`ctrl` =
+/// q̇*). All the position actuators come first, then all the velocity ones.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PositionServo {
+    /// The MJCF joint name (see [`mjcf_scalar_joints`]).
+    pub joint: String,
+    /// N·m/rad or N/m.
+    pub kp: f64,
+    /// N·m·s/rad or N·s/m.
+    pub kv: f64,
+}
+
 /// How to write the MJCF.
 #[derive(Debug, Clone, Default)]
 pub struct MjcfOptions {
@@ -49,6 +69,12 @@ pub struct MjcfOptions {
     /// model's light linkage links carrying ~100 kN that is ~100 rad/s² at d = 0.99 and the
     /// engines part by decimetres within a second; at 0.9999 they agree to ~0.1 mm.
     pub default_solref: bool,
+    /// Write the configured contact pairs (geoms, `contype`/`conaffinity`, friction) and
+    /// leave MuJoCo's collision on. Otherwise contacts are disabled.
+    pub contacts: bool,
+    /// Path servos to add after the velocity servos' actuators, in this order (`ctrl`
+    /// indices follow those: every target coordinate, then every target velocity).
+    pub position_servos: Vec<PositionServo>,
 }
 
 /// The MJCF text and what in it differs from our model.
@@ -332,14 +358,34 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
     );
     let _ = writeln!(
         xml,
-        "  <option timestep=\"{}\" gravity=\"{}\" integrator=\"Euler\">\n    <flag contact=\"disable\"/>\n  </option>",
+        "  <option timestep=\"{}\" gravity=\"{}\" integrator=\"Euler\">{}\n  </option>",
         num(model.timestep),
-        v3(&model.gravity)
+        v3(&model.gravity),
+        if opts.contacts && !model.contact.pairs.is_empty() {
+            ""
+        } else {
+            "\n    <flag contact=\"disable\"/>"
+        }
     );
+    let site = if opts.contacts {
+        contact::contact_xml(model)
+    } else {
+        contact::ContactXml {
+            geoms: vec![Vec::new(); model.bodies.len()],
+            ..contact::ContactXml::default()
+        }
+    };
+    notes.extend(site.notes.iter().cloned());
+    if !site.assets.is_empty() {
+        let _ = writeln!(xml, "  <asset>\n{}  </asset>", site.assets);
+    }
     if model.integrator != sim_core::model::IntegratorKind::SemiImplicitEuler {
         notes.push("our model integrates with RK4; the MJCF uses Euler".into());
     }
     let _ = writeln!(xml, "  <worldbody>");
+    for g in &site.geoms[0] {
+        let _ = writeln!(xml, "    {g}");
+    }
     for s in &sites[0] {
         let _ = writeln!(
             xml,
@@ -461,6 +507,9 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
                 ));
             }
         }
+        for g in &ctx.geoms[i] {
+            let _ = writeln!(xml, "{pad}  {g}");
+        }
         for s in &ctx.sites[i] {
             let _ = writeln!(
                 xml,
@@ -479,6 +528,7 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
         q: &'a [f64],
         kids: &'a [Vec<usize>],
         sites: &'a [Vec<Site>],
+        geoms: &'a [Vec<String>],
         spring: &'a [Option<sim_core::model::JointSpring>],
         limit: &'a [Option<sim_core::model::JointLimit>],
     }
@@ -487,6 +537,7 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
         q,
         kids: &kids,
         sites: &sites,
+        geoms: &site.geoms,
         spring: &spring,
         limit: &limit,
     };
@@ -500,7 +551,10 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
     if !equality.is_empty() {
         let _ = writeln!(xml, "  <equality>\n{equality}  </equality>");
     }
-    if !model.servos.is_empty() {
+    if !site.pairs.is_empty() {
+        let _ = writeln!(xml, "  <contact>\n{}  </contact>", site.pairs);
+    }
+    if !model.servos.is_empty() || !opts.position_servos.is_empty() {
         let _ = writeln!(xml, "  <actuator>");
         for s in &model.servos {
             let b = &model.bodies[model.dofs[s.dof].body];
@@ -523,8 +577,41 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
                 num(s.max_effort)
             );
         }
+        let joints = mjcf_scalar_joints(model);
+        let path: Vec<&PositionServo> = opts
+            .position_servos
+            .iter()
+            .filter(|p| {
+                let known = joints.iter().any(|(j, _)| *j == p.joint);
+                if !known {
+                    notes.push(format!(
+                        "servo on '{}' not written: no such scalar joint",
+                        p.joint
+                    ));
+                }
+                known
+            })
+            .collect();
+        // force = gain ctrl + b1 q + b2 v: kp (q* - q), then kv (v* - v).
+        for (p, kind, gain, bias) in path
+            .iter()
+            .map(|p| (p, "position", p.kp, format!("0 {} 0", num(-p.kp))))
+            .chain(
+                path.iter()
+                    .map(|p| (p, "velocity", p.kv, format!("0 0 {}", num(-p.kv)))),
+            )
+        {
+            let _ = writeln!(
+                xml,
+                "    <general name=\"{}_{kind}\" joint=\"{}\" gainprm=\"{}\" biastype=\"affine\" \
+                 biasprm=\"{bias}\"/>",
+                p.joint,
+                p.joint,
+                num(gain)
+            );
+        }
         let _ = writeln!(xml, "  </actuator>");
-        if opts.command.is_some() {
+        if opts.command.is_some() && !model.servos.is_empty() {
             notes.push(
                 "the constant servo command is baked into the actuator bias (ctrl = 0 runs it)"
                     .into(),
@@ -532,6 +619,25 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
         }
     }
     let _ = writeln!(xml, "</mujoco>");
+    if !model.hydraulics.is_empty() {
+        notes.push(if opts.position_servos.is_empty() {
+            "the hydraulic circuit is not exported: the joints it drives are passive".to_string()
+        } else {
+            format!(
+                "the hydraulic circuit is not exported: {} joint(s) follow our path on servos instead",
+                opts.position_servos.len()
+            )
+        });
+    }
+    if model.contact.soil.is_some() {
+        notes.push("the soil bed and the bucket's digging forces are not exported".into());
+    }
+    if !model.contact.tires.is_empty() {
+        notes.push(format!(
+            "{} tire(s) not exported",
+            model.contact.tires.len()
+        ));
+    }
     notes.dedup();
     MjcfExport { xml, notes }
 }

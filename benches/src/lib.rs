@@ -1,7 +1,8 @@
-//! Shared benchmark helpers: model paths, step timing, and the exports for peer engines
-//! ([`export`]).
+//! Shared benchmark helpers: model paths, step timing, the exports for peer engines
+//! ([`export`]) and the operated full excavator as a peer replays it ([`operated`]).
 
 pub mod export;
+pub mod operated;
 
 use sim_core::model::Model;
 use sim_core::sim::{Command, Data, step};

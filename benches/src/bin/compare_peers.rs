@@ -13,10 +13,24 @@
 //! equivalence check: both engines run 1 s from the initial state under that command and
 //! every body's world position is compared. Files go to `target/peers/`. A missing Python
 //! or package is reported with the install command and the rest goes on.
+//!
+//! `excavator_full` (issue 5): our full step of `models/excavator` (hydraulics, contact,
+//! soil) under the scripted operator, timed as `step_time`'s `excavator_full` row
+//! ([`time_repeats`]), against MuJoCo stepping the rigid MJCF of the same machine with its
+//! contact site (track shoes on the ground, the hopper, the pole, the configured pairs
+//! only; the carriage on its free joint) while following our run's joint path on position
+//! servos ([`sim_benches::operated`]). The ratio is ours_full / mujoco_rigid_with_contacts.
+//! Its counts are `step_time`'s (`REPEATS` × `STEPS` after 1000 warm-up steps, for both
+//! engines); `--steps`, `--repeats` and `--warmup` apply to the other models.
 
+use nalgebra::Vector3;
 use serde_json::Value;
 use sim_benches::export::{self, MjcfOptions};
-use sim_benches::{StepTiming, excavator_path, harvester_like_path, time_steps, workspace_root};
+use sim_benches::operated::{self, OperatedRun};
+use sim_benches::{
+    REPEATS, STEPS, StepFigures, StepTiming, excavator_full_path, excavator_path,
+    harvester_like_path, time_repeats, time_steps, workspace_root,
+};
 use sim_core::model::Model;
 use sim_core::sim::{Command, Data, step};
 use std::path::{Path, PathBuf};
@@ -38,7 +52,11 @@ fn parse_args() -> Result<Args, String> {
         repeats: 5,
         warmup: 1000,
         check_steps: 1000,
-        models: vec!["excavator".into(), "harvester_like".into()],
+        models: vec![
+            "excavator".into(),
+            "harvester_like".into(),
+            "excavator_full".into(),
+        ],
     };
     let mut it = std::env::args().skip(1);
     let mut chosen = Vec::new();
@@ -57,7 +75,7 @@ fn parse_args() -> Result<Args, String> {
             "-h" | "--help" => {
                 return Err(
                     "usage: compare_peers [--steps N] [--repeats N] [--warmup N] \
-                            [--check-steps N] [--model excavator|harvester_like]..."
+                            [--check-steps N] [--model excavator|harvester_like|excavator_full]..."
                         .into(),
                 );
             }
@@ -250,6 +268,237 @@ struct Row {
     ours: StepTiming,
     mujoco: Result<Value, String>,
     pinocchio: Result<Value, String>,
+}
+
+/// Runs MuJoCo along a control file from qpos0 and reports how the floating base stands,
+/// how closely the servos follow, and the contacts: the check that the machine stands on
+/// the ground in MuJoCo as on ours.
+const MJ_STAND: &str = r#"
+import json, sys
+import numpy as np
+import mujoco
+if hasattr(mujoco, "MjLogConfig"):
+    try:
+        c = mujoco.MjLogConfig.get(); c.logto_file = False; c.set()
+    except Exception:
+        pass
+m = mujoco.MjModel.from_xml_path(sys.argv[1])
+d = mujoco.MjData(m)
+ctrl = np.fromfile(sys.argv[2], dtype="<f8").reshape(-1, m.nu)
+n, every, base = int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
+joints = [m.joint(a).id for a in sys.argv[6].split(",")]
+qadr = [m.jnt_qposadr[j] for j in joints]
+bid = m.body(base).id
+mujoco.mj_resetData(m, d)
+mujoco.mj_forward(m, d)
+track, ncon, pairs, base_pos = 0.0, [], {}, []
+for k in range(n):
+    d.ctrl[:] = ctrl[k]
+    mujoco.mj_step(m, d)
+    track = max(track, float(np.max(np.abs(d.qpos[qadr] - ctrl[k][:len(qadr)]))))
+    if (k + 1) % every == 0:
+        base_pos.append(d.xpos[bid].tolist())
+        ncon.append(int(d.ncon))
+        for c in d.contact[:d.ncon]:
+            key = "%s|%s" % (m.geom(c.geom1).name, m.geom(c.geom2).name)
+            pairs[key] = pairs.get(key, 0) + 1
+print(json.dumps({
+    "base": base_pos, "ncon": ncon, "pairs": pairs, "track_max": track,
+    "finite": bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))),
+    "ngeom": int(m.ngeom), "nu": int(m.nu),
+}))
+"#;
+
+/// The full step against MuJoCo's rigid step with contacts.
+struct FullRow {
+    ours: StepFigures,
+    mujoco: Result<Value, String>,
+}
+
+/// Our full excavator under the operator, timed as `step_time`'s `excavator_full` row, and
+/// MuJoCo on the rigid MJCF with the contact site following the same run's joint path.
+fn full_step(root: &Path, out_dir: &Path, mj_script: &Path) -> Result<FullRow, String> {
+    let path = excavator_full_path();
+    let model = Model::load(&path).map_err(|e| format!("does not load: {e}"))?;
+    let warmup = 1000;
+    let rows = warmup + REPEATS * STEPS;
+    println!(
+        "## excavator_full ({}): {} bodies, nv {}, {} loop rows, {} contact pairs, {} hydraulic \
+         pressure nodes, soil {}; the scripted operator's trenching cycle",
+        path.strip_prefix(root).unwrap_or(&path).display(),
+        model.body_count(),
+        model.nv,
+        model.loops.iter().map(|c| c.rows).sum::<usize>(),
+        model.contact.pairs.len(),
+        model.hydraulics.free,
+        if model.contact.soil.is_some() {
+            "yes"
+        } else {
+            "no"
+        }
+    );
+    // The joint path MuJoCo follows: our run over the warm-up and every timed repeat.
+    let run: OperatedRun = operated::record(&model, rows, 1000)?;
+    if let Some(f) = &run.fault {
+        return Err(format!("our operated run faulted: {f}"));
+    }
+    let exported = operated::contact_mjcf(&model)?;
+    let mjcf = out_dir.join("excavator_full_contact.xml");
+    let ctrl = out_dir.join("excavator_full_ctrl.f64");
+    std::fs::write(&mjcf, &exported.xml)
+        .map_err(|e| format!("cannot write {}: {e}", mjcf.display()))?;
+    operated::write_f64(&ctrl, &run.targets)?;
+
+    // Ours, exactly as step_time measures excavator_full.
+    let mut op = sim_core::app::operator::Operator::trench(&model)?;
+    let ours = time_repeats(&model, false, |data| op.command(data.q(), data.time));
+    println!(
+        "ours (full step: multibody + hydraulics + contact + soil): {:.2} µs/step median of \
+         {REPEATS} x {STEPS} repeats, best {:.2}, single steps p50 {:.2} p99 {:.2}",
+        ours.median_us, ours.best_us, ours.p50_us, ours.p99_us
+    );
+
+    let rel = |p: &Path| p.strip_prefix(root).unwrap_or(p).display().to_string();
+    println!(
+        "$ python3 benches/peers/mujoco_step.py {} --steps {STEPS} --repeats {REPEATS} \
+         --warmup {warmup} --ctrl {}",
+        rel(&mjcf),
+        rel(&ctrl)
+    );
+    let (steps, repeats, warm) = (STEPS.to_string(), REPEATS.to_string(), warmup.to_string());
+    let mujoco = python_json(&[
+        &mj_script.to_string_lossy(),
+        &mjcf.to_string_lossy(),
+        "--steps",
+        &steps,
+        "--repeats",
+        &repeats,
+        "--warmup",
+        &warm,
+        "--ctrl",
+        &ctrl.to_string_lossy(),
+    ]);
+    match &mujoco {
+        Ok(v) => {
+            println!(
+                "MuJoCo {} (rigid + contacts, servos on our joint path): nbody {}, nv {}, \
+                 {}, rollout {} µs/step (min {}), python loop {} µs/step, contacts at the end \
+                 {}, constraint rows {}, warnings {}",
+                v.get("version").and_then(Value::as_str).unwrap_or("?"),
+                f(v, "nbody").unwrap_or(f64::NAN),
+                f(v, "nv").unwrap_or(f64::NAN),
+                if v.get("finite").and_then(Value::as_bool) == Some(true) {
+                    "finite"
+                } else {
+                    "NOT FINITE"
+                },
+                fmt_us(f(v, "us_per_step_rollout_median")),
+                fmt_us(f(v, "us_per_step_rollout_min")),
+                fmt_us(f(v, "us_per_step_pyloop_median")),
+                f(v, "ncon_end").unwrap_or(f64::NAN),
+                f(v, "nefc_end").unwrap_or(f64::NAN),
+                v.get("warnings").map_or("-".into(), Value::to_string)
+            );
+            for n in &exported.notes {
+                println!("  MJCF differs: {n}");
+            }
+            stand_check(&model, &run, &mjcf, &ctrl, warmup + STEPS);
+        }
+        Err(e) => println!("MuJoCo: not measured: {e}"),
+    }
+    Ok(FullRow { ours, mujoco })
+}
+
+/// Prints how the carriage stands in MuJoCo against ours after `n` steps of the path.
+fn stand_check(model: &Model, run: &OperatedRun, mjcf: &Path, ctrl: &Path, n: usize) {
+    let Some(base) = export::floating_base(model) else {
+        println!("  stand check skipped: no floating base");
+        return;
+    };
+    let joints = sim_core::app::operator::JOINTS.join(",");
+    let (n_arg, every) = (n.to_string(), run.sample_every.to_string());
+    let mj = match python_json(&[
+        "-c",
+        MJ_STAND,
+        &mjcf.to_string_lossy(),
+        &ctrl.to_string_lossy(),
+        &n_arg,
+        &every,
+        &model.bodies[base].name,
+        &joints,
+    ]) {
+        Ok(v) => v,
+        Err(e) => {
+            println!("  stand check skipped: {e}");
+            return;
+        }
+    };
+    let xyz = |v: &Value| -> Option<Vector3<f64>> {
+        let a = v.as_array()?;
+        Some(Vector3::new(
+            a.first()?.as_f64()?,
+            a.get(1)?.as_f64()?,
+            a.get(2)?.as_f64()?,
+        ))
+    };
+    let theirs: Vec<Vector3<f64>> = mj
+        .get("base")
+        .and_then(Value::as_array)
+        .map(|a| a.iter().filter_map(xyz).collect())
+        .unwrap_or_default();
+    let ours = &run.base[..theirs.len().min(run.base.len())];
+    let z = |p: &[Vector3<f64>]| {
+        p.iter()
+            .map(|x| x.z)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
+                (a.min(z), b.max(z))
+            })
+    };
+    let drift = |p: &[Vector3<f64>]| {
+        p.last()
+            .zip(p.first())
+            .map_or(f64::NAN, |(l, f)| (l.xy() - f.xy()).norm())
+    };
+    let (mz, oz) = (z(&theirs), z(ours));
+    let ncon: Vec<u64> = mj
+        .get("ncon")
+        .and_then(Value::as_array)
+        .map(|a| a.iter().filter_map(Value::as_u64).collect())
+        .unwrap_or_default();
+    println!(
+        "  standing over {} steps ({:.0} s), sampled every {} steps: carriage z {:.4}..{:.4} m \
+         in MuJoCo, {:.4}..{:.4} m ours; horizontal drift {:.3} m MuJoCo, {:.3} m ours; \
+         servo tracking error up to {:.3} rad; contacts per sample {}..{}; {}",
+        n,
+        n as f64 * model.timestep,
+        run.sample_every,
+        mz.0,
+        mz.1,
+        oz.0,
+        oz.1,
+        drift(&theirs),
+        drift(ours),
+        f(&mj, "track_max").unwrap_or(f64::NAN),
+        ncon.iter().min().copied().unwrap_or(0),
+        ncon.iter().max().copied().unwrap_or(0),
+        if mj.get("finite").and_then(Value::as_bool) == Some(true) {
+            "finite"
+        } else {
+            "NOT FINITE"
+        }
+    );
+    if let Some(p) = mj.get("pairs").and_then(Value::as_object) {
+        let mut v: Vec<(&String, u64)> = p
+            .iter()
+            .map(|(k, n)| (k, n.as_u64().unwrap_or(0)))
+            .collect();
+        v.sort();
+        let list: Vec<String> = v.iter().map(|(k, n)| format!("{k} {n}")).collect();
+        println!(
+            "  MuJoCo contacts by geom pair, summed over the samples: {}",
+            list.join(", ")
+        );
+    }
 }
 
 fn cpu_name() -> String {
@@ -479,54 +728,98 @@ fn main() {
         });
     }
 
+    let full = if args.models.iter().any(|m| m == "excavator_full") {
+        println!();
+        match full_step(&root, &out_dir, &mj_script) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                println!("excavator_full: not measured: {e}");
+                None
+            }
+        }
+    } else {
+        None
+    };
+
     println!();
     println!("## Summary (µs per call, median; ratio = ours / peer, below 1 means ours is faster)");
-    println!();
-    println!(
-        "| model | bodies | nv | loop rows | ours step | MuJoCo rollout | ratio | MuJoCo batch | ratio | Pinocchio ABA batched | ratio | Pinocchio CRBA+NLE | ratio |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for r in &rows {
-        let mj = |k: &str| r.mujoco.as_ref().ok().and_then(|v| f(v, k));
-        let pn = |k: &str| r.pinocchio.as_ref().ok().and_then(|v| f(v, k));
-        let ours = r.ours.median_us;
-        let (roll, batch) = (
-            mj("us_per_step_rollout_median"),
-            mj("us_per_step_batch_median"),
-        );
-        let (aba, crba) = (
-            pn("us_per_aba_batched_median"),
-            pn("us_per_crba_nle_median"),
-        );
+    if !rows.is_empty() {
+        println!();
         println!(
-            "| {} | {} | {} | {} | {:.2}{} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            r.name,
-            r.bodies,
-            r.nv,
-            r.loop_rows,
-            ours,
-            if r.ours.ok { "" } else { " (FAULT)" },
-            fmt_us(roll),
-            fmt_ratio(ours, roll),
-            fmt_us(batch),
-            fmt_ratio(ours, batch),
-            fmt_us(aba),
-            fmt_ratio(ours, aba),
-            fmt_us(crba),
-            fmt_ratio(ours, crba)
+            "| model | bodies | nv | loop rows | ours step | MuJoCo rollout | ratio | MuJoCo batch | ratio | Pinocchio ABA batched | ratio | Pinocchio CRBA+NLE | ratio |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for r in &rows {
+            let mj = |k: &str| r.mujoco.as_ref().ok().and_then(|v| f(v, k));
+            let pn = |k: &str| r.pinocchio.as_ref().ok().and_then(|v| f(v, k));
+            let ours = r.ours.median_us;
+            let (roll, batch) = (
+                mj("us_per_step_rollout_median"),
+                mj("us_per_step_batch_median"),
+            );
+            let (aba, crba) = (
+                pn("us_per_aba_batched_median"),
+                pn("us_per_crba_nle_median"),
+            );
+            println!(
+                "| {} | {} | {} | {} | {:.2}{} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                r.name,
+                r.bodies,
+                r.nv,
+                r.loop_rows,
+                ours,
+                if r.ours.ok { "" } else { " (FAULT)" },
+                fmt_us(roll),
+                fmt_ratio(ours, roll),
+                fmt_us(batch),
+                fmt_ratio(ours, batch),
+                fmt_us(aba),
+                fmt_ratio(ours, aba),
+                fmt_us(crba),
+                fmt_ratio(ours, crba)
+            );
+        }
+        println!();
+        println!(
+            "ours step and MuJoCo mj_step: one full time step of the closed-loop machine (forces, \
+             dynamics with the loop constraints, integration; ours also projects onto the loops). \
+             Pinocchio: forward dynamics of the open tree only (no loops, no forces, no \
+             integration); ABA batched runs in C++ (abaInParallel, 1 thread), CRBA+NLE is a Python \
+             loop of crba + nonLinearEffects (binding overhead included, no Cholesky solve)."
         );
     }
-    println!();
-    println!(
-        "ours step and MuJoCo mj_step: one full time step of the closed-loop machine (forces, \
-         dynamics with the loop constraints, integration; ours also projects onto the loops). \
-         Pinocchio: forward dynamics of the open tree only (no loops, no forces, no \
-         integration); ABA batched runs in C++ (abaInParallel, 1 thread), CRBA+NLE is a Python \
-         loop of crba + nonLinearEffects (binding overhead included, no Cholesky solve)."
-    );
+    if let Some(r) = &full {
+        let roll = r
+            .mujoco
+            .as_ref()
+            .ok()
+            .and_then(|v| f(v, "us_per_step_rollout_median"));
+        println!();
+        println!(
+            "| model | ours full step | MuJoCo rigid with contacts (rollout) | ratio ours_full / mujoco_rigid_with_contacts |"
+        );
+        println!("|---|---|---|---|");
+        println!(
+            "| excavator_full | {:.2} | {} | {} |",
+            r.ours.median_us,
+            fmt_us(roll),
+            fmt_ratio(r.ours.median_us, roll)
+        );
+        println!();
+        println!(
+            "ours full step: models/excavator, multibody + hydraulics + contact + soil under the \
+             scripted operator, median of {REPEATS} x {STEPS} steps running on (step_time's \
+             excavator_full row). MuJoCo: the same bodies, joints and loop with the contact \
+             pairs of machine.xml (tracks on the ground, hopper, pole), no hydraulics or soil, \
+             following our run's joint path on servos (PD with velocity feed-forward), the \
+             carriage free on its contacts; rollout repeats run on along that path. Goal ratio \
+             <= 1.0."
+        );
+    }
     if rows
         .iter()
         .any(|r| r.mujoco.is_err() || r.pinocchio.is_err())
+        || full.as_ref().is_some_and(|r| r.mujoco.is_err())
     {
         println!("Some peers were not measured; to install them: `{INSTALL}`");
     }
