@@ -42,6 +42,9 @@ fn a_timeline_raises_the_boom_of_the_real_solver() {
         .expect("run");
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(":3: column 2: 1.5 is out of range"), "{err}");
+    assert!(
+        err.contains(":3: column 2 'boom': 1.5 is out of range -1..1"),
+        "{err}"
+    );
     let _ = std::fs::remove_file(csv);
 }

@@ -5,6 +5,8 @@
 //! - [`hydraulics`]: lumped-fluid circuits, the diesel engine and fuel, coupled to the
 //!   multibody step
 //! - [`sim`]: [`sim::Data`], [`sim::Command`] and [`sim::step`]
+//! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`) for studies and
+//!   the scripted input bridge
 //!
 //! ```no_run
 //! use sim_core::{model::Model, sim::{step, Command, Data}};
@@ -33,3 +35,4 @@ pub mod rt;
 pub mod sim;
 pub mod study;
 pub mod terrain;
+pub mod timeline;

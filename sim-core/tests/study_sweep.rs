@@ -338,7 +338,7 @@ fn bad_study_input_gets_a_clear_message() {
         &out,
     ]);
     assert!(
-        !ok && text.contains("bad.csv line 3: 'fast' in column 'arm' is not a number"),
+        !ok && text.contains("bad.csv:3: column 2 'arm': 'fast' is not a number"),
         "{text}"
     );
     let not_mcap = dir.join("not.mcap");

@@ -21,8 +21,8 @@ OPTIONS:
     --variant SLOT=NAME   hold a slot at one variant, repeatable
     --cycle C             operator (default: the scripted operator's trenching, closed
                           loop on the joint angles), trench (the lever timeline), a
-                          keyframe timeline FILE.csv, or a recorded
-                          session FILE.mcap (docs/study.md)
+                          command timeline FILE.csv (docs/timeline.md), or
+                          a recorded session FILE.mcap (docs/study.md)
     --cycles N            repeats of a scripted cycle (default: 1)
     --seconds S           run S simulated seconds instead (scripted cycles repeat)
     --out DIR             output folder (default: study)

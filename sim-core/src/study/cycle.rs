@@ -5,7 +5,7 @@
 //!   one cycle is nominally [`OPERATOR_CYCLE_S`] long.
 //! - `trench`: the open-loop lever timeline ([`trench_command`], 12.3 s).
 //! - a timeline file (`.csv`): keyframes, linearly interpolated, one cycle ending at the
-//!   last keyframe (format in docs/study.md);
+//!   last keyframe ([`crate::timeline`], format in docs/timeline.md);
 //! - a recording (`.mcap`): the command each step of a live session used
 //!   ([`crate::record::replay::command_timeline`]), so a variant runs exactly what the
 //!   operator did.
@@ -14,7 +14,8 @@
 
 use crate::app::operator::Operator;
 use crate::app::script::{TRENCH_CYCLE_S, trench_command};
-use crate::sim::{Command, MAX_CHANNELS};
+use crate::sim::Command;
+use crate::timeline::Timeline;
 use std::path::{Path, PathBuf};
 
 /// Where the cycle comes from.
@@ -48,18 +49,11 @@ impl CycleSource {
     }
 }
 
-/// One keyframe of a timeline.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Keyframe {
-    pub t: f64,
-    pub command: Command,
-}
-
 #[derive(Debug, Clone)]
 enum Kind {
     Operator,
     Trench,
-    Keyframes(Vec<Keyframe>),
+    Keyframes(Timeline),
     Steps(Vec<Command>),
 }
 
@@ -75,137 +69,6 @@ pub struct Cycle {
     /// Instead of `repeats`: run this long, s (a recording: at most this long).
     pub duration_s: Option<f64>,
     kind: Kind,
-}
-
-/// Channel names a timeline header may use besides `c0`..`c15`.
-const CHANNEL_NAMES: [&str; 4] = ["slew", "boom", "arm", "bucket"];
-
-fn column(name: &str) -> Option<Option<usize>> {
-    let n = name.trim();
-    if n == "throttle" {
-        return Some(None);
-    }
-    if let Some(i) = CHANNEL_NAMES.iter().position(|c| *c == n) {
-        return Some(Some(i));
-    }
-    n.strip_prefix('c')
-        .and_then(|d| d.parse::<usize>().ok())
-        .filter(|&i| i < MAX_CHANNELS)
-        .map(Some)
-}
-
-/// Parses a timeline: a header `t,<columns>` (`throttle`, `c0`..`c15` or `slew`, `boom`,
-/// `arm`, `bucket`), then one keyframe a line with increasing `t`; `#` starts a comment.
-/// Channels not in the header stay 0, a missing throttle is 0.8 (the script's).
-pub fn parse_timeline(path: &Path, text: &str) -> Result<Vec<Keyframe>, String> {
-    let at = |line: usize, what: String| format!("{} line {line}: {what}", path.display());
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.split('#').next().unwrap_or("").trim()))
-        .filter(|(_, l)| !l.is_empty());
-    let Some((hl, header)) = lines.next() else {
-        return Err(format!(
-            "{}: empty timeline (no header line)",
-            path.display()
-        ));
-    };
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
-    if names.first() != Some(&"t") {
-        return Err(at(
-            hl,
-            format!("the header must start with 't', not '{header}'"),
-        ));
-    }
-    let mut cols = Vec::new();
-    for n in &names[1..] {
-        cols.push(column(n).ok_or_else(|| {
-            at(
-                hl,
-                format!(
-                    "unknown column '{n}' (throttle, c0..c{}, slew, boom, arm, bucket)",
-                    MAX_CHANNELS - 1
-                ),
-            )
-        })?);
-    }
-    let has_throttle = cols.contains(&None);
-    let mut frames: Vec<Keyframe> = Vec::new();
-    for (ln, line) in lines {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.len() != names.len() {
-            return Err(at(
-                ln,
-                format!(
-                    "{} values, the header has {} columns",
-                    cells.len(),
-                    names.len()
-                ),
-            ));
-        }
-        let num = |i: usize| -> Result<f64, String> {
-            cells[i]
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    at(
-                        ln,
-                        format!("'{}' in column '{}' is not a number", cells[i], names[i]),
-                    )
-                })
-        };
-        let t = num(0)?;
-        if let Some(p) = frames.last()
-            && t <= p.t
-        {
-            return Err(at(
-                ln,
-                format!("t = {t} does not increase (previous {})", p.t),
-            ));
-        }
-        if frames.is_empty() && t < 0.0 {
-            return Err(at(ln, format!("t = {t} is negative")));
-        }
-        let mut c = Command {
-            throttle: if has_throttle { 0.0 } else { 0.8 },
-            ..Command::default()
-        };
-        for (k, col) in cols.iter().enumerate() {
-            let v = num(k + 1)?;
-            match col {
-                None => c.throttle = v,
-                Some(ch) => c.channels[*ch] = v,
-            }
-        }
-        frames.push(Keyframe { t, command: c });
-    }
-    if frames.len() < 2 {
-        return Err(format!(
-            "{}: a timeline needs at least two keyframes, it has {}",
-            path.display(),
-            frames.len()
-        ));
-    }
-    Ok(frames)
-}
-
-fn interpolate(frames: &[Keyframe], t: f64) -> Command {
-    let i = frames.partition_point(|k| k.t <= t);
-    if i == 0 {
-        return frames[0].command;
-    }
-    if i >= frames.len() {
-        return frames[frames.len() - 1].command;
-    }
-    let (a, b) = (&frames[i - 1], &frames[i]);
-    let s = (t - a.t) / (b.t - a.t);
-    let mut c = a.command;
-    for (x, y) in c.channels.iter_mut().zip(&b.command.channels) {
-        *x += s * (y - *x);
-    }
-    c.throttle += s * (b.command.throttle - c.throttle);
-    c
 }
 
 impl Cycle {
@@ -237,15 +100,21 @@ impl Cycle {
                 kind: Kind::Trench,
             }),
             CycleSource::Timeline(p) => {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| format!("cycle {}: {e}", p.display()))?;
-                let frames = parse_timeline(p, &text)?;
+                let timeline = Timeline::load(p).map_err(|e| format!("cycle {e}"))?;
+                let n = timeline.keyframes().len();
+                if n < 2 {
+                    return Err(format!(
+                        "cycle {}: a cycle needs at least two keyframes (it ends at the last), \
+                         it has {n}",
+                        p.display()
+                    ));
+                }
                 Ok(Cycle {
                     name: file_name(p),
-                    length_s: frames[frames.len() - 1].t,
+                    length_s: timeline.duration(),
                     repeats,
                     duration_s: None,
-                    kind: Kind::Keyframes(frames),
+                    kind: Kind::Keyframes(timeline),
                 })
             }
             CycleSource::Recording(p) => {
@@ -310,7 +179,7 @@ impl Cycle {
         match &self.kind {
             Kind::Operator => Command::default(),
             Kind::Trench => trench_command(t),
-            Kind::Keyframes(f) => interpolate(f, t.rem_euclid(self.length_s)),
+            Kind::Keyframes(f) => f.sample(t.rem_euclid(self.length_s)),
             Kind::Steps(s) => s.get(index as usize).copied().unwrap_or_default(),
         }
     }
@@ -340,28 +209,44 @@ impl Driver<'_> {
 mod tests {
     use super::*;
 
+    fn write(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("cycle_tests_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
     #[test]
-    fn timelines_interpolate_and_bad_lines_are_named() {
-        let p = Path::new("c.csv");
-        let f = parse_timeline(
-            p,
+    fn a_timeline_cycle_repeats_its_keyframes() {
+        let p = write(
+            "c.csv",
             "# a cycle\nt, arm, throttle\n0, 0, 0.5\n2, 1, 0.5 # in\n",
-        )
-        .unwrap();
-        assert_eq!(f.len(), 2);
-        let c = interpolate(&f, 1.0);
-        assert_eq!((c.channels[2], c.throttle), (0.5, 0.5));
-        let e = parse_timeline(p, "t,arm\n0,0\n1,x\n").unwrap_err();
-        assert!(e.contains("line 3") && e.contains("'x'"), "{e}");
-        let e = parse_timeline(p, "t,elbow\n0,0\n1,1\n").unwrap_err();
-        assert!(e.contains("unknown column 'elbow'"), "{e}");
-        let e = parse_timeline(p, "t,arm\n0,0\n0,1\n").unwrap_err();
-        assert!(e.contains("does not increase"), "{e}");
-        assert!(parse_timeline(p, "").unwrap_err().contains("empty"));
-        assert!(
-            parse_timeline(p, "t,arm\n0,1\n")
-                .unwrap_err()
-                .contains("two keyframes")
         );
+        let c = Cycle::load(&CycleSource::Timeline(p), 2).unwrap();
+        assert_eq!((c.name.as_str(), c.length_s), ("c.csv", 2.0));
+        assert_eq!(c.steps(0.001), 4000);
+        let x = c.command(0, 1.0);
+        assert_eq!((x.channels[2], x.throttle), (0.5, 0.5));
+        // Second cycle: t wraps at the last keyframe.
+        assert_eq!(c.command(0, 3.0).channels[2], 0.5);
+    }
+
+    #[test]
+    fn bad_timeline_cycles_are_named_with_file_and_line() {
+        let p = write("bad.csv", "t,arm\n0,0\n1,x\n");
+        let e = Cycle::load(&CycleSource::Timeline(p), 1).unwrap_err();
+        assert!(
+            e.contains("bad.csv:3: column 2 'arm': 'x' is not a number"),
+            "{e}"
+        );
+        let p = write("one.csv", "t,arm\n0,1\n");
+        let e = Cycle::load(&CycleSource::Timeline(p), 1).unwrap_err();
+        assert!(
+            e.contains("one.csv: a cycle needs at least two keyframes"),
+            "{e}"
+        );
+        let e = Cycle::load(&CycleSource::Timeline("/nonexistent/c.csv".into()), 1).unwrap_err();
+        assert!(e.contains("/nonexistent/c.csv: cannot read"), "{e}");
     }
 }
