@@ -1,7 +1,7 @@
 //! Step time of the solver: the rigid excavator (multibody only), the full excavator
 //! (multibody + hydraulics + contact + soil, driven through its trenching cycle by the
-//! scripted operator), the harvester-like tree, the full harvester (multibody + hydraulics
-//! + tires + contact, driven through its crane cycle with the log) and chains of 5 to 100
+//! scripted operator), the harvester-like tree, the full harvester (multibody, hydraulics,
+//! tires and contact, driven through its crane cycle with the log) and chains of 5 to 100
 //! bodies, one thread.
 //!
 //! `cargo run --release -p sim-benches --bin step_time`
