@@ -167,9 +167,12 @@ fn command_seq_is_echoed_in_state_by_another_process() {
         cmd.channels[0] = seq as f64 / 1000.0;
         cmd.throttle = 1.0;
         // Resent until echoed: the first sends may precede the connection.
+        // A resend carries a new send time; the echo may answer any of them.
         let end = Instant::now() + Duration::from_secs(5);
+        let mut sent = Vec::new();
         let echo = loop {
             cmd.send_time_ns = monotonic_ns();
+            sent.push(cmd.send_time_ns);
             ipc::publish(&commands, &cmd).expect("publish command");
             let until = Instant::now() + Duration::from_millis(20);
             let mut found = None;
@@ -192,12 +195,17 @@ fn command_seq_is_echoed_in_state_by_another_process() {
         };
         assert_eq!(echo.q[0], cmd.channels[0], "payload of command {seq}");
         assert_eq!(echo.command_source, CommandSource::Test as u32);
-        assert_eq!(echo.last_command_send_time_ns, cmd.send_time_ns);
         assert!(
-            echo.stamp_ns >= cmd.send_time_ns,
+            sent.contains(&echo.last_command_send_time_ns),
+            "echoed send time {} is none of the {} sent for command {seq}",
+            echo.last_command_send_time_ns,
+            sent.len()
+        );
+        assert!(
+            echo.stamp_ns >= echo.last_command_send_time_ns,
             "CLOCK_MONOTONIC is shared"
         );
-        rtt.record(echo.stamp_ns - cmd.send_time_ns);
+        rtt.record(echo.stamp_ns - echo.last_command_send_time_ns);
     }
     let s = rtt.summary();
     println!(
