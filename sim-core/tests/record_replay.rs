@@ -1,5 +1,5 @@
 //! Recording and replay over real processes: `sim record` next to a real-time `sim solver`
-//! driven by `sim script` (the hydraulic excavator, and the servo excavator on its soil
+//! driven by `sim script` (the hydraulic excavator, and `models/excavator` on its soil
 //! site), stopped by SIGTERM (complete file) and a second recorder killed
 //! with SIGKILL (cut file); the file read back by this crate and by the Python `mcap`
 //! package (`tests/python/read_recording.py`, skipped with the reason when `import mcap`
@@ -309,7 +309,7 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The servo excavator on its soil site (`models/excavator`: contact pairs, sand pit,
+/// The excavator on its soil site (`models/excavator`: contact pairs, sand pit,
 /// hopper): the recorded states carry payload, delivered mass and collision counts, and the
 /// replay reproduces them bit for bit.
 #[test]
@@ -334,7 +334,12 @@ fn a_live_session_on_the_soil_site_replays_bit_for_bit() {
     let mut solver = Sim::solver(&prefix, &["--core", "1"]);
     let client = Client::new(&prefix);
     client.wait_state("from the solver", || solver.assert_running(), |_| true);
-    let mut script = Sim::script(&prefix, &["--seconds", "9.5"]);
+    // The closed-loop operator (it steers by the joint angles in the state), so the dump
+    // over the hopper does not depend on how fast the processes run on a loaded machine.
+    let mut script = Sim::script(
+        &prefix,
+        &["--model", "models/excavator", "--cycles", "1", "--seconds", "40"],
+    );
     assert!(script.wait().success(), "{}", script.stderr());
     std::thread::sleep(Duration::from_millis(200));
     assert!(recorder.terminate().success(), "{}", recorder.stderr());
@@ -353,7 +358,7 @@ fn a_live_session_on_the_soil_site_replays_bit_for_bit() {
         r.states.iter().any(|(_, s)| s.payload_mass > 0.0),
         "the bucket never held soil"
     );
-    assert!(last.delivered_mass > 0.0, "nothing delivered in 9.5 s");
+    assert!(last.delivered_mass > 0.0, "nothing delivered in one trenching cycle");
     let model = replay::recording_model(&r, None, None).expect("model");
     let rep = replay::replay(&r, &model).expect("replay");
     assert_reproduced(&rep, "site recording");
