@@ -24,9 +24,10 @@
 //! 4. Past the dump angle (the tilt of the bucket's mouth normal from world up) the payload
 //!    pours out over the edge at up to `ρ V_heaped / release_time`; it is delivered if the
 //!    edge is over the hopper, spilled otherwise.
-//! 5. The payload's weight acts at its centre of mass on the bucket body. (Its inertia must
-//!    be added to the bucket's when this stage is wired into the step: see
-//!    [`SoilData::payload_mass`] and [`SoilData::payload_com`].)
+//! 5. The payload's weight acts at its centre of mass on the bucket body. Its inertia is
+//!    added to the bucket's by the kinematics, as a point mass of
+//!    [`SoilData::payload_mass`] at [`BucketSpec::payload_com`] (`add_payload` at the end
+//!    of [`crate::mbs::kinematics::positions`]), so the dynamics see the loaded bucket.
 //!
 //! Mass is conserved by construction: `removed = in bucket + delivered + spilled`, and
 //! `removed = ρ (V_bed,0 - V_bed)` because removal is counted from the bed's own heights.
