@@ -1,8 +1,8 @@
-<!-- Arm cylinder, variant "table1": bore 0.19 m, rod 0.095 m. Every other property is the
-     excavator paper's Table 1 (attachment 2150 mm, stroke 100-1600 mm, piston 150 mm,
-     barrel 210 GPa, oil 1.3 GPa, coefficient 0.95, 0.01 L/min leak at 130 MPa, end damper
-     spring 8.2e7 N/m and damping 3e5 N s/m, no viscous damping). Its ports are connected
-     in hydraulics/component.xml. -->
+<!-- Arm cylinder, variant "medium" (the excavator paper's Table 1 cylinder): bore 0.19 m,
+     rod 0.095 m. Every other property is the paper's Table 1 too (attachment 2150 mm,
+     stroke 100-1600 mm, piston 150 mm, barrel 210 GPa, oil 1.3 GPa, coefficient 0.95,
+     0.01 L/min leak at 130 MPa, end damper spring 8.2e7 N/m and damping 3e5 N s/m, no
+     viscous damping). Its ports are connected in hydraulics/component.xml. -->
 <component name="arm_cylinder">
   <hydraulics>
     <cylinder name="arm_cyl" a="boom.arm_cyl" b="arm.arm_cyl"
