@@ -185,7 +185,10 @@ impl Cycle {
     }
 }
 
-/// Nominal length of one operator cycle, s (about what the default excavator takes).
+/// Nominal length of one operator cycle, s: a design value, the simulated time
+/// `--cycles N` budgets per cycle (N × this) and the `cycle_time_s` reported when fewer than
+/// two dumps were seen. Not a measurement: the operator's cycles take as long as the variant
+/// needs (13.8-16.9 s measured on the nine `models/excavator` variants, BENCHMARKS.md).
 pub const OPERATOR_CYCLE_S: f64 = 20.0;
 
 /// Commands for one run: from the cycle, or from the operator watching the state.
