@@ -145,7 +145,11 @@ fn negative_soil_parameters_and_a_bad_bucket_are_rejected() {
 fn a_malformed_collision_mesh_names_the_obj_file_line_and_the_element() {
     let dir = std::env::temp_dir().join(format!("contact_model_mesh_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
+    std::fs::write(
+        dir.join("bad.obj"),
+        "# a triangle\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n",
+    )
+    .unwrap();
     let text = machine(
         r#"    <collision name="bin" shape="mesh" file="bad.obj"/>"#,
         "",
@@ -155,7 +159,8 @@ fn a_malformed_collision_mesh_names_the_obj_file_line_and_the_element() {
         Err(e) => e.to_string(),
     };
     assert!(e.contains("bad.obj") && e.contains("machine.xml:4:"), "{e}");
-    assert!(e.contains("line 4") || e.contains(":4"), "{e}");
+    // The face with the bad index is the OBJ file's line 5 (the XML element is on line 4).
+    assert!(e.contains("bad.obj:5") || e.contains("line 5"), "{e}");
 }
 
 #[test]

@@ -199,3 +199,90 @@ fn the_bigger_arm_cylinder_picks_harder_at_stall() {
         );
     }
 }
+
+/// The counts of `models/excavator/README.md` (the excavator paper's Fig. 4: 10 bodies, the
+/// bucket linkage closed by one cut joint) hold for every variant, each variant loads and
+/// assembles with zero warnings, and stands still for 2 s with the levers in neutral
+/// without one.
+#[test]
+fn every_variant_has_the_fig_4_counts_and_loads_without_a_warning() {
+    use sim_core::mbs::constraints::mobility;
+    use sim_core::sim::Command;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/excavator");
+    for bucket in ["small", "medium", "large"] {
+        for arm in ["small", "medium", "large"] {
+            let tag = format!("bucket {bucket}, arm cylinder {arm}");
+            let m = Loader::new(path)
+                .variant("bucket", bucket)
+                .variant("arm_cylinder", arm)
+                .load()
+                .unwrap_or_else(|e| panic!("{tag}: {e}"));
+            let names: std::collections::BTreeSet<&str> =
+                m.bodies.iter().map(|b| b.name.as_str()).collect();
+            let expected = [
+                "carriage",
+                "track_left",
+                "track_right",
+                "upper",
+                "cabin",
+                "boom",
+                "arm",
+                "rocker",
+                "connector",
+                "bucket",
+            ];
+            assert_eq!(m.body_count(), 10, "{tag}: bodies {names:?}");
+            for b in expected {
+                assert!(names.contains(b), "{tag}: no body '{b}' in {names:?}");
+            }
+            assert_eq!(m.nv, 12, "{tag}: joint coordinates");
+            assert_eq!(m.nq, 13, "{tag}: the free joint's quaternion");
+            assert_eq!(m.loops.len(), 1, "{tag}: cut joints");
+            assert_eq!(m.nc, 3, "{tag}: loop-closure equations");
+            let mut d = Data::new(&m);
+            assert_eq!(mobility(&m, &mut d), 10, "{tag}: degrees of freedom");
+            let w = d.warnings;
+            let hw = d.hydraulics.warnings;
+            assert_eq!(
+                (
+                    w.assembly_not_converged,
+                    w.projection_not_converged,
+                    hw.active_set_not_converged,
+                    hw.cavitating_steps
+                ),
+                (0, 0, 0, 0),
+                "{tag}: warnings at load"
+            );
+            let idle = Command {
+                throttle: 0.8,
+                ..Command::default()
+            };
+            let q0 = d.q().to_vec();
+            for _ in 0..2000 {
+                step(&m, &mut d, &idle);
+            }
+            let (w, hw) = (&d.warnings, &d.hydraulics.warnings);
+            assert!(d.fault.is_none(), "{tag}: {:?}", d.fault_message(&m));
+            assert_eq!(
+                (
+                    w.projection_not_converged,
+                    w.command_nonfinite,
+                    w.command_clamped,
+                    hw.active_set_not_converged,
+                    hw.cavitating_steps,
+                    d.contact.warnings.bodies_missing,
+                    d.contact.warnings.nonfinite_pose
+                ),
+                (0, 0, 0, 0, 0, 0, 0),
+                "{tag}: warnings standing"
+            );
+            // Standing: the joints of the upper structure and the attachment hold.
+            for (i, (a, b)) in q0.iter().zip(d.q()).enumerate().skip(7) {
+                assert!(
+                    (a - b).abs() < 0.01,
+                    "{tag}: coordinate {i} moved {a} -> {b}"
+                );
+            }
+        }
+    }
+}

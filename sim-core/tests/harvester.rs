@@ -59,8 +59,16 @@ fn the_machine_has_the_counts_of_table_1() {
     assert_no_warnings(&d, "assembly");
     // Table 1: 25 bodies, 29 joints, 31 joint coordinates, 23 degrees of freedom.
     assert_eq!(m.body_count(), 25, "bodies");
-    let tree_joints = m.body_count();
-    assert_eq!(tree_joints + m.loops.len(), 29, "joints (tree + cut)");
+    // One tree joint a body, each named; plus the cut joints closing the loops.
+    let tree_joints: std::collections::BTreeSet<&str> = m.bodies[1..]
+        .iter()
+        .map(|b| b.joint.name.as_str())
+        .collect();
+    assert_eq!(tree_joints.len(), 25, "distinct tree joints");
+    assert_eq!(m.loops.len(), 4, "cut joints");
+    assert_eq!(tree_joints.len() + m.loops.len(), 29, "joints (tree + cut)");
+    let dofs: usize = m.bodies.iter().map(|b| b.joint.kind.nv()).sum();
+    assert_eq!(dofs, 31, "joint coordinates summed over the joint kinds");
     assert_eq!(m.nv, 31, "joint coordinates (velocities)");
     assert_eq!(
         m.nq, 32,

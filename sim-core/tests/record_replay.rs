@@ -338,7 +338,14 @@ fn a_live_session_on_the_soil_site_replays_bit_for_bit() {
     // over the hopper does not depend on how fast the processes run on a loaded machine.
     let mut script = Sim::script(
         &prefix,
-        &["--model", "models/excavator", "--cycles", "1", "--seconds", "40"],
+        &[
+            "--model",
+            "models/excavator",
+            "--cycles",
+            "1",
+            "--seconds",
+            "40",
+        ],
     );
     assert!(script.wait().success(), "{}", script.stderr());
     std::thread::sleep(Duration::from_millis(200));
@@ -358,7 +365,10 @@ fn a_live_session_on_the_soil_site_replays_bit_for_bit() {
         r.states.iter().any(|(_, s)| s.payload_mass > 0.0),
         "the bucket never held soil"
     );
-    assert!(last.delivered_mass > 0.0, "nothing delivered in one trenching cycle");
+    assert!(
+        last.delivered_mass > 0.0,
+        "nothing delivered in one trenching cycle"
+    );
     let model = replay::recording_model(&r, None, None).expect("model");
     let rep = replay::replay(&r, &model).expect("replay");
     assert_reproduced(&rep, "site recording");
