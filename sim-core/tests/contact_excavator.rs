@@ -214,3 +214,37 @@ fn a_moderate_digging_reaction_is_held_by_the_tracks_and_a_large_one_slides_the_
     let (moved, _) = pushed(-2.5e5, "slides");
     assert!(moved > 0.1, "moved only {moved} m under 250 kN");
 }
+
+/// Largest and final tilt (rad) of the carriage under a pitching moment `torque` N·m about
+/// world y on the upper structure, ramped in from 0.5 s, held to 1.2 s and ramped out by
+/// 1.5 s, then 2.5 s on the tracks: the moment a digging reaction puts on the machine.
+fn pitched(torque: f64, tag: &str) -> (f64, f64) {
+    let extra = format!(
+        r#"<torque name="pitch" marker="upper.boom_foot" value="0 {torque} 0" frame="world"><schedule times="0.5 0.8 1.2 1.5" values="0 1 1 0"/></torque>"#
+    );
+    let m = excavator_with(&extra, tag);
+    let mut d = Data::new(&m);
+    let cb = m.body_index("carriage").unwrap();
+    let tilt = |d: &Data| d.body_rot[cb][(2, 2)].clamp(-1.0, 1.0).acos();
+    let mut peak: f64 = 0.0;
+    for _ in 0..4000 {
+        step(&m, &mut d, &Command::default());
+        peak = peak.max(tilt(&d));
+    }
+    assert!(d.fault.is_none(), "{tag}: {:?}", d.fault_message(&m));
+    (peak, tilt(&d))
+}
+
+#[test]
+fn a_moderate_pitching_moment_is_held_and_a_large_one_tips_the_machine_onto_a_track_edge() {
+    let (peak, end) = pitched(5e4, "pitch_held");
+    println!("50 kN m: peak tilt {peak:.4} rad, end {end:.4} rad");
+    assert!(peak < 0.01, "tilted {peak} rad under 50 kN m");
+    // Beyond the weight's moment about the front track edge (about 20 t × 9.81 × 2 m;
+    // 400 kN m tilts it by 0.04 rad) the rear lifts off; released,
+    // the machine falls back onto its tracks.
+    let (peak, end) = pitched(6e5, "pitch_tips");
+    println!("600 kN m: peak tilt {peak:.4} rad, end {end:.4} rad");
+    assert!(peak > 0.1, "tilted only {peak} rad under 600 kN m");
+    assert!(end < 0.01, "did not come back onto its tracks: {end} rad");
+}
