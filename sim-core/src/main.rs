@@ -112,6 +112,8 @@ OPTIONS:
     --model PATH          machine folder or file (default: models/excavator)
     --variant SLOT=NAME   component variant, repeatable
     --seconds S           simulated time (default: 5)
+    --write-cycle FILE    write the operator's first complete cycle as a command timeline
+                          (docs/timeline.md), e.g. models/excavator/cycles/trench.csv
 ";
 
 const RECORD_HELP: &str = "\
@@ -255,6 +257,7 @@ fn parse_offline(mut a: Args) -> Result<Job, String> {
         model: sim_core::app::default_model(),
         variants: Vec::new(),
         seconds: 5.0,
+        write_cycle: None,
     };
     while let Some(f) = a.next_flag() {
         match f.as_str() {
@@ -266,6 +269,7 @@ fn parse_offline(mut a: Args) -> Result<Job, String> {
                 c.variants.push(v);
             }
             "--seconds" => c.seconds = a.number(&f, 1e-6, 1e9)?,
+            "--write-cycle" => c.write_cycle = Some(PathBuf::from(a.value(&f)?)),
             other => {
                 return Err(format!(
                     "unknown argument '{other}' (see sim offline --help)"

@@ -370,6 +370,127 @@ impl Timeline {
     }
 }
 
+impl Column {
+    /// The header name [`Timeline::to_csv`] writes: `throttle` or `cN`.
+    pub fn csv_name(self) -> String {
+        match self {
+            Column::Channel(i) => format!("c{i}"),
+            Column::Throttle => "throttle".to_owned(),
+        }
+    }
+
+    fn value(self, c: &Command) -> f64 {
+        match self {
+            Column::Channel(i) => c.channels[i],
+            Column::Throttle => c.throttle,
+        }
+    }
+}
+
+impl Timeline {
+    /// The timeline through commands sampled in time order (`samples`: strictly increasing
+    /// `t >= 0`): the fewest keyframes, chosen greedily, such that on every `column` the
+    /// interpolated command is within `tol` of every sample, with the first and the last
+    /// sample as keyframes. Values outside their column's range are clamped to it; columns
+    /// not given are 0 (the throttle [`DEFAULT_THROTTLE`]), as when the file is read back.
+    /// `None` without samples, with a `t` that does not increase, or with a non-finite
+    /// value. Set-up code: it allocates.
+    pub fn fit(columns: &[Column], samples: &[(f64, Command)], tol: f64) -> Option<Timeline> {
+        let ok_t = samples.first().is_some_and(|s| s.0 >= 0.0)
+            && samples.windows(2).all(|w| w[1].0 > w[0].0);
+        if !ok_t || !tol.is_finite() {
+            return None;
+        }
+        let clamp = |(t, c): &(f64, Command)| -> Option<(f64, Command)> {
+            let mut out = Command {
+                throttle: DEFAULT_THROTTLE,
+                ..Command::default()
+            };
+            for &col in columns {
+                let v = col.value(c);
+                if !v.is_finite() {
+                    return None;
+                }
+                let (lo, hi) = col.range();
+                match col {
+                    Column::Channel(i) => out.channels[i] = v.clamp(lo, hi),
+                    Column::Throttle => out.throttle = v.clamp(lo, hi),
+                }
+            }
+            Some((*t, out))
+        };
+        let s: Vec<(f64, Command)> = samples.iter().map(clamp).collect::<Option<_>>()?;
+        let fits = |a: usize, b: usize| {
+            let ((ta, ca), (tb, cb)) = (&s[a], &s[b]);
+            s[a + 1..b].iter().all(|(t, c)| {
+                let f = (t - ta) / (tb - ta);
+                columns.iter().all(|col| {
+                    let (va, vb) = (col.value(ca), col.value(cb));
+                    (va + f * (vb - va) - col.value(c)).abs() <= tol
+                })
+            })
+        };
+        let key = |i: usize| Keyframe {
+            t: s[i].0,
+            command: s[i].1,
+        };
+        let mut keyframes = vec![key(0)];
+        let mut anchor = 0;
+        for j in 2..s.len() {
+            if !fits(anchor, j) {
+                anchor = j - 1;
+                keyframes.push(key(anchor));
+            }
+        }
+        if s.len() > 1 {
+            keyframes.push(key(s.len() - 1));
+        }
+        Some(Timeline {
+            columns: columns.to_vec(),
+            keyframes,
+        })
+    }
+
+    /// The timeline as the text of a file that [`Timeline::parse`] reads back: `comment`
+    /// lines first (each prefixed with `# `), then the header (`t` and the columns by
+    /// [`Column::csv_name`]) and a line a keyframe, `t` to 1 µs and values to 1e-6.
+    pub fn to_csv(&self, comment: &str) -> String {
+        let mut out = String::new();
+        for line in comment.lines() {
+            out += "# ";
+            out += line;
+            out.push('\n');
+        }
+        out += "t";
+        for c in &self.columns {
+            out += ", ";
+            out += &c.csv_name();
+        }
+        out.push('\n');
+        for k in &self.keyframes {
+            out += &trim(format!("{:.6}", k.t));
+            for c in &self.columns {
+                // Rounded values stay in range: the range ends are round numbers.
+                let v = (c.value(&k.command) * 1e6).round() / 1e6;
+                out += ", ";
+                out += &trim(format!("{:.6}", v + 0.0));
+            }
+            out.push('\n');
+        }
+        out
+    }
+}
+
+/// `1.500000` -> `1.5`, `2.000000` -> `2`, `-0.000000` -> `0`.
+fn trim(s: String) -> String {
+    let t = s.trim_end_matches('0').trim_end_matches('.');
+    if t == "-0" || t.is_empty() {
+        "0".to_owned()
+    } else {
+        t.to_owned()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -510,5 +631,66 @@ mod tests {
         assert_eq!(Column::from_name("ch15"), Some(Column::Channel(15)));
         assert_eq!(Column::from_name("c+1"), None);
         assert_eq!(Column::from_name("Boom"), None);
+    }
+
+    #[test]
+    fn a_fit_reproduces_its_samples_within_the_tolerance_and_reads_back() {
+        // A ramp, a hold, a sine and a step on two channels and the throttle, at 1 kHz.
+        let samples: Vec<(f64, Command)> = (0..5000)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                let mut c = Command::default();
+                c.channels[1] = (t / 2.0).min(1.0);
+                c.channels[6] = if t < 3.0 { (2.0 * t).sin() * 0.5 } else { -0.3 };
+                c.throttle = if t < 1.0 { 0.5 } else { 0.9 };
+                (t, c)
+            })
+            .collect();
+        let cols = [Column::Channel(1), Column::Channel(6), Column::Throttle];
+        let tol = 1e-3;
+        let fit = Timeline::fit(&cols, &samples, tol).expect("fits");
+        let n = fit.keyframes().len();
+        assert!(n < 200, "{n} keyframes for a smooth 5 s signal");
+        assert_eq!(fit.keyframes()[0].t, 0.0);
+        assert_eq!(fit.duration(), 4.999);
+        let text = fit.to_csv("made by a test\nsecond line");
+        assert!(text.starts_with("# made by a test\n# second line\nt, c1, c6, throttle\n"));
+        let back = parse(&text).expect("reads back");
+        assert_eq!(back.keyframes().len(), n);
+        assert_eq!(back.columns(), &cols);
+        let worst = samples.iter().fold(0.0f64, |w, (t, c)| {
+            let b = back.sample(*t);
+            let d = (b.channels[1] - c.channels[1])
+                .abs()
+                .max((b.channels[6] - c.channels[6]).abs())
+                .max((b.throttle - c.throttle).abs());
+            w.max(d)
+        });
+        // The tolerance of the fit plus the 1e-6 rounding of the file.
+        assert!(worst <= tol + 2e-6, "worst {worst}");
+        // A step in the throttle is kept as two keyframes 1 ms apart.
+        let k = back.keyframes();
+        assert!(
+            k.windows(2).any(|w| w[0].t == 0.999 && w[1].t == 1.0),
+            "the step"
+        );
+    }
+
+    #[test]
+    fn a_fit_rejects_what_no_file_could_hold() {
+        let c = Command::default();
+        let cols = [Column::Channel(0)];
+        assert!(Timeline::fit(&cols, &[], 1e-3).is_none());
+        assert!(Timeline::fit(&cols, &[(1.0, c), (1.0, c)], 1e-3).is_none());
+        assert!(Timeline::fit(&cols, &[(-1.0, c)], 1e-3).is_none());
+        let mut bad = c;
+        bad.channels[0] = f64::NAN;
+        assert!(Timeline::fit(&cols, &[(0.0, bad)], 1e-3).is_none());
+        // Out of range: clamped, as a file must be.
+        let mut big = c;
+        big.channels[0] = 3.0;
+        let one = Timeline::fit(&cols, &[(0.0, big)], 1e-3).expect("one keyframe");
+        assert_eq!(one.keyframes()[0].command.channels[0], 1.0);
+        assert!(parse(&one.to_csv("")).is_ok());
     }
 }

@@ -286,3 +286,50 @@ fn every_variant_has_the_fig_4_counts_and_loads_without_a_warning() {
         }
     }
 }
+
+/// `models/excavator/cycles/trench.csv`, the trenching cycle as a command timeline
+/// (written by `sim offline --write-cycle`), drives the default excavator open loop as the
+/// operator did: it digs, and the sand reaches the hopper with nothing hit.
+#[test]
+fn the_trenching_cycle_file_delivers_to_the_hopper_open_loop() {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/excavator/cycles/trench.csv"
+    );
+    let cycle = sim_core::timeline::Timeline::load(std::path::Path::new(file))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/excavator");
+    let m = Loader::new(path).load().expect("loads");
+    let mut d = Data::new(&m);
+    let steps = ((cycle.duration() + 1.0) / m.timestep).round() as usize;
+    for _ in 0..steps {
+        let c = cycle.sample(d.time);
+        step(&m, &mut d, &c);
+    }
+    assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+    let s = d.contact.soil.as_ref().unwrap();
+    println!(
+        "trench.csv ({} keyframes, {:.1} s): dug {:.0} kg, delivered {:.0} kg, in the bucket {:.0} kg",
+        cycle.keyframes().len(),
+        cycle.duration(),
+        s.removed_mass,
+        s.delivered_mass,
+        s.payload_mass
+    );
+    // The operator's own run of this cycle delivers 405 kg (README).
+    assert!(
+        s.delivered_mass > 300.0,
+        "delivered {} kg",
+        s.delivered_mass
+    );
+    assert_eq!(d.contact.counts, [0, 0, 0], "collisions");
+    let (w, hw) = (&d.warnings, &d.hydraulics.warnings);
+    assert_eq!(
+        (
+            w.projection_not_converged,
+            w.command_clamped,
+            hw.cavitating_steps
+        ),
+        (0, 0, 0)
+    );
+}

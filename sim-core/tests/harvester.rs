@@ -234,3 +234,49 @@ fn the_crane_waypoints_stay_within_the_joint_limits() {
         }
     }
 }
+
+/// `models/harvester/cycles/crane.csv`, the crane cycle as a command timeline (written by
+/// `sim offline --write-cycle`), drives the machine open loop as the operator did: the log
+/// goes from A to B, is put down there, and comes back to A, without a warning.
+#[test]
+fn the_crane_cycle_file_moves_the_log_from_a_to_b_and_back_open_loop() {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/harvester/cycles/crane.csv"
+    );
+    let cycle = sim_core::timeline::Timeline::load(std::path::Path::new(file))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let m = load("spruce");
+    let mut d = Data::new(&m);
+    let log = m.body_index("log").unwrap();
+    let (a, b) = (spot(CRANE_SLEW_A), spot(CRANE_SLEW_B));
+    let mut highest: f64 = 0.0;
+    let mut nearest_b_on_ground = f64::INFINITY;
+    let steps = ((cycle.duration() + 2.0) / m.timestep).round() as usize;
+    for _ in 0..steps {
+        let c = cycle.sample(d.time);
+        step(&m, &mut d, &c);
+        assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+        let p = d.body_pos[log];
+        highest = highest.max(p.z);
+        if p.z < 0.3 {
+            nearest_b_on_ground = nearest_b_on_ground.min(horizontal(&p, &b));
+        }
+    }
+    let p = d.body_pos[log];
+    println!(
+        "crane.csv ({} keyframes, {:.1} s): highest {highest:.2} m, nearest B on the ground \
+         {nearest_b_on_ground:.2} m, end {p:?} (A {a:?})",
+        cycle.keyframes().len(),
+        cycle.duration()
+    );
+    assert_no_warnings(&d, "after the cycle file");
+    assert!(highest > 2.0, "the log was lifted only to {highest} m");
+    assert!(
+        nearest_b_on_ground < 0.5,
+        "the log never lay at B: {nearest_b_on_ground} m"
+    );
+    assert!(horizontal(&p, &a) < 1.0, "log at {p:?}, A at {a:?}");
+    assert!(p.z < 0.3, "the log is back on the ground: z {}", p.z);
+    assert_eq!(d.contact.count(&m.contact, "head-ground"), Some(0));
+}

@@ -9,7 +9,8 @@ use super::script::trench_command;
 use super::solver::model_label;
 use crate::mbs::constraints::mobility;
 use crate::model::{Loader, Model};
-use crate::sim::{Data, step};
+use crate::sim::{Command, Data, step};
+use crate::timeline::{Column, Timeline};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -21,6 +22,46 @@ pub struct OfflineConfig {
     pub variants: Vec<String>,
     /// Simulated time, s.
     pub seconds: f64,
+    /// Write the operator's first complete cycle here as a command timeline
+    /// (`docs/timeline.md`).
+    pub write_cycle: Option<PathBuf>,
+}
+
+/// Largest difference between the operator's command and the written timeline, on every
+/// channel and the throttle.
+pub const CYCLE_FILE_TOLERANCE: f64 = 1e-3;
+
+/// The command channels the model reads (its valves and servos) and the throttle.
+pub fn model_columns(model: &Model) -> Vec<Column> {
+    let mut ch: Vec<usize> = model
+        .hydraulics
+        .valves
+        .iter()
+        .map(|v| v.params.channel)
+        .chain(model.servos.iter().map(|s| s.channel))
+        .collect();
+    ch.sort_unstable();
+    ch.dedup();
+    let mut cols: Vec<Column> = ch.into_iter().map(Column::Channel).collect();
+    cols.push(Column::Throttle);
+    cols
+}
+
+/// What drives each channel of `model`, for a timeline's header comment.
+fn channel_names(model: &Model) -> String {
+    let mut names: Vec<(usize, &str)> = model
+        .hydraulics
+        .valves
+        .iter()
+        .map(|v| (v.params.channel, v.name.as_str()))
+        .chain(model.servos.iter().map(|s| (s.channel, s.name.as_str())))
+        .collect();
+    names.sort_unstable();
+    names
+        .iter()
+        .map(|(c, n)| format!("c{c} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Runs and prints the summary.
@@ -42,13 +83,27 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
     );
     // The scripted operator where the model has its joints, else the lever timeline.
     let mut operator = Operator::for_model(&model).ok();
+    if cfg.write_cycle.is_some() && operator.is_none() {
+        return Err(format!(
+            "--write-cycle: {} has no scripted operator cycle (sim-core/src/app/operator.rs)",
+            model_label(&model)
+        ));
+    }
+    // The operator's commands until its first cycle is complete, for --write-cycle.
+    let mut cycle: Vec<(f64, Command)> = Vec::new();
     let e0 = data.energy();
     let steps = (cfg.seconds / model.timestep).round() as u64;
     let start = Instant::now();
     let mut worst_loop: f64 = 0.0;
     for _ in 0..steps {
         let cmd = match &mut operator {
-            Some(op) => op.command(data.q(), data.time),
+            Some(op) => {
+                let cmd = op.command(data.q(), data.time);
+                if cfg.write_cycle.is_some() && op.cycles == 0 {
+                    cycle.push((data.time, cmd));
+                }
+                cmd
+            }
             None => trench_command(data.time),
         };
         step(&model, &mut data, &cmd);
@@ -114,6 +169,54 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
             op.cycle().name,
             op.timeouts
         );
+        if let Some(path) = &cfg.write_cycle {
+            let mut command = format!("sim offline --model {}", cfg.model.display());
+            for v in &cfg.variants {
+                command += &format!(" --variant {v}");
+            }
+            command += &format!(
+                " --seconds {} --write-cycle {}",
+                cfg.seconds,
+                path.display()
+            );
+            write_cycle(path, &model, op.cycle().name, op.cycles, &cycle, &command)?;
+        }
     }
+    Ok(())
+}
+
+fn write_cycle(
+    path: &std::path::Path,
+    model: &Model,
+    name: &str,
+    cycles: u32,
+    samples: &[(f64, Command)],
+    command: &str,
+) -> Result<(), String> {
+    let what = path.display();
+    if cycles == 0 {
+        return Err(format!(
+            "--write-cycle {what}: the {name} cycle did not complete in the simulated time \
+             (give more --seconds)"
+        ));
+    }
+    let columns = model_columns(model);
+    let t = Timeline::fit(&columns, samples, CYCLE_FILE_TOLERANCE)
+        .ok_or_else(|| format!("--write-cycle {what}: the operator's commands do not fit"))?;
+    let comment = format!(
+        "The {name} cycle of {} by the scripted operator (sim-core/src/app/operator.rs),\n\
+         its first cycle, {:.3} s, within {CYCLE_FILE_TOLERANCE} of the operator's commands.\n\
+         Written by: {command}\n\
+         Channels: {}",
+        model_label(model),
+        t.duration(),
+        channel_names(model)
+    );
+    std::fs::write(path, t.to_csv(&comment)).map_err(|e| format!("--write-cycle {what}: {e}"))?;
+    println!(
+        "wrote {what}: {} keyframes over {:.3} s",
+        t.keyframes().len(),
+        t.duration()
+    );
     Ok(())
 }
