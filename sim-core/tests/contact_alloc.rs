@@ -1,7 +1,8 @@
 //! The contact stage allocates nothing after `ContactData::new`: a counting global allocator
 //! watches 6000 steps of a site with every kind of pair active at some point (box on a
 //! heightfield with LuGre, a convex hull deep in a box and in a triangle mesh, capsules on
-//! a cylinder), a tire, and the bucket digging and dumping, with events and counts.
+//! a cylinder, an oriented box in a box), a tire, and the bucket digging and dumping, with
+//! events and counts.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
 use sim_core::contact::{
@@ -139,6 +140,17 @@ fn contact_step_allocates_nothing_with_every_pair_kind_tires_and_soil_active() {
             &Isometry3::identity(),
         )
         .unwrap();
+    // A box on the bucket body: box against the carriage box by separating axes.
+    let ballast = b
+        .geom(
+            "ballast",
+            3,
+            &ShapeDesc::Box {
+                half_extents: Vector3::new(0.3, 0.3, 0.2),
+            },
+            &Isometry3::rotation(Vector3::new(0.3, 0.2, 0.5)),
+        )
+        .unwrap();
     let steel = b
         .material(
             "steel",
@@ -178,6 +190,14 @@ fn contact_step_allocates_nothing_with_every_pair_kind_tires_and_soil_active() {
         .unwrap();
     b.pair("boom-carriage", boom, carriage, steel, None)
         .unwrap();
+    b.pair(
+        "ballast-carriage",
+        ballast,
+        carriage,
+        steel,
+        Some("ballast"),
+    )
+    .unwrap();
     b.ground(terrain_grid);
     b.tire(TireSpec {
         name: "wheel".into(),

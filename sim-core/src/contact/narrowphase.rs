@@ -3,10 +3,12 @@
 //!
 //! (shapes, world poses) => (contact points, signed distance)
 //!
+//! - box-box: the separating axis test on the 15 axes of two oriented boxes (the harvester
+//!   paper's OOBB test), the axis of least overlap the normal, the two boxes' faces toward
+//!   it clipped for the points (a box on a box gives its 4 corners); no EPA.
 //! - convex-convex: GJK for the distance and normal, EPA when the cores overlap, then the
 //!   supporting polygonal features of both shapes clipped against each other for a manifold
-//!   (parry's polygonal-feature clipping; a box on a box gives its 4 corners, an oriented box
-//!   pair is the separating-axis case of the harvester paper's OOBB test).
+//!   (parry's polygonal-feature clipping).
 //! - convex-mesh: the same per triangle of the mesh whose box overlaps the convex shape's
 //!   box (parry's BVH), two-sided.
 //! - convex-heightfield: one-sided per triangle under the convex shape: the depth is along
@@ -25,7 +27,10 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::ContactManifold;
 use parry3d_f64::query::epa::EPA;
 use parry3d_f64::query::gjk::{self, CsoPoint, GJKResult, VoronoiSimplex};
-use parry3d_f64::shape::{HeightField, PolygonalFeature, PolygonalFeatureMap, TriMesh, Triangle};
+use parry3d_f64::query::sat;
+use parry3d_f64::shape::{
+    Cuboid, HeightField, PolygonalFeature, PolygonalFeatureMap, TriMesh, Triangle,
+};
 
 /// Most contact points kept per pair; past it the shallowest is replaced.
 pub const MAX_POINTS: usize = 16;
@@ -458,7 +463,79 @@ macro_rules! with_core {
     };
 }
 
-/// Two convex shapes: [`pfm_pair`] on their concrete core types.
+/// Two oriented boxes by the separating axis test (the harvester paper's OOBB test, eqs.
+/// 26-30): the 3 + 3 face normals and the 9 edge-edge cross products. Beyond `prediction`
+/// on any axis the pair is apart (`Some(None)`); penetrating, the axis of least overlap is
+/// the contact normal and its overlap the depth (for polytopes, the least translation that
+/// separates them), the two boxes' faces toward it clipped against each other give the
+/// points (`Some(Some(-depth))`). Separated within `prediction` the SAT separation is only
+/// a lower bound of the distance, so `None` leaves the pair to GJK for the exact gap.
+/// parry's `contact_manifold_cuboid_cuboid` does the same but clones its point list.
+fn cuboid_cuboid(
+    a: &Cuboid,
+    pose_a: &Pose,
+    b: &Cuboid,
+    pose_b: &Pose,
+    prediction: f64,
+    scratch: &mut NarrowScratch,
+    out: &mut PointSet,
+) -> Option<Option<f64>> {
+    let pos12 = pose_a.inv_mul(pose_b);
+    let pos21 = pos12.inverse();
+    let sep1 = sat::cuboid_cuboid_find_local_separating_normal_oneway(a, b, &pos12);
+    if sep1.0 > prediction {
+        return Some(None);
+    }
+    let sep2 = sat::cuboid_cuboid_find_local_separating_normal_oneway(b, a, &pos21);
+    if sep2.0 > prediction {
+        return Some(None);
+    }
+    let sep3 = sat::cuboid_cuboid_find_local_separating_edge_twoway(a, b, &pos12);
+    if sep3.0 > prediction {
+        return Some(None);
+    }
+    let mut best = sep1;
+    if sep2.0 > sep1.0 && sep2.0 > sep3.0 {
+        best = (sep2.0, pos12.rotation * -sep2.1);
+    } else if sep3.0 > sep1.0 {
+        best = sep3;
+    }
+    if best.0 > 0.0 || !best.0.is_finite() {
+        return None;
+    }
+    let n1 = best.1;
+    let n2 = pos21.rotation * -n1;
+    let f1 = a.support_feature(n1);
+    let f2 = b.support_feature(n2);
+    scratch.manifold.clear();
+    PolygonalFeature::contacts(
+        &pos12,
+        &pos21,
+        n1,
+        n2,
+        &f1,
+        &f2,
+        &mut scratch.manifold,
+        false,
+    );
+    let n_world = pose_a.rotation * n1;
+    let before = out.len;
+    for c in &scratch.manifold.points {
+        if c.dist < 0.0 {
+            let w1 = *pose_a * c.local_p1;
+            let w2 = *pose_b * c.local_p2;
+            push_world(out, w1, w2, n_world, -c.dist, false);
+        }
+    }
+    if out.len == before {
+        // Touching at the clip's rounding: GJK/EPA settles it.
+        return None;
+    }
+    Some(Some(best.0))
+}
+
+/// Two convex shapes: [`cuboid_cuboid`] for two boxes, else [`pfm_pair`] on their
+/// concrete core types.
 fn convex_convex(
     ca: &Convex,
     pose_a: &Pose,
@@ -468,6 +545,11 @@ fn convex_convex(
     scratch: &mut NarrowScratch,
     out: &mut PointSet,
 ) -> Option<f64> {
+    if let (Convex::Cuboid(a), Convex::Cuboid(b)) = (ca, cb)
+        && let Some(d) = cuboid_cuboid(a, pose_a, b, pose_b, prediction, scratch, out)
+    {
+        return d;
+    }
     let (ra, rb) = (ca.core().1, cb.core().1);
     let (pa, pb) = (ca.is_point_core(), cb.is_point_core());
     with_core!(ca, |core_a| {
@@ -650,5 +732,127 @@ mod tests {
         assert!((d + 0.01).abs() < 1e-9, "{d}");
         assert!(out.len >= 4);
         assert!((out.max_depth() - 0.01).abs() < 1e-9);
+    }
+
+    /// The least overlap of two boxes over the 15 candidate axes, by brute force.
+    fn least_overlap(a: &Cuboid, pa: &Pose, b: &Cuboid, pb: &Pose) -> f64 {
+        let ax: Vec<Vector> = (0..3).map(|i| pa.rotation * Vector::AXES[i]).collect();
+        let bx: Vec<Vector> = (0..3).map(|i| pb.rotation * Vector::AXES[i]).collect();
+        let mut axes: Vec<Vector> = ax.iter().chain(&bx).copied().collect();
+        for u in &ax {
+            for v in &bx {
+                if let Some(n) = u.cross(*v).try_normalize() {
+                    axes.push(n);
+                }
+            }
+        }
+        let radius = |c: &Cuboid, r: &[Vector], n: Vector| -> f64 {
+            (0..3).map(|i| c.half_extents[i] * r[i].dot(n).abs()).sum()
+        };
+        let d = pb.translation - pa.translation;
+        axes.iter()
+            .map(|&n| radius(a, &ax, n) + radius(b, &bx, n) - d.dot(n).abs())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The separating axis test agrees with GJK/EPA on the depth and normal of oriented
+    /// box pairs in all relative orientations (face-face, face-edge, edge-edge), finds the
+    /// pairs apart beyond the prediction, and leaves near pairs to GJK for the exact gap.
+    #[test]
+    fn oriented_boxes_by_separating_axes_agree_with_gjk_epa() {
+        let a = Cuboid::new(Vector::new(0.6, 0.4, 0.3));
+        let b = Cuboid::new(Vector::new(0.5, 0.2, 0.35));
+        // A small deterministic generator (no dependency): xorshift.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut compared, mut apart, mut near, mut epa_short) = (0, 0, 0, 0);
+        let mut s = NarrowScratch::new();
+        for _ in 0..2000 {
+            let pose_a = Pose::from_parts(
+                Vector::new(rnd(), rnd(), rnd()) * 0.2,
+                parry3d_f64::math::Rotation::from_scaled_axis(
+                    Vector::new(rnd(), rnd(), rnd()) * 3.0,
+                ),
+            );
+            let pose_b = Pose::from_parts(
+                Vector::new(rnd(), rnd(), rnd()) * 1.2,
+                parry3d_f64::math::Rotation::from_scaled_axis(
+                    Vector::new(rnd(), rnd(), rnd()) * 3.0,
+                ),
+            );
+            let prediction = 0.01;
+            let mut sat_out = PointSet::default();
+            let sat = cuboid_cuboid(&a, &pose_a, &b, &pose_b, prediction, &mut s, &mut sat_out);
+            let mut gjk_out = PointSet::default();
+            let s1 = Side {
+                pose: &pose_a,
+                core: &a,
+                radius: 0.0,
+                point: false,
+            };
+            let s2 = Side {
+                pose: &pose_b,
+                core: &b,
+                radius: 0.0,
+                point: false,
+            };
+            let gjk = pfm_pair(
+                &s1,
+                &s2,
+                prediction,
+                &mut s,
+                &mut gjk_out,
+                false,
+                Vector::ZERO,
+            );
+            match sat {
+                Some(None) => {
+                    apart += 1;
+                    assert!(gjk.is_none(), "SAT apart, GJK {gjk:?}");
+                }
+                None => {
+                    near += 1;
+                    // Left to GJK: near (not penetrating) or touching.
+                    assert!(gjk.is_none_or(|d| d > -1e-9), "GJK {gjk:?}");
+                }
+                Some(Some(d)) => {
+                    compared += 1;
+                    let truth = least_overlap(&a, &pose_a, &b, &pose_b);
+                    let g = gjk.expect("GJK finds the penetration");
+                    assert!(
+                        (d + truth).abs() < 1e-9,
+                        "SAT depth {d}, 15-axis truth {truth}, EPA {g}"
+                    );
+                    assert!(
+                        (sat_out.max_depth() + d).abs() < 1e-9,
+                        "deepest point {} vs {}",
+                        sat_out.max_depth(),
+                        -d
+                    );
+                    // EPA stops on a polytope inside the Minkowski difference: its depth is
+                    // never more than the truth, and sometimes less.
+                    assert!(g >= d - 1e-9, "EPA {g} deeper than the truth {d}");
+                    if (d - g).abs() < 1e-6 {
+                        let (n1, n2) = (sat_out.points[0].normal, gjk_out.points[0].normal);
+                        assert!(n1.dot(&n2) > 0.999, "normals {n1:?} {n2:?} at depth {d}");
+                    } else {
+                        epa_short += 1;
+                    }
+                }
+            }
+        }
+        println!(
+            "{compared} penetrating ({epa_short} with EPA short of the depth), {apart} apart, \
+             {near} near"
+        );
+        assert!(
+            compared > 300 && apart > 300,
+            "{compared} penetrating, {apart} apart, {near} near"
+        );
     }
 }
