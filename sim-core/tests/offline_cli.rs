@@ -3,29 +3,9 @@
 //! with a message and a failing exit status.
 
 use sim_core::timeline::{Column, Timeline};
-use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn root() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-}
-
-fn sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sim"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run sim")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "status {}\nstdout:\n{}\nstderr:\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+mod process_support;
+use process_support::{output_text as text, sim_output as sim};
 
 #[test]
 fn write_cycle_writes_the_trenching_cycle_as_a_timeline_that_reads_back() {

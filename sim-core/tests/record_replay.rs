@@ -9,9 +9,10 @@
 
 mod process_support;
 use process_support::*;
+use process_support::{output_text as text, sim_output as sim};
 use sim_core::record::{self, replay, schema};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 const MODEL: &str = "benches/models/excavator_hydraulic";
@@ -34,23 +35,6 @@ fn wait_stdout(sim: &mut Sim, needle: &str) {
         );
         std::thread::sleep(Duration::from_millis(10));
     }
-}
-
-fn sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sim"))
-        .args(args)
-        .current_dir(workspace_root())
-        .output()
-        .expect("run sim")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "status {}\nstdout:\n{}\nstderr:\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 /// `read_recording.py`'s JSON, or `None` (printed) when Python has no `mcap`.

@@ -29,6 +29,25 @@ pub fn workspace_root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(".."))
 }
 
+/// `sim ARGS...` run to its end in the workspace root, its output captured.
+pub fn sim_output(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(args)
+        .current_dir(workspace_root())
+        .output()
+        .expect("run sim")
+}
+
+/// Exit status, stdout and stderr of a finished `sim`, for an assertion's message.
+pub fn output_text(o: &std::process::Output) -> String {
+    format!(
+        "status {}\nstdout:\n{}\nstderr:\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 /// A prefix no other test (or test process) uses.
 pub fn prefix(test: &str) -> String {
     format!("ptest_{}_{test}", std::process::id())
