@@ -183,6 +183,52 @@ fn push_world(out: &mut PointSet, w1: Vector, w2: Vector, n: Vector, depth: f64,
     });
 }
 
+/// Two supporting features clipped against each other (parry's polygonal-feature
+/// contacts), in shape 1's frame with the contact normal `n1` (and `n2`, the same in shape
+/// 2's frame); the cores' rounding radii taken off.
+struct Clip<'a> {
+    pose1: &'a Pose,
+    pose2: &'a Pose,
+    pos12: &'a Pose,
+    n1: Vector,
+    n2: Vector,
+    radii: (f64, f64),
+}
+
+impl Clip<'_> {
+    /// Appends the penetrating points of the clip to `out`.
+    fn push(
+        &self,
+        f1: &PolygonalFeature,
+        f2: &PolygonalFeature,
+        n_world: Vector,
+        flip: bool,
+        scratch: &mut NarrowScratch,
+        out: &mut PointSet,
+    ) {
+        let (r1, r2) = self.radii;
+        scratch.manifold.clear();
+        PolygonalFeature::contacts(
+            self.pos12,
+            &self.pos12.inverse(),
+            self.n1,
+            self.n2,
+            f1,
+            f2,
+            &mut scratch.manifold,
+            false,
+        );
+        for c in &scratch.manifold.points {
+            let d = c.dist - r1 - r2;
+            if d < 0.0 {
+                let w1 = *self.pose1 * (c.local_p1 + self.n1 * r1);
+                let w2 = *self.pose2 * (c.local_p2 + self.n2 * r2);
+                push_world(out, w1, w2, n_world, -d, flip);
+            }
+        }
+    }
+}
+
 /// Convex core pair with rounding radii: GJK/EPA then feature clipping.
 fn pfm_pair<A: PolygonalFeatureMap + ?Sized, B: PolygonalFeatureMap + ?Sized>(
     s1: &Side<'_, A>,
@@ -228,25 +274,15 @@ fn pfm_pair<A: PolygonalFeatureMap + ?Sized, B: PolygonalFeatureMap + ?Sized>(
         s1.core.local_support_feature_toward(n1, p1, &mut f1);
         s2.core
             .local_support_feature_toward(n2, pos12.inverse_transform_point(p2_1), &mut f2);
-        scratch.manifold.clear();
-        PolygonalFeature::contacts(
-            &pos12,
-            &pos12.inverse(),
+        let clip = Clip {
+            pose1: s1.pose,
+            pose2: s2.pose,
+            pos12: &pos12,
             n1,
             n2,
-            &f1,
-            &f2,
-            &mut scratch.manifold,
-            false,
-        );
-        for c in &scratch.manifold.points {
-            let d = c.dist - s1.radius - s2.radius;
-            if d < 0.0 {
-                let w1 = *s1.pose * (c.local_p1 + n1 * s1.radius);
-                let w2 = *s2.pose * (c.local_p2 + n2 * s2.radius);
-                push_world(out, w1, w2, n_world, -d, flip);
-            }
-        }
+            radii: (s1.radius, s2.radius),
+        };
+        clip.push(&f1, &f2, n_world, flip, scratch, out);
     }
     if out.len == before && dist < 0.0 {
         let w1 = *s1.pose * (p1 + n1 * s1.radius);
@@ -507,26 +543,16 @@ fn cuboid_cuboid(
     let n2 = pos21.rotation * -n1;
     let f1 = a.support_feature(n1);
     let f2 = b.support_feature(n2);
-    scratch.manifold.clear();
-    PolygonalFeature::contacts(
-        &pos12,
-        &pos21,
+    let before = out.len;
+    let clip = Clip {
+        pose1: pose_a,
+        pose2: pose_b,
+        pos12: &pos12,
         n1,
         n2,
-        &f1,
-        &f2,
-        &mut scratch.manifold,
-        false,
-    );
-    let n_world = pose_a.rotation * n1;
-    let before = out.len;
-    for c in &scratch.manifold.points {
-        if c.dist < 0.0 {
-            let w1 = *pose_a * c.local_p1;
-            let w2 = *pose_b * c.local_p2;
-            push_world(out, w1, w2, n_world, -c.dist, false);
-        }
-    }
+        radii: (0.0, 0.0),
+    };
+    clip.push(&f1, &f2, pose_a.rotation * n1, false, scratch, out);
     if out.len == before {
         // Touching at the clip's rounding: GJK/EPA settles it.
         return None;
