@@ -332,8 +332,8 @@ for name, _, pm in wheels:
 for name, _, _ in wheels:
     c.append(f'''  <tire name="{name}" body="{name}" axle="0 1 0" radius="{R(WHEEL_R)}" width="0.7" discs="3"
         radial_stiffness="2e6" radial_damping="8e4">
-    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
-    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
+    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
+    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
   </tire>
 ''')
 c.append("</component>\n")

@@ -31,9 +31,22 @@ fn run(bucket: &str, arm: &str) -> Run {
     let mut d = Data::new(&m);
     let mut op = Operator::trench(&m).unwrap();
     let (mut peak_payload, mut peak_arm_force) = (0.0f64, 0.0f64);
+    // Step-to-step zigzags of the carriage's and the slew's velocities: a velocity change
+    // that reverses on the next step, both larger than 1e-3 (m/s or rad/s), the mark of an
+    // explicitly coupled force at its stability limit.
+    let mut v_prev: [[f64; 7]; 2] = [[0.0; 7]; 2];
+    let mut zigzags = 0u32;
     while op.cycles == 0 && d.time < 40.0 {
         let cmd = op.command(d.q(), d.time);
         step(&m, &mut d, &cmd);
+        let v: [f64; 7] = std::array::from_fn(|k| d.v()[k]);
+        for k in 0..7 {
+            let (a, b) = (v_prev[1][k] - v_prev[0][k], v[k] - v_prev[1][k]);
+            if a * b < 0.0 && a.abs().min(b.abs()) > 1e-3 {
+                zigzags += 1;
+            }
+        }
+        v_prev = [v_prev[1], v];
         peak_payload = peak_payload.max(d.contact.soil.as_ref().unwrap().payload_mass);
         // The pick force: the arm cylinder's pull while the bucket is in the soil.
         if matches!(op.phase().name, "penetrate" | "fill") {
@@ -45,6 +58,10 @@ fn run(bucket: &str, arm: &str) -> Run {
     assert_eq!(op.cycles, 1, "{tag}: no full cycle in 40 s");
     assert_eq!(op.timeouts, 0, "{tag}: a phase timed out");
     assert_eq!(d.contact.counts, [0, 0, 0], "{tag}: collisions");
+    assert_eq!(
+        zigzags, 0,
+        "{tag}: step-to-step zigzags of the carriage or the slew"
+    );
     let (w, hw) = (&d.warnings, &d.hydraulics.warnings);
     let cavitating: Vec<&str> = m
         .hydraulics

@@ -169,11 +169,34 @@ fn the_crane_cycle_carries_the_log_from_a_to_b_and_back_for_60_s_without_a_warni
     let mut highest: f64 = 0.0;
     let mut phases = Vec::new();
     let mut at_44 = None;
+    // Step-to-step zigzags of the carrier's velocities (frames, bogies, wheels) and the
+    // slew after the first second (the wheels settling): a velocity change that reverses
+    // on the next step, both above 1e-3 (m/s or rad/s), the mark of an explicitly coupled
+    // force (a tire's bristle damping) at its stability limit; the motion platform would
+    // feel it.
+    let watched: Vec<(usize, &str)> = m.bodies[1..]
+        .iter()
+        .filter(|b| b.component == "carrier" || b.joint.name == "slew")
+        .flat_map(|b| {
+            (0..b.joint.kind.nv()).map(move |i| (b.joint.v_adr + i, b.joint.name.as_str()))
+        })
+        .collect();
+    assert!(watched.len() > 14, "{watched:?}");
+    let mut v_prev = vec![[0.0f64; 2]; watched.len()];
+    let mut zigzags: Vec<(&str, u32)> = watched.iter().map(|&(_, n)| (n, 0)).collect();
     let steps = (60.0 / m.timestep).round() as usize;
     for _ in 0..steps {
         let c = op.command(d.q(), d.time);
         step(&m, &mut d, &c);
         assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+        for (k, &(i, _)) in watched.iter().enumerate() {
+            let v = d.v()[i];
+            let (a, b) = (v_prev[k][1] - v_prev[k][0], v - v_prev[k][1]);
+            if a * b < 0.0 && a.abs().min(b.abs()) > 1e-3 && d.time > 1.0 {
+                zigzags[k].1 += 1;
+            }
+            v_prev[k] = [v_prev[k][1], v];
+        }
         worst_length = worst_length.max(d.loop_violation_length);
         worst_angle = worst_angle.max(d.loop_violation_angle);
         highest = highest.max(d.body_pos[log].z);
@@ -186,6 +209,13 @@ fn the_crane_cycle_carries_the_log_from_a_to_b_and_back_for_60_s_without_a_warni
         }
     }
     assert_no_warnings(&d, "after 60 s");
+    // A stick-slip transition of a tire gives one or two (a handful over the cycle); a
+    // force at its limit gives hundreds (σ1 = 5 s/m on the tires: 950 on one wheel).
+    let zigzagging: Vec<_> = zigzags.iter().filter(|(_, n)| *n > 10).collect();
+    assert!(
+        zigzagging.is_empty(),
+        "step-to-step zigzags: {zigzagging:?}"
+    );
     assert!(worst_length <= 1e-6, "loop violation {worst_length} m");
     assert!(worst_angle <= 1e-6, "loop violation {worst_angle} rad");
     // Reach, grip, lift, swing, put down, release at B; reach, grip, lift, swing back.

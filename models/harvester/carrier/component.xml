@@ -99,32 +99,32 @@
   </joint>
   <tire name="wheel_left_3" body="wheel_left_3" axle="0 1 0" radius="0.65" width="0.7" discs="3"
         radial_stiffness="2e6" radial_damping="8e4">
-    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
-    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
+    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
+    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
   </tire>
   <tire name="wheel_left_1" body="wheel_left_1" axle="0 1 0" radius="0.65" width="0.7" discs="3"
         radial_stiffness="2e6" radial_damping="8e4">
-    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
-    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
+    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
+    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
   </tire>
   <tire name="wheel_left_2" body="wheel_left_2" axle="0 1 0" radius="0.65" width="0.7" discs="3"
         radial_stiffness="2e6" radial_damping="8e4">
-    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
-    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
+    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
+    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
   </tire>
   <tire name="wheel_right_3" body="wheel_right_3" axle="0 1 0" radius="0.65" width="0.7" discs="3"
         radial_stiffness="2e6" radial_damping="8e4">
-    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
-    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
+    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
+    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
   </tire>
   <tire name="wheel_right_1" body="wheel_right_1" axle="0 1 0" radius="0.65" width="0.7" discs="3"
         radial_stiffness="2e6" radial_damping="8e4">
-    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
-    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
+    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
+    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
   </tire>
   <tire name="wheel_right_2" body="wheel_right_2" axle="0 1 0" radius="0.65" width="0.7" discs="3"
         radial_stiffness="2e6" radial_damping="8e4">
-    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
-    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="5" stribeck_velocity="0.1"/>
+    <longitudinal mu_coulomb="0.8" mu_static="0.9" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
+    <lateral mu_coulomb="0.7" mu_static="0.8" sigma0="3000" sigma1="2" stribeck_velocity="0.1"/>
   </tire>
 </component>

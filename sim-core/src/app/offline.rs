@@ -29,7 +29,7 @@ pub struct OfflineConfig {
 
 /// Largest difference between the operator's command and the written timeline, on every
 /// channel and the throttle.
-pub const CYCLE_FILE_TOLERANCE: f64 = 1e-3;
+pub const CYCLE_FILE_TOLERANCE: f64 = 1e-4;
 
 /// The command channels the model reads (its valves and servos) and the throttle.
 pub fn model_columns(model: &Model) -> Vec<Column> {
