@@ -219,7 +219,7 @@ pub fn of_shape(shape: &Shape) -> Result<TriMesh, String> {
         Shape::Capsule { radius, length } => capsule(*radius as f32, *length as f32),
         Shape::Mesh { file, scale } => {
             let (v, t) =
-                sim_core::contact::geometry::load_obj(file, scale).map_err(|e| e.to_string())?;
+                sim_core::contact::geometry::load_mesh(file, scale).map_err(|e| e.to_string())?;
             from_triangles(&v, &t)
         }
         other => return Err(format!("no drawing for shape {other:?}")),

@@ -23,7 +23,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 use sim_core::contact::Friction;
-use sim_core::contact::geometry::{Compiled, load_obj};
+use sim_core::contact::geometry::{Compiled, load_mesh};
 use sim_core::model::{JointKind, Model, Shape};
 use sim_core::terrain::heightfield::HeightGrid;
 use std::fmt::Write;
@@ -201,7 +201,7 @@ fn pieces(
         }
         Shape::Mesh { file, scale } => {
             let (vertices, triangles) =
-                load_obj(file, scale).map_err(|e| format!("mesh of '{}': {e}", g.name))?;
+                load_mesh(file, scale).map_err(|e| format!("mesh of '{}': {e}", g.name))?;
             if g.body != 0 {
                 let _ = writeln!(
                     assets,

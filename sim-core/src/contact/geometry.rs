@@ -3,8 +3,10 @@
 //!
 //! (shape description, mesh files) => (compiled [`CollisionShape`])
 //!
-//! Meshes load from Wavefront OBJ through `tobj` (triangulated, positions only; materials,
-//! normals and texture coordinates are ignored). A mesh is used either as the convex hull of
+//! Meshes load by file extension: Wavefront OBJ (`.obj`) through `tobj` (triangulated,
+//! positions only; materials, normals and texture coordinates are ignored), glTF 2.0
+//! (`.gltf`, `.glb`) through `gltf` (triangle primitives of the default scene with their node
+//! transforms; see [`super::gltf_mesh`]). A mesh is used either as the convex hull of
 //! its vertices (for moving bodies: the bucket, the boom) or as a triangle mesh (for static
 //! objects: the hopper, the pole). Cylinders and capsules have their axis along local z, as
 //! in `docs/model-format.md`; parry's are along y, so the compiled shape carries the
@@ -65,6 +67,8 @@ pub enum GeometryError {
     },
     /// The mesh has no triangles (or no vertices).
     EmptyMesh { file: PathBuf },
+    /// The mesh file's extension is not one of the supported formats.
+    UnsupportedMeshFormat { file: PathBuf },
     /// A triangle with (near) zero area, or an index past the vertex list.
     BadTriangle { index: usize, reason: String },
     /// The points span no volume: coplanar, collinear, or fewer than four.
@@ -88,6 +92,11 @@ impl fmt::Display for GeometryError {
             GeometryError::EmptyMesh { file } => {
                 write!(f, "mesh {} has no triangles", file.display())
             }
+            GeometryError::UnsupportedMeshFormat { file } => write!(
+                f,
+                "mesh {}: unsupported format; supported are {SUPPORTED_MESH_FORMATS}",
+                file.display()
+            ),
             GeometryError::BadTriangle { index, reason } => {
                 write!(f, "triangle {index}: {reason}")
             }
@@ -148,7 +157,8 @@ pub enum MeshUse {
 }
 
 impl ShapeDesc {
-    /// From the model loader's shape. A mesh is read (OBJ) and used as `mesh_use` says.
+    /// From the model loader's shape. A mesh is read ([`load_mesh`]) and used as `mesh_use`
+    /// says.
     pub fn from_model_shape(
         shape: &crate::model::Shape,
         mesh_use: MeshUse,
@@ -168,7 +178,7 @@ impl ShapeDesc {
                 length: *length,
             },
             S::Mesh { file, scale } => {
-                let (vertices, triangles) = load_obj(file, scale)?;
+                let (vertices, triangles) = load_mesh(file, scale)?;
                 match mesh_use {
                     MeshUse::ConvexHull => ShapeDesc::ConvexHull { points: vertices },
                     MeshUse::TriMesh => ShapeDesc::TriMesh {
@@ -183,6 +193,25 @@ impl ShapeDesc {
 
 /// Vertices and triangles of a mesh.
 pub type MeshData = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
+
+/// The mesh file formats, by extension, as error messages name them.
+pub const SUPPORTED_MESH_FORMATS: &str = ".obj (Wavefront OBJ), .gltf and .glb (glTF 2.0)";
+
+/// Reads a mesh file in the format its extension names (case-insensitive): `.obj` with
+/// [`load_obj`], `.gltf` and `.glb` with [`super::gltf_mesh::load_gltf`]; scaled per axis.
+pub fn load_mesh(file: &Path, scale: &Vector3<f64>) -> Result<MeshData, GeometryError> {
+    let ext = file
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("obj") => load_obj(file, scale),
+        Some("gltf" | "glb") => super::gltf_mesh::load_gltf(file, scale),
+        _ => Err(GeometryError::UnsupportedMeshFormat {
+            file: file.to_path_buf(),
+        }),
+    }
+}
 
 /// Reads an OBJ file: all its objects merged, triangulated, scaled per axis.
 pub fn load_obj(file: &Path, scale: &Vector3<f64>) -> Result<MeshData, GeometryError> {

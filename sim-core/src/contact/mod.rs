@@ -4,8 +4,9 @@
 //! excavator paper section 2.3.
 //!
 //! One file per stage:
-//! - [`geometry`]: shapes (box, sphere, cylinder, capsule, convex hull of an OBJ mesh,
-//!   triangle mesh, heightfield) built into parry shapes at set-up
+//! - [`geometry`]: shapes (box, sphere, cylinder, capsule, convex hull of a mesh, triangle
+//!   mesh, heightfield) built into parry shapes at set-up; meshes from OBJ or, through
+//!   [`gltf_mesh`], glTF 2.0 files
 //! - [`broadphase`]: bounding spheres per configured pair
 //! - [`narrowphase`]: exact contact points, normals and depths (parry GJK/EPA and feature
 //!   clipping), signed distances
@@ -24,6 +25,7 @@
 
 pub mod broadphase;
 pub mod geometry;
+pub mod gltf_mesh;
 pub mod narrowphase;
 pub mod penalty;
 pub mod state;
