@@ -20,6 +20,9 @@ use crate::sim::{Command, MAX_CHANNELS};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// Longest segment [`Timeline::fit`] tries, in samples: bounds its cost on a long hold.
+pub const FIT_MAX_SEGMENT: usize = 2000;
+
 /// Throttle of every keyframe when the header has no `throttle` column.
 pub const DEFAULT_THROTTLE: f64 = 0.8;
 
@@ -389,16 +392,21 @@ impl Column {
 
 impl Timeline {
     /// The timeline through commands sampled in time order (`samples`: strictly increasing
-    /// `t >= 0`): the fewest keyframes, chosen greedily, such that on every `column` the
-    /// interpolated command is within `tol` of every sample, with the first and the last
-    /// sample as keyframes. Values outside their column's range are clamped to it; columns
-    /// not given are 0 (the throttle [`DEFAULT_THROTTLE`]), as when the file is read back.
-    /// `None` without samples, with a `t` that does not increase, or with a non-finite
-    /// value. Set-up code: it allocates.
+    /// `t >= 0`): few keyframes, chosen greedily (each segment as long as it fits, at most
+    /// [`FIT_MAX_SEGMENT`] samples), such that on every `column` the interpolated command
+    /// is within `tol` of every sample, with the first and the last sample as keyframes.
+    /// Values outside their column's range are clamped to it; columns not given are 0 (the
+    /// throttle [`DEFAULT_THROTTLE`]), as when the file is read back. `None` without
+    /// samples, with a `t` that does not increase, with a non-finite value, or with a
+    /// column a file cannot have (a channel past [`MAX_CHANNELS`], a column twice).
+    /// Set-up code: it allocates.
     pub fn fit(columns: &[Column], samples: &[(f64, Command)], tol: f64) -> Option<Timeline> {
         let ok_t = samples.first().is_some_and(|s| s.0 >= 0.0)
             && samples.windows(2).all(|w| w[1].0 > w[0].0);
-        if !ok_t || !tol.is_finite() {
+        let ok_columns = columns.iter().enumerate().all(|(i, c)| {
+            !matches!(c, Column::Channel(ch) if *ch >= MAX_CHANNELS) && !columns[..i].contains(c)
+        });
+        if !ok_t || !ok_columns || !tol.is_finite() {
             return None;
         }
         let clamp = |(t, c): &(f64, Command)| -> Option<(f64, Command)> {
@@ -437,7 +445,7 @@ impl Timeline {
         let mut keyframes = vec![key(0)];
         let mut anchor = 0;
         for j in 2..s.len() {
-            if !fits(anchor, j) {
+            if j - anchor > FIT_MAX_SEGMENT || !fits(anchor, j) {
                 anchor = j - 1;
                 keyframes.push(key(anchor));
             }
@@ -453,7 +461,8 @@ impl Timeline {
 
     /// The timeline as the text of a file that [`Timeline::parse`] reads back: `comment`
     /// lines first (each prefixed with `# `), then the header (`t` and the columns by
-    /// [`Column::csv_name`]) and a line a keyframe, `t` to 1 µs and values to 1e-6.
+    /// [`Column::csv_name`]) and a line a keyframe, `t` to 1 µs (in full where it is not a
+    /// whole µs) and values to 1e-6.
     pub fn to_csv(&self, comment: &str) -> String {
         let mut out = String::new();
         for line in comment.lines() {
@@ -467,8 +476,17 @@ impl Timeline {
             out += &c.csv_name();
         }
         out.push('\n');
+        let mut last_t: Option<f64> = None;
         for k in &self.keyframes {
-            out += &trim(format!("{:.6}", k.t));
+            // To 1 µs where that is exact enough to keep the times increasing, else in full.
+            let t6 = (k.t * 1e6).round() / 1e6;
+            if (t6 - k.t).abs() < 1e-9 && last_t.is_none_or(|l| t6 > l) {
+                out += &trim(format!("{t6:.6}"));
+                last_t = Some(t6);
+            } else {
+                out += &format!("{}", k.t);
+                last_t = Some(k.t);
+            }
             for c in &self.columns {
                 // Rounded values stay in range: the range ends are round numbers.
                 let v = (c.value(&k.command) * 1e6).round() / 1e6;
@@ -681,6 +699,10 @@ mod tests {
         let c = Command::default();
         let cols = [Column::Channel(0)];
         assert!(Timeline::fit(&cols, &[], 1e-3).is_none());
+        let both = [Column::Channel(0), Column::Channel(0)];
+        assert!(Timeline::fit(&both, &[(0.0, c)], 1e-3).is_none());
+        let past = [Column::Channel(MAX_CHANNELS)];
+        assert!(Timeline::fit(&past, &[(0.0, c)], 1e-3).is_none());
         assert!(Timeline::fit(&cols, &[(1.0, c), (1.0, c)], 1e-3).is_none());
         assert!(Timeline::fit(&cols, &[(-1.0, c)], 1e-3).is_none());
         let mut bad = c;
@@ -692,5 +714,17 @@ mod tests {
         let one = Timeline::fit(&cols, &[(0.0, big)], 1e-3).expect("one keyframe");
         assert_eq!(one.keyframes()[0].command.channels[0], 1.0);
         assert!(parse(&one.to_csv("")).is_ok());
+        // Times closer than 1 µs, or not whole µs, are written in full and read back.
+        let mut step = c;
+        step.channels[0] = 1.0;
+        let odd = [
+            (0.0, c),
+            (1.0 / 1500.0, c),
+            (1.0 / 1500.0 + 1e-8, step),
+            (0.01, step),
+        ];
+        let fit = Timeline::fit(&cols, &odd, 1e-4).expect("fits");
+        let back = parse(&fit.to_csv("")).expect("reads back");
+        assert_eq!(back.keyframes(), fit.keyframes());
     }
 }

@@ -54,7 +54,7 @@ fn an_empty_mesh_names_the_mesh_file_the_model_file_line_and_element() {
     assert!(e.contains("machine.xml:4:"), "{e}");
     assert!(e.contains("collision[bin]"), "{e}");
     assert!(e.contains("empty.obj"), "{e}");
-    assert!(e.contains("no triangles") || e.contains("empty"), "{e}");
+    assert!(e.contains("has no triangles"), "{e}");
 }
 
 #[test]

@@ -66,7 +66,22 @@ fn the_machine_has_the_counts_of_table_1() {
         .collect();
     assert_eq!(tree_joints.len(), 25, "distinct tree joints");
     assert_eq!(m.loops.len(), 4, "cut joints");
-    assert_eq!(tree_joints.len() + m.loops.len(), 29, "joints (tree + cut)");
+    // The model files, counted apart from the compiler: 29 <joint> elements.
+    let files = ["carrier", "crane", "head", "hydraulics", "log/none"];
+    let elements: usize = files
+        .iter()
+        .map(|c| {
+            let f = format!("{}/{c}/component.xml", path());
+            let text = std::fs::read_to_string(&f).unwrap_or_else(|e| panic!("{f}: {e}"));
+            text.matches("<joint ").count()
+        })
+        .sum();
+    assert_eq!(elements, 29, "<joint> elements in the component files");
+    assert_eq!(
+        tree_joints.len() + m.loops.len(),
+        elements,
+        "joints (tree + cut)"
+    );
     let dofs: usize = m.bodies.iter().map(|b| b.joint.kind.nv()).sum();
     assert_eq!(dofs, 31, "joint coordinates summed over the joint kinds");
     assert_eq!(m.nv, 31, "joint coordinates (velocities)");

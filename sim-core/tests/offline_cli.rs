@@ -93,7 +93,13 @@ fn write_cycle_refuses_a_run_too_short_for_a_cycle_and_a_bad_place() {
         "/nonexistent_dir/x.csv",
     ]);
     assert!(!o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("/nonexistent_dir/x.csv"), "{}", text(&o));
+    // Said before the run, not after it.
+    assert!(
+        text(&o).contains("/nonexistent_dir/x.csv: the folder /nonexistent_dir does not exist"),
+        "{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains("ran "), "{}", text(&o));
     let o = sim(&["offline", "--write-cycle"]);
     assert!(!o.status.success());
     assert!(text(&o).contains("needs a value"), "{}", text(&o));

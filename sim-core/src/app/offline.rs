@@ -89,6 +89,19 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
             model_label(&model)
         ));
     }
+    if let Some(path) = &cfg.write_cycle {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => std::path::Path::new("."),
+        };
+        if !dir.is_dir() {
+            return Err(format!(
+                "--write-cycle {}: the folder {} does not exist",
+                path.display(),
+                dir.display()
+            ));
+        }
+    }
     // The operator's commands until its first cycle is complete, for --write-cycle.
     let mut cycle: Vec<(f64, Command)> = Vec::new();
     let e0 = data.energy();
@@ -212,7 +225,26 @@ fn write_cycle(
         t.duration(),
         channel_names(model)
     );
-    std::fs::write(path, t.to_csv(&comment)).map_err(|e| format!("--write-cycle {what}: {e}"))?;
+    let text = t.to_csv(&comment);
+    // What a reader gets back: every sample within the tolerance (and the 1e-6 of the
+    // file's digits).
+    let back = Timeline::parse(path, &text).map_err(|e| format!("--write-cycle: {e}"))?;
+    let worst = samples.iter().fold(0.0f64, |w, (ts, c)| {
+        let b = back.sample(*ts);
+        columns.iter().fold(w, |w, col| {
+            let (x, y) = match col {
+                Column::Channel(i) => (b.channels[*i], c.channels[*i]),
+                Column::Throttle => (b.throttle, c.throttle),
+            };
+            w.max((x - y).abs())
+        })
+    });
+    if worst > CYCLE_FILE_TOLERANCE + 2e-6 {
+        return Err(format!(
+            "--write-cycle {what}: the timeline is {worst:.2e} off the operator's commands"
+        ));
+    }
+    std::fs::write(path, text).map_err(|e| format!("--write-cycle {what}: {e}"))?;
     println!(
         "wrote {what}: {} keyframes over {:.3} s",
         t.keyframes().len(),

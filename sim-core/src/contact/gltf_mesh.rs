@@ -25,6 +25,10 @@ use gltf::{Accessor, Document, Semantic};
 use nalgebra::{Matrix4, Quaternion, Translation3, UnitQuaternion, Vector3, Vector4};
 use std::path::{Path, PathBuf};
 
+/// Most vertices, and most triangles, read from one glTF file (over all the instances of
+/// its meshes): 2^24.
+pub const MAX_VERTICES: usize = 1 << 24;
+
 fn bad(file: &Path, reason: impl Into<String>) -> GeometryError {
     GeometryError::MalformedMesh {
         file: file.to_path_buf(),
@@ -89,8 +93,12 @@ pub fn parse_gltf(
             let raw = read_accessor(file, &at, "POSITION", &pos, &mut buffers)?;
             let n = pos.count();
             let base = vertices.len();
-            if u32::try_from(base + n).is_err() {
-                return Err(bad(file, "more than 2^32 vertices"));
+            // Node instances repeat a mesh's vertices: the total is bounded, not the file.
+            if base + n > MAX_VERTICES {
+                return Err(bad(
+                    file,
+                    format!("more than {MAX_VERTICES} vertices over the scene's mesh instances"),
+                ));
             }
             for k in 0..n {
                 let c = |j: usize| {
@@ -129,6 +137,12 @@ pub fn parse_gltf(
                 return Err(bad(
                     file,
                     format!("{at}: index {k} is {i}, out of range for the {n} vertices"),
+                ));
+            }
+            if triangles.len() + indices.len() / 3 > MAX_VERTICES {
+                return Err(bad(
+                    file,
+                    format!("more than {MAX_VERTICES} triangles over the scene's mesh instances"),
                 ));
             }
             let b = base as u32;
@@ -472,7 +486,7 @@ impl Buffers<'_> {
                     bad(self.file, format!("buffer {i}: URI '{uri}' is not valid"))
                 })?;
                 let path = self.dir.join(rel);
-                std::fs::read(&path).map_err(|e| {
+                let cannot = |e: std::io::Error| {
                     bad(
                         self.file,
                         format!(
@@ -480,7 +494,16 @@ impl Buffers<'_> {
                             path.display()
                         ),
                     )
-                })
+                };
+                // At most byteLength bytes: the file may be larger (or endless).
+                let mut bytes = Vec::new();
+                std::fs::File::open(&path)
+                    .and_then(|f| {
+                        use std::io::Read;
+                        f.take(buffer.length() as u64).read_to_end(&mut bytes)
+                    })
+                    .map_err(cannot)?;
+                Ok(bytes)
             }
         }
     }
