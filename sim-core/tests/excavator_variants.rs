@@ -4,6 +4,8 @@
 //! bucket carries more; a smaller arm cylinder cycles faster and a bigger one picks harder
 //! at stall (the trade-off of the excavator paper's Figs. 7 and 9a).
 
+mod common;
+
 use sim_core::app::operator::Operator;
 use sim_core::model::Loader;
 use sim_core::sim::{Data, step};
@@ -34,19 +36,11 @@ fn run(bucket: &str, arm: &str) -> Run {
     // Step-to-step zigzags of the carriage's and the slew's velocities: a velocity change
     // that reverses on the next step, both larger than 1e-3 (m/s or rad/s), the mark of an
     // explicitly coupled force at its stability limit.
-    let mut v_prev: [[f64; 7]; 2] = [[0.0; 7]; 2];
-    let mut zigzags = 0u32;
+    let mut zigzags = common::Zigzags::new((0..7).collect(), 1e-3);
     while op.cycles == 0 && d.time < 40.0 {
         let cmd = op.command(d.q(), d.time);
         step(&m, &mut d, &cmd);
-        let v: [f64; 7] = std::array::from_fn(|k| d.v()[k]);
-        for k in 0..7 {
-            let (a, b) = (v_prev[1][k] - v_prev[0][k], v[k] - v_prev[1][k]);
-            if a * b < 0.0 && a.abs().min(b.abs()) > 1e-3 {
-                zigzags += 1;
-            }
-        }
-        v_prev = [v_prev[1], v];
+        zigzags.record(d.v(), true);
         peak_payload = peak_payload.max(d.contact.soil.as_ref().unwrap().payload_mass);
         // The pick force: the arm cylinder's pull while the bucket is in the soil.
         if matches!(op.phase().name, "penetrate" | "fill") {
@@ -59,8 +53,10 @@ fn run(bucket: &str, arm: &str) -> Run {
     assert_eq!(op.timeouts, 0, "{tag}: a phase timed out");
     assert_eq!(d.contact.counts, [0, 0, 0], "{tag}: collisions");
     assert_eq!(
-        zigzags, 0,
-        "{tag}: step-to-step zigzags of the carriage or the slew"
+        zigzags.total(),
+        0,
+        "{tag}: step-to-step zigzags of the carriage or the slew {:?}",
+        zigzags.counts
     );
     let (w, hw) = (&d.warnings, &d.hydraulics.warnings);
     let cavitating: Vec<&str> = m

@@ -2,6 +2,8 @@
 //! quiet start, and the crane cycle moving the log from A to B and back for 60 s without a
 //! warning and with the loops closed to 1e-6 m.
 
+mod common;
+
 use nalgebra::Vector3;
 use sim_core::app::operator::{CRANE_SLEW_A, CRANE_SLEW_B, Cycle, Operator};
 use sim_core::mbs::constraints::mobility;
@@ -197,21 +199,13 @@ fn the_crane_cycle_carries_the_log_from_a_to_b_and_back_for_60_s_without_a_warni
         })
         .collect();
     assert!(watched.len() > 14, "{watched:?}");
-    let mut v_prev = vec![[0.0f64; 2]; watched.len()];
-    let mut zigzags: Vec<(&str, u32)> = watched.iter().map(|&(_, n)| (n, 0)).collect();
+    let mut zigzags = common::Zigzags::new(watched.iter().map(|&(i, _)| i).collect(), 1e-3);
     let steps = (60.0 / m.timestep).round() as usize;
     for _ in 0..steps {
         let c = op.command(d.q(), d.time);
         step(&m, &mut d, &c);
         assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
-        for (k, &(i, _)) in watched.iter().enumerate() {
-            let v = d.v()[i];
-            let (a, b) = (v_prev[k][1] - v_prev[k][0], v - v_prev[k][1]);
-            if a * b < 0.0 && a.abs().min(b.abs()) > 1e-3 && d.time > 1.0 {
-                zigzags[k].1 += 1;
-            }
-            v_prev[k] = [v_prev[k][1], v];
-        }
+        zigzags.record(d.v(), d.time > 1.0);
         worst_length = worst_length.max(d.loop_violation_length);
         worst_angle = worst_angle.max(d.loop_violation_angle);
         highest = highest.max(d.body_pos[log].z);
@@ -226,7 +220,12 @@ fn the_crane_cycle_carries_the_log_from_a_to_b_and_back_for_60_s_without_a_warni
     assert_no_warnings(&d, "after 60 s");
     // A stick-slip transition of a tire gives one or two (a handful over the cycle); a
     // force at its limit gives hundreds (σ1 = 5 s/m on the tires: 950 on one wheel).
-    let zigzagging: Vec<_> = zigzags.iter().filter(|(_, n)| *n > 10).collect();
+    let zigzagging: Vec<_> = watched
+        .iter()
+        .zip(&zigzags.counts)
+        .filter(|(_, n)| **n > 10)
+        .map(|((_, name), n)| (name, n))
+        .collect();
     assert!(
         zigzagging.is_empty(),
         "step-to-step zigzags: {zigzagging:?}"
