@@ -13,7 +13,7 @@ use process_support::{output_text as text, sim_output as sim};
 use sim_core::record::{self, replay, schema};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const MODEL: &str = "benches/models/excavator_hydraulic";
 const VARIANT: &str = "arm_cylinder=large";
@@ -22,19 +22,6 @@ fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("record_test_{}_{tag}", std::process::id()));
     std::fs::create_dir_all(&d).expect("temp dir");
     d
-}
-
-fn wait_stdout(sim: &mut Sim, needle: &str) {
-    let end = Instant::now() + PATIENCE;
-    while !sim.stdout().contains(needle) {
-        sim.assert_running();
-        assert!(
-            Instant::now() < end,
-            "`sim {}` never printed {needle:?}",
-            sim.name
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
 }
 
 /// `read_recording.py`'s JSON, or `None` (printed) when Python has no `mcap`.
@@ -147,10 +134,10 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     let a3 = rec_args(&i);
     let mut recorder = Sim::spawn("record", &a1.iter().map(String::as_str).collect::<Vec<_>>());
     let mut doomed = Sim::spawn("record", &a2.iter().map(String::as_str).collect::<Vec<_>>());
-    wait_stdout(&mut recorder, "recording");
+    recorder.wait_stdout("recording");
     let mut ctrl_c = Sim::spawn("record", &a3.iter().map(String::as_str).collect::<Vec<_>>());
-    wait_stdout(&mut doomed, "recording");
-    wait_stdout(&mut ctrl_c, "recording");
+    doomed.wait_stdout("recording");
+    ctrl_c.wait_stdout("recording");
     let mut solver = Sim::solver(
         &prefix,
         &["--model", MODEL, "--variant", VARIANT, "--core", "1"],
@@ -314,7 +301,7 @@ fn a_live_session_on_the_soil_site_replays_bit_for_bit() {
         "60",
     ];
     let mut recorder = Sim::spawn("record", &args);
-    wait_stdout(&mut recorder, "recording");
+    recorder.wait_stdout("recording");
     let mut solver = Sim::solver(&prefix, &["--core", "1"]);
     let client = Client::new(&prefix);
     client.wait_state("from the solver", || solver.assert_running(), |_| true);

@@ -1,5 +1,5 @@
 //! `sim` with no subcommand, the main job: the solver (`sim solver`, real time), the viewer
-//! (the `viewer` binary, when a display is available) and the scripted trenching input
+//! (the `viewer` binary, when a display is available) and the scripted operator's cycle
 //! (`sim script`) as child processes on one service prefix, a live status line read from the
 //! state and diagnostics services, and a summary when the cycle is done or on Ctrl-C.
 //!
@@ -293,12 +293,24 @@ fn warnings(st: &StateMsg, d: &DiagnosticsMsg) -> u64 {
         + d.receive_failures
 }
 
+/// What the status shows besides the figures every machine has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shown {
+    /// The bucket's payload and the delivered mass (a machine with a soil model).
+    pub soil: bool,
+}
+
 /// The status line.
-pub fn status_line(st: &StateMsg, d: &DiagnosticsMsg, rtf: Option<f64>) -> String {
+pub fn status_line(st: &StateMsg, d: &DiagnosticsMsg, rtf: Option<f64>, show: Shown) -> String {
     let s = d.step_time.summary();
+    let payload = if show.soil {
+        format!("payload {:.0} kg | ", st.payload_mass)
+    } else {
+        String::new()
+    };
     format!(
         "t {:7.2} s | RTF {} | step p50 {:.1} us p99 {:.1} us | overruns {} | warnings {} | {} | \
-         payload {:.0} kg | fuel {:.3} kg",
+         {payload}fuel {:.3} kg",
         st.sim_time,
         rtf.map_or_else(|| " -- ".to_owned(), |r| format!("{r:.2}")),
         s.p50 as f64 / 1e3,
@@ -306,12 +318,11 @@ pub fn status_line(st: &StateMsg, d: &DiagnosticsMsg, rtf: Option<f64>) -> Strin
         d.overruns,
         warnings(st, d),
         safety_word(st.safety_state),
-        st.payload_mass,
         st.fuel_total,
     )
 }
 
-fn summary(st: &StateMsg, d: &DiagnosticsMsg, wall_s: f64, why: &str) -> Vec<String> {
+fn summary(st: &StateMsg, d: &DiagnosticsMsg, wall_s: f64, why: &str, show: Shown) -> Vec<String> {
     let s = d.step_time.summary();
     let l = d.lateness.summary();
     let us = |ns: u64| ns as f64 / 1e3;
@@ -370,16 +381,31 @@ fn summary(st: &StateMsg, d: &DiagnosticsMsg, wall_s: f64, why: &str) -> Vec<Str
             rt.join(", "),
             d.solver_allocations
         ),
-        format!(
-            "  payload {:.0} kg, delivered {:.0} kg, fuel {:.3} kg",
-            st.payload_mass, st.delivered_mass, st.fuel_total
-        ),
+        if show.soil {
+            format!(
+                "  payload {:.0} kg, delivered {:.0} kg, fuel {:.3} kg",
+                st.payload_mass, st.delivered_mass, st.fuel_total
+            )
+        } else {
+            format!("  fuel {:.3} kg", st.fuel_total)
+        },
     ]
 }
 
 /// Runs the main job.
 pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     signals::install()?;
+    // The model, read here too: a load error is said before anything starts, and the
+    // status shows the soil figures only for a machine that digs.
+    let mut loader = crate::model::Loader::new(&cfg.model);
+    for v in &cfg.variants {
+        loader = loader.variant_arg(v)?;
+    }
+    let model = loader.load().map_err(|e| e.to_string())?;
+    let show = Shown {
+        soil: model.contact.soil.is_some(),
+    };
+    let cycle_name = super::operator::Cycle::for_model(&model).name;
     let node = ipc::node("sim_launcher").map_err(|e| e.to_string())?;
     let states = ipc::subscriber(
         &ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?,
@@ -392,7 +418,7 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     println!(
-        "sim: starting the solver ({}, {} Hz{}) and the scripted trenching input on '{}'",
+        "sim: starting the solver ({}, {} Hz{}) and the scripted {cycle_name} cycle on '{}'",
         cfg.model.display(),
         cfg.rate_hz,
         cfg.core.map_or(String::new(), |c| format!(", core {c}")),
@@ -489,7 +515,7 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
             let every = if tty { 200 } else { 1000 };
             if last_print.elapsed() >= Duration::from_millis(every) {
                 last_print = Instant::now();
-                let line = status_line(st, &diag, rtf_now);
+                let line = status_line(st, &diag, rtf_now, show);
                 if tty {
                     print!("\r\x1b[2K{line}");
                     let _ = std::io::stdout().flush();
@@ -522,7 +548,12 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         }
         // Half a second more so the last neutral command and its state are seen.
         if script_done_at.is_some_and(|t| t.elapsed() > Duration::from_millis(500)) {
-            break "the trenching cycle is done".to_owned();
+            let what = if cycle_name == "trench" {
+                "trenching"
+            } else {
+                cycle_name
+            };
+            break format!("the {what} cycle is done");
         }
         std::thread::sleep(Duration::from_millis(20));
     };
@@ -543,7 +574,7 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         last_state = Some(*s);
     }
     if let Some(st) = &last_state {
-        for line in summary(st, &diag, wall_s, &why) {
+        for line in summary(st, &diag, wall_s, &why, show) {
             println!("{line}");
         }
     }

@@ -98,6 +98,20 @@ impl Sim {
         Sim::spawn("script", &a)
     }
 
+    /// Waits until the child's stdout contains `needle` (it must keep running).
+    pub fn wait_stdout(&mut self, needle: &str) {
+        let end = Instant::now() + PATIENCE;
+        while !self.stdout().contains(needle) {
+            self.assert_running();
+            assert!(
+                Instant::now() < end,
+                "`sim {}` never printed {needle:?}",
+                self.name
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
     pub fn pid(&self) -> i32 {
         self.child.as_ref().map_or(-1, |c| c.id() as i32)
     }
