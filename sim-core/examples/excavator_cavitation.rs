@@ -33,20 +33,8 @@ fn run(arm: &str, bucket: &str, seconds: f64) {
         }
     }
     let h = &d.hydraulics;
-    let (w, hw, o) = (&d.warnings, &h.warnings, h.oil);
-    let counted = [
-        ("command_nonfinite", w.command_nonfinite),
-        ("command_clamped", w.command_clamped),
-        ("projection_not_converged", w.projection_not_converged),
-        ("assembly_not_converged", w.assembly_not_converged),
-        ("active_set_not_converged", hw.active_set_not_converged),
-        ("cavitating_steps", hw.cavitating_steps),
-    ];
-    let warnings: Vec<String> = counted
-        .iter()
-        .filter(|(_, n)| *n > 0)
-        .map(|(k, n)| format!("{k}={n}"))
-        .collect();
+    let (hw, o) = (&h.warnings, h.oil);
+    let warnings = d.nonzero_warnings();
     println!(
         "arm_cylinder={arm:6} bucket={bucket:6}: {:.1} s, {} cycle(s), warnings [{}], {} steps made up after the step, vapour {:.3} L, oil residual {:.1e} of pumped{}",
         d.time,

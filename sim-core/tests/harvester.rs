@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use sim_core::app::operator::{CRANE_SLEW_A, CRANE_SLEW_B, Cycle, Operator};
 use sim_core::mbs::constraints::mobility;
 use sim_core::model::{Loader, Model};
-use sim_core::sim::{Data, Warnings, step};
+use sim_core::sim::{Data, step};
 
 fn path() -> String {
     concat!(env!("CARGO_MANIFEST_DIR"), "/../models/harvester").to_string()
@@ -21,36 +21,8 @@ fn load(log: &str) -> Model {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Every warning the step counts, with its name, so an assertion says which.
-fn warnings(d: &Data) -> Vec<(&'static str, u64)> {
-    let Warnings {
-        command_nonfinite,
-        command_clamped,
-        projection_not_converged,
-        steps_while_faulted,
-        assembly_not_converged,
-    } = d.warnings;
-    vec![
-        ("command_nonfinite", command_nonfinite),
-        ("command_clamped", command_clamped),
-        ("projection_not_converged", projection_not_converged),
-        ("steps_while_faulted", steps_while_faulted),
-        ("assembly_not_converged", assembly_not_converged),
-        (
-            "hydraulic active set not converged",
-            d.hydraulics.warnings.active_set_not_converged,
-        ),
-        (
-            "hydraulic cavitating steps",
-            d.hydraulics.warnings.cavitating_steps,
-        ),
-        ("contact bodies missing", d.contact.warnings.bodies_missing),
-        ("contact nonfinite pose", d.contact.warnings.nonfinite_pose),
-    ]
-}
-
 fn assert_no_warnings(d: &Data, when: &str) {
-    let bad: Vec<_> = warnings(d).into_iter().filter(|(_, n)| *n > 0).collect();
+    let bad = d.nonzero_warnings();
     assert!(bad.is_empty(), "{when}: warnings {bad:?}");
 }
 

@@ -171,9 +171,9 @@ fn fmt_ratio(ours: f64, theirs: Option<f64>) -> String {
         .map_or("-".into(), |t| format!("{:.2}", ours / t))
 }
 
-/// Runs MuJoCo for `n` steps from qpos0 and returns body world positions and the scalar
-/// joint positions, for the equivalence check.
-const MJ_TRACE: &str = r#"
+/// The start of every inline MuJoCo script: imports, and MuJoCo 4's warning log kept off
+/// `./MUJOCO_LOG.TXT` (as `benches/peers/mujoco_step.py` does).
+const MJ_PRELUDE: &str = r#"
 import json, sys
 import numpy as np
 import mujoco
@@ -182,6 +182,11 @@ if hasattr(mujoco, "MjLogConfig"):
         c = mujoco.MjLogConfig.get(); c.logto_file = False; c.set()
     except Exception:
         pass
+"#;
+
+/// Runs MuJoCo for `n` steps from qpos0 and returns body world positions and the scalar
+/// joint positions, for the equivalence check.
+const MJ_TRACE: &str = r#"
 m = mujoco.MjModel.from_xml_path(sys.argv[1])
 d = mujoco.MjData(m)
 n = int(sys.argv[2])
@@ -216,7 +221,8 @@ fn trace_check(
     let names: Vec<&str> = joints.iter().map(|(s, _)| s.as_str()).collect();
     let arg_n = n.to_string();
     let names_arg = names.join(",");
-    let mj = python_json(&["-c", MJ_TRACE, &mjcf.to_string_lossy(), &arg_n, &names_arg])?;
+    let trace = format!("{MJ_PRELUDE}{MJ_TRACE}");
+    let mj = python_json(&["-c", &trace, &mjcf.to_string_lossy(), &arg_n, &names_arg])?;
     let mut data = Data::new(model);
     for _ in 0..n {
         step(model, &mut data, command);
@@ -274,14 +280,6 @@ struct Row {
 /// how closely the servos follow, and the contacts: the check that the machine stands on
 /// the ground in MuJoCo as on ours.
 const MJ_STAND: &str = r#"
-import json, sys
-import numpy as np
-import mujoco
-if hasattr(mujoco, "MjLogConfig"):
-    try:
-        c = mujoco.MjLogConfig.get(); c.logto_file = False; c.set()
-    except Exception:
-        pass
 m = mujoco.MjModel.from_xml_path(sys.argv[1])
 d = mujoco.MjData(m)
 ctrl = np.fromfile(sys.argv[2], dtype="<f8").reshape(-1, m.nu)
@@ -417,9 +415,10 @@ fn stand_check(model: &Model, run: &OperatedRun, mjcf: &Path, ctrl: &Path, n: us
     };
     let joints = sim_core::app::operator::JOINTS.join(",");
     let (n_arg, every) = (n.to_string(), run.sample_every.to_string());
+    let stand = format!("{MJ_PRELUDE}{MJ_STAND}");
     let mj = match python_json(&[
         "-c",
-        MJ_STAND,
+        &stand,
         &mjcf.to_string_lossy(),
         &ctrl.to_string_lossy(),
         &n_arg,

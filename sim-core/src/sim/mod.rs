@@ -309,6 +309,40 @@ impl Data {
         mbs::kinematics::world_point(self, m.body, &m.pose.translation.vector)
     }
 
+    /// Every warning the step counts, by name: the solver's, the hydraulics' and the
+    /// contact stage's.
+    pub fn warning_counts(&self) -> [(&'static str, u64); 9] {
+        let Warnings {
+            command_nonfinite,
+            command_clamped,
+            projection_not_converged,
+            steps_while_faulted,
+            assembly_not_converged,
+        } = self.warnings;
+        let hw = &self.hydraulics.warnings;
+        let cw = &self.contact.warnings;
+        [
+            ("command_nonfinite", command_nonfinite),
+            ("command_clamped", command_clamped),
+            ("projection_not_converged", projection_not_converged),
+            ("assembly_not_converged", assembly_not_converged),
+            ("steps_while_faulted", steps_while_faulted),
+            ("active_set_not_converged", hw.active_set_not_converged),
+            ("cavitating_steps", hw.cavitating_steps),
+            ("contact_bodies_missing", cw.bodies_missing),
+            ("contact_nonfinite_pose", cw.nonfinite_pose),
+        ]
+    }
+
+    /// The warnings counted so far as `name=count`, the zero ones left out.
+    pub fn nonzero_warnings(&self) -> Vec<String> {
+        self.warning_counts()
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(k, n)| format!("{k}={n}"))
+            .collect()
+    }
+
     /// A sentence naming what faulted, if anything did.
     pub fn fault_message(&self, model: &Model) -> Option<String> {
         let f = self.fault?;

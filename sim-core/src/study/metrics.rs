@@ -238,22 +238,7 @@ pub fn run_variant(
                 .unwrap_or_else(|| format!("pair{i}"))
         })
         .collect();
-    let w = &data.warnings;
-    let hw = &data.hydraulics.warnings;
-    let counted = [
-        ("command_nonfinite", w.command_nonfinite),
-        ("command_clamped", w.command_clamped),
-        ("projection_not_converged", w.projection_not_converged),
-        ("assembly_not_converged", w.assembly_not_converged),
-        ("active_set_not_converged", hw.active_set_not_converged),
-        ("cavitating_steps", hw.cavitating_steps),
-    ];
-    m.warnings = counted
-        .iter()
-        .filter(|(_, n)| *n > 0)
-        .map(|(k, n)| format!("{k}={n}"))
-        .collect::<Vec<_>>()
-        .join("; ");
+    m.warnings = data.nonzero_warnings().join("; ");
     m.wall_s = t0.elapsed().as_secs_f64();
     (m, series)
 }
