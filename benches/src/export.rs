@@ -36,9 +36,9 @@
 //! single-axis URDF joints through massless links.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
-use sim_core::mbs::joint::relative_transform;
-use sim_core::model::{JointKind, Model};
-use sim_core::sim::{Command, Data};
+use sim_physics::mbs::joint::relative_transform;
+use sim_physics::model::{JointKind, Model};
+use sim_physics::sim::{Command, Data};
 use std::fmt::Write;
 
 pub mod contact;
@@ -379,7 +379,7 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
     if !site.assets.is_empty() {
         let _ = writeln!(xml, "  <asset>\n{}  </asset>", site.assets);
     }
-    if model.integrator != sim_core::model::IntegratorKind::SemiImplicitEuler {
+    if model.integrator != sim_physics::model::IntegratorKind::SemiImplicitEuler {
         notes.push("our model integrates with RK4; the MJCF uses Euler".into());
     }
     let _ = writeln!(xml, "  <worldbody>");
@@ -529,8 +529,8 @@ pub fn to_mjcf_with(model: &Model, opts: &MjcfOptions) -> MjcfExport {
         kids: &'a [Vec<usize>],
         sites: &'a [Vec<Site>],
         geoms: &'a [Vec<String>],
-        spring: &'a [Option<sim_core::model::JointSpring>],
-        limit: &'a [Option<sim_core::model::JointLimit>],
+        spring: &'a [Option<sim_physics::model::JointSpring>],
+        limit: &'a [Option<sim_physics::model::JointLimit>],
     }
     let ctx = BodyCtx {
         poses: &poses,

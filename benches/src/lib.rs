@@ -4,8 +4,8 @@
 pub mod export;
 pub mod operated;
 
-use sim_core::model::Model;
-use sim_core::sim::{Command, Data, step};
+use sim_physics::model::Model;
+use sim_physics::sim::{Command, Data, step};
 use std::path::PathBuf;
 use std::time::Instant;
 

@@ -16,9 +16,9 @@
 
 use crate::export::{self, MjcfExport, MjcfOptions, PositionServo};
 use nalgebra::Vector3;
-use sim_core::app::operator::{JOINTS, Operator};
-use sim_core::model::Model;
-use sim_core::sim::{Command, Data, step};
+use sim_physics::model::Model;
+use sim_physics::sim::{Command, Data, step};
+use sim_session::operator::{JOINTS, Operator};
 use std::path::Path;
 
 /// Natural frequency of the position servos, rad/s (about 5 Hz).

@@ -1,8 +1,8 @@
 //! The harvester-like benchmark model: its counts and a 10 s run.
 
-use sim_core::mbs::constraints::mobility;
-use sim_core::model::Model;
-use sim_core::sim::{Command, Data, step};
+use sim_physics::mbs::constraints::mobility;
+use sim_physics::model::Model;
+use sim_physics::sim::{Command, Data, step};
 use std::path::PathBuf;
 
 fn model_path() -> PathBuf {

@@ -6,7 +6,7 @@
 //! it the test says so and passes, unless `SIM_BENCH_REQUIRE_MUJOCO=1` makes it fail.
 
 use sim_benches::{excavator_full_path, operated};
-use sim_core::model::Model;
+use sim_physics::model::Model;
 use std::process::Command;
 
 const CHECK: &str = r#"

@@ -20,7 +20,7 @@ use io_bridge::joystick::mapping::{Mapper, Mapping};
 use io_bridge::motion::stewart::{Stewart, StewartGeometry};
 use io_bridge::motion::washout::{G, Washout, WashoutParams};
 use io_bridge::publish::CommandPublisher;
-use sim_core::ipc::{self, CommandSource};
+use sim_ipc::{self as ipc, CommandSource};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;

@@ -1,5 +1,5 @@
 //! Input and output bridges between the cabin hardware and the solver process, each run as
-//! its own process over the iceoryx2 services of `sim_core::ipc` (never touching the
+//! its own process over the iceoryx2 services of `sim_ipc` (never touching the
 //! solver's core):
 //!
 //! - [`can`]: ISO 11783-7 / J1939 auxiliary valve commands from SocketCAN, an slcan serial

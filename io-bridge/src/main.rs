@@ -9,8 +9,8 @@
 
 use io_bridge::can::run::{CanRunConfig, Transport};
 use io_bridge::can::valve_bridge::ValveBridgeConfig;
-use sim_core::app::cli::Args;
-use sim_core::ipc;
+use sim_ipc as ipc;
+use sim_ipc::cli::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -1,10 +1,11 @@
 //! The command publisher every input bridge shares: one iceoryx2 publisher on
 //! `{prefix}/command`, sequence numbers, send stamps, the source, and the neutral command.
 
-use sim_core::ipc::iceoryx2::node::Node;
-use sim_core::ipc::iceoryx2::port::publisher::Publisher;
-use sim_core::ipc::{
-    self, COMMAND_FLAG_NEUTRAL, CommandMsg, CommandSource, Ipc, IpcError, MAX_CHANNELS, Message,
+use sim_ipc::iceoryx2::node::Node;
+use sim_ipc::iceoryx2::port::publisher::Publisher;
+use sim_ipc::{
+    self as ipc, COMMAND_FLAG_NEUTRAL, CommandMsg, CommandSource, Ipc, IpcError, MAX_CHANNELS,
+    Message,
 };
 
 /// One sample as a bridge produces it.

@@ -1,9 +1,9 @@
 //! Status and problem reporting shared by the bridge processes, and the solver's state as
 //! far as the input bridges need it (is it there, and its safety state).
 
-use sim_core::ipc::iceoryx2::node::Node;
-use sim_core::ipc::iceoryx2::port::subscriber::Subscriber;
-use sim_core::ipc::{self, Ipc, IpcError, Message, SafetyState, StateMsg};
+use sim_ipc::iceoryx2::node::Node;
+use sim_ipc::iceoryx2::port::subscriber::Subscriber;
+use sim_ipc::{self as ipc, Ipc, IpcError, Message, SafetyState, StateMsg};
 use std::collections::HashMap;
 
 /// Prints notes and status lines to stderr; problems of one kind are printed the first 5

@@ -1,6 +1,6 @@
 //! Scripted timelines (`io-bridge timeline`): a command timeline file (keyframes,
 //! linearly interpolated; the format and its one parser are
-//! [`sim_core::timeline`], documented in `docs/timeline.md`) published at a fixed rate.
+//! [`sim_session::timeline`], documented in `docs/timeline.md`) published at a fixed rate.
 //! Replays of recorded inputs go through the bridges that read them: candump logs
 //! (`io-bridge can --candump`) and evdev recordings (`io-bridge joystick --recorded`),
 //! each in its recorded timing.
@@ -15,11 +15,11 @@
 //! ```
 
 use crate::publish::{CommandPublisher, CommandSample};
-use sim_core::app::cli::Args;
-use sim_core::app::signals;
-use sim_core::ipc::{self, CommandSource};
-use sim_core::rt::{OverrunPolicy, PeriodicTimer};
-use sim_core::timeline::{DEFAULT_THROTTLE, Timeline};
+use sim_ipc::cli::Args;
+use sim_ipc::rt::{OverrunPolicy, PeriodicTimer};
+use sim_ipc::signals;
+use sim_ipc::{self as ipc, CommandSource};
+use sim_session::timeline::{DEFAULT_THROTTLE, Timeline};
 use std::path::Path;
 
 /// The sample `timeline` gives at `t` s (held before the first and after the last

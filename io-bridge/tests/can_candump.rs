@@ -5,7 +5,7 @@
 mod support;
 use io_bridge::can::candump;
 use io_bridge::can::valve_bridge::{FrameOutcome, ValveBridge, ValveBridgeConfig};
-use sim_core::ipc::{COMMAND_FLAG_NEUTRAL, CommandSource};
+use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandSource};
 use support::*;
 
 fn expected(json: &serde_json::Value) -> Vec<Vec<(usize, f64)>> {

@@ -5,7 +5,7 @@
 //! flow comes back over the same line and cantools decodes it.
 
 mod support;
-use sim_core::ipc::{CommandSource, SafetyState};
+use sim_ipc::{CommandSource, SafetyState};
 use support::*;
 
 #[test]

@@ -4,7 +4,7 @@
 //! so, and connects again when the device is back.
 
 mod support;
-use sim_core::ipc::COMMAND_FLAG_NEUTRAL;
+use sim_ipc::COMMAND_FLAG_NEUTRAL;
 use std::io::Write;
 use std::time::{Duration, Instant};
 use support::*;
@@ -12,7 +12,7 @@ use support::*;
 fn wait_command(
     client: &Client,
     what: &str,
-    mut pred: impl FnMut(&sim_core::ipc::CommandMsg) -> bool,
+    mut pred: impl FnMut(&sim_ipc::CommandMsg) -> bool,
     mut tick: impl FnMut(),
 ) {
     let end = Instant::now() + PATIENCE;

@@ -5,7 +5,7 @@
 mod support;
 use io_bridge::joystick::events::parse_stream;
 use io_bridge::joystick::mapping::{Mapper, Mapping, Pattern};
-use sim_core::ipc::CommandSource;
+use sim_ipc::CommandSource;
 use support::*;
 
 fn mapping_path() -> std::path::PathBuf {

@@ -11,7 +11,7 @@ use io_bridge::motion::config::MotionConfig;
 use io_bridge::motion::packet::{MOOG_LEN, MotionSample, decode_pose};
 use io_bridge::motion::stewart::Stewart;
 use io_bridge::publish::{CommandPublisher, CommandSample};
-use sim_core::ipc::CommandSource;
+use sim_ipc::CommandSource;
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 use support::*;

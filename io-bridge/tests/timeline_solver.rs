@@ -2,7 +2,7 @@
 //! bad timeline is refused with its line.
 
 mod support;
-use sim_core::ipc::CommandSource;
+use sim_ipc::CommandSource;
 use support::*;
 
 #[test]

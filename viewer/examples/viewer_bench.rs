@@ -11,7 +11,7 @@
 //! The solver runs as the main job runs it (pinned to the last core, SCHED_FIFO 80) with the
 //! scripted trenching input repeating; the figures are printed as a Markdown table.
 
-use sim_core::ipc::{self, DiagnosticsMsg, Message};
+use sim_ipc::{self as ipc, DiagnosticsMsg, Message};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -77,7 +77,7 @@ fn newest(
     }
     last
 }
-use sim_core::ipc::iceoryx2;
+use sim_ipc::iceoryx2;
 
 fn measure(
     sub: &iceoryx2::port::subscriber::Subscriber<ipc::Ipc, DiagnosticsMsg, ()>,

@@ -10,7 +10,7 @@ use crate::plots::Plots;
 use crate::scene::{self, Scene, SceneModel};
 use crate::status::{CycleTimer, RealTimeFactor};
 use crate::ui;
-use sim_core::model::{Loader, Model};
+use sim_physics::model::{Loader, Model};
 use std::collections::VecDeque;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -487,7 +487,7 @@ pub fn run_window(opts: Options) -> Result<(), String> {
     if !display_available() {
         return Err(format!("cannot open a window: {NO_DISPLAY}"));
     }
-    sim_core::app::signals::install()?;
+    sim_ipc::signals::install()?;
     let settings = WindowSettings {
         title: format!("sim viewer - {}", opts.prefix),
         initial_size: Some(opts.size),
@@ -531,7 +531,7 @@ pub fn run_window(opts: Options) -> Result<(), String> {
             frame_input.device_pixel_ratio,
             &mut events,
         );
-        let done = sim_core::app::signals::stop_requested()
+        let done = sim_ipc::signals::stop_requested()
             || seconds.is_some_and(|s| started.elapsed().as_secs_f64() >= s);
         if done {
             if !quiet {

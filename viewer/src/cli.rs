@@ -55,8 +55,8 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            prefix: sim_core::ipc::DEFAULT_PREFIX.to_owned(),
-            model: sim_core::app::default_model(),
+            prefix: sim_ipc::DEFAULT_PREFIX.to_owned(),
+            model: sim_physics::load::default_model(),
             variants: Vec::new(),
             screenshot: None,
             size: (1280, 720),

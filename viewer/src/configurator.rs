@@ -8,8 +8,8 @@
 //! the same geometry.
 
 use crate::link::{ControlOutcome, ControlWorker};
-use sim_core::ipc::ControlStatus;
-use sim_core::model::Model;
+use sim_ipc::ControlStatus;
+use sim_physics::model::Model;
 
 /// One variant group.
 #[derive(Debug, Clone, PartialEq)]
@@ -156,7 +156,7 @@ mod tests {
 
     #[test]
     fn choices_are_checked_and_the_answer_updates_what_runs() {
-        let model = Model::load(sim_core::app::default_model()).expect("model");
+        let model = Model::load(sim_physics::load::default_model()).expect("model");
         let mut c = Configurator::from_model(&model);
         let bucket = c
             .slots

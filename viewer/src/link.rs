@@ -10,15 +10,15 @@
 //! process uses), so a viewer started before the solver simply waits; when the solver stops
 //! and another starts on the same prefix, its publisher connects to the same subscribers.
 
-use sim_core::ipc::{
-    self, CommandMsg, ControlRequest, ControlStatus, DiagnosticsMsg, Ipc, Message, StateMsg,
+use sim_ipc::{
+    self as ipc, CommandMsg, ControlRequest, ControlStatus, DiagnosticsMsg, Ipc, Message, StateMsg,
     decode_str,
 };
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::time::{Duration, Instant};
 
 type Sub<T> = iceoryx2::port::subscriber::Subscriber<Ipc, T, ()>;
-use sim_core::ipc::iceoryx2;
+use sim_ipc::iceoryx2;
 
 /// No state for this long: the solver is taken as gone (stopped, restarting, stalled).
 pub const STALE_AFTER: Duration = Duration::from_millis(1000);

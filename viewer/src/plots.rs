@@ -3,7 +3,7 @@
 //! from the newest state (the plots scroll at the display's rate; a slow frame only thins
 //! them). A solver restart or reload (time going back) starts them over.
 
-use sim_core::ipc::{CommandMsg, StateMsg};
+use sim_ipc::{CommandMsg, StateMsg};
 use std::collections::VecDeque;
 
 /// Simulated seconds shown.
@@ -148,7 +148,7 @@ impl Plots {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim_core::ipc::Message;
+    use sim_ipc::Message;
 
     #[test]
     fn plots_scroll_over_the_window_and_restart_with_the_solver() {

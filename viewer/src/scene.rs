@@ -12,8 +12,8 @@
 
 use crate::shapes::{self, TriMesh};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use sim_core::ipc::StateMsg;
-use sim_core::model::Model;
+use sim_ipc::StateMsg;
+use sim_physics::model::Model;
 use three_d::{
     AmbientLight, Camera, ClearState, ColorMaterial, Context, CpuMaterial, CpuMesh,
     DirectionalLight, Gm, Indices, Mat4, Mesh, PhysicalMaterial, Positions, RenderTarget, Srgba,
@@ -100,7 +100,7 @@ impl SceneModel {
             .or_else(|| model.bodies.iter().position(|b| b.component == "bucket"));
         let bucket = bucket_body.and_then(|b| {
             model.bodies[b].visuals.iter().find_map(|g| match g.shape {
-                sim_core::model::Shape::Box { half_extents } => Some((b, g.pose, half_extents)),
+                sim_physics::model::Shape::Box { half_extents } => Some((b, g.pose, half_extents)),
                 _ => None,
             })
         });
@@ -489,7 +489,7 @@ pub fn orbit_camera(viewport: Viewport, eye: [f32; 3], target: [f32; 3]) -> Came
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim_core::ipc::Message;
+    use sim_ipc::Message;
 
     #[test]
     fn pick_colours_are_distinct_and_never_black() {
@@ -505,7 +505,7 @@ mod tests {
 
     #[test]
     fn excavator_scene_has_every_visual_the_bucket_and_the_seat() {
-        let model = Model::load(sim_core::app::default_model()).expect("model");
+        let model = Model::load(sim_physics::load::default_model()).expect("model");
         let s = SceneModel::from_model(&model);
         let visuals: usize = model.bodies.iter().map(|b| b.visuals.len()).sum();
         assert_eq!(s.items.len(), visuals);
@@ -513,7 +513,7 @@ mod tests {
         let (b, _, h) = s.bucket.expect("bucket");
         assert_eq!(model.bodies[b].name, "bucket");
         // The first box of the bucket's visuals, as the model gives it.
-        let Some(sim_core::model::Shape::Box { half_extents }) =
+        let Some(sim_physics::model::Shape::Box { half_extents }) =
             model.bodies[b].visuals.first().map(|g| &g.shape)
         else {
             panic!("the bucket's first visual is not a box");

@@ -5,7 +5,7 @@
 //! scene uploads them.
 
 use nalgebra::Vector3;
-use sim_core::model::Shape;
+use sim_physics::model::Shape;
 
 /// An indexed triangle mesh with one normal per vertex.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -219,7 +219,7 @@ pub fn of_shape(shape: &Shape) -> Result<TriMesh, String> {
         Shape::Capsule { radius, length } => capsule(*radius as f32, *length as f32),
         Shape::Mesh { file, scale } => {
             let (v, t) =
-                sim_core::contact::geometry::load_mesh(file, scale).map_err(|e| e.to_string())?;
+                sim_physics::load::mesh::load_mesh(file, scale).map_err(|e| e.to_string())?;
             from_triangles(&v, &t)
         }
         other => return Err(format!("no drawing for shape {other:?}")),

@@ -2,7 +2,7 @@
 //! cycle time, and the labelled lines themselves. Plain functions of the messages, so they
 //! are tested without a window.
 
-use sim_core::ipc::{DiagnosticsMsg, SafetyState, StateMsg};
+use sim_ipc::{DiagnosticsMsg, SafetyState, StateMsg};
 use std::collections::VecDeque;
 
 /// Real-time factor over a sliding window of (stamp, simulation time): simulated seconds per
@@ -183,7 +183,7 @@ pub fn hud_lines(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim_core::ipc::Message;
+    use sim_ipc::Message;
 
     #[test]
     fn real_time_factor_follows_the_solver_stamps_and_restarts() {

@@ -31,7 +31,7 @@ fn choosing_a_bucket_in_the_configurator_reloads_the_solver_with_it() {
         |s| s.step_count > 500,
     );
     let model =
-        sim_core::model::Model::load(workspace_root().join("models/excavator")).expect("model");
+        sim_physics::model::Model::load(workspace_root().join("models/excavator")).expect("model");
     let bucket = model.body_index("bucket").expect("bucket body");
     // A screenshot; while the viewer runs, the test watches the state for the step count
     // going back (the solver starting over on a reloaded model).

@@ -65,5 +65,5 @@ fn the_main_job_starts_the_viewer_on_a_display_and_stops_it_at_the_end() {
 }
 
 fn ipc_services(prefix: &str) -> Vec<String> {
-    sim_core::ipc::list_services(prefix).expect("list services")
+    sim_ipc::list_services(prefix).expect("list services")
 }

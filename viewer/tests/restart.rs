@@ -8,8 +8,8 @@
 mod support;
 use support::*;
 
-use sim_core::ipc::DiagnosticsMsg;
-use sim_core::rt::LatencyHistogram;
+use sim_ipc::DiagnosticsMsg;
+use sim_ipc::rt::LatencyHistogram;
 use std::time::{Duration, Instant};
 
 /// Step-time histogram and counters between two diagnostics of one solver.

@@ -4,7 +4,7 @@
 mod support;
 use support::*;
 
-use sim_core::model::Model;
+use sim_physics::model::Model;
 
 /// The camera of the picking shot.
 const EYE: [f64; 3] = [10.0, -12.0, 7.0];

@@ -31,8 +31,8 @@ use sim_benches::{
     REPEATS, STEPS, StepFigures, StepTiming, excavator_full_path, excavator_path,
     harvester_like_path, time_repeats, time_steps, workspace_root,
 };
-use sim_core::model::Model;
-use sim_core::sim::{Command, Data, step};
+use sim_physics::model::Model;
+use sim_physics::sim::{Command, Data, step};
 use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 
@@ -348,7 +348,7 @@ fn full_step(root: &Path, out_dir: &Path, mj_script: &Path) -> Result<FullRow, S
     operated::write_f64(&ctrl, &run.targets)?;
 
     // Ours, exactly as step_time measures excavator_full.
-    let mut op = sim_core::app::operator::Operator::trench(&model)?;
+    let mut op = sim_session::operator::Operator::trench(&model)?;
     let ours = time_repeats(&model, false, |data| op.command(data.q(), data.time));
     println!(
         "ours (full step: multibody + hydraulics + contact + soil): {:.2} µs/step median of \
@@ -413,7 +413,7 @@ fn stand_check(model: &Model, run: &OperatedRun, mjcf: &Path, ctrl: &Path, n: us
         println!("  stand check skipped: no floating base");
         return;
     };
-    let joints = sim_core::app::operator::JOINTS.join(",");
+    let joints = sim_session::operator::JOINTS.join(",");
     let (n_arg, every) = (n.to_string(), run.sample_every.to_string());
     let stand = format!("{MJ_PRELUDE}{MJ_STAND}");
     let mj = match python_json(&[

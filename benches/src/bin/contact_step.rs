@@ -11,14 +11,14 @@
 //! timed. `-- STEPS REPEATS` overrides the run length (20000 x 7), for profilers.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
-use sim_core::contact::{
+use sim_physics::contact::{
     self, Bodies, ContactData, ContactModel, ContactModelBuilder, Friction, Material, ShapeDesc,
 };
-use sim_core::mbs::spatial::{Force, Motion};
-use sim_core::terrain::bucket::{BucketSpec, Hopper, SoilModel};
-use sim_core::terrain::heightfield::HeightGrid;
-use sim_core::terrain::lugre::LuGre;
-use sim_core::terrain::soil::{Soil, SoilParams};
+use sim_physics::mbs::spatial::{Force, Motion};
+use sim_physics::terrain::bucket::{BucketSpec, Hopper, SoilModel};
+use sim_physics::terrain::heightfield::HeightGrid;
+use sim_physics::terrain::lugre::LuGre;
+use sim_physics::terrain::soil::{Soil, SoilParams};
 use std::time::Instant;
 
 const TARGET_US: f64 = 5.0;

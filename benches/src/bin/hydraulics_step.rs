@@ -15,7 +15,7 @@
 //! noise.
 
 use sim_benches::{REPEATS, STEPS, StepFigures as Figures, sweep_command, time_repeats};
-use sim_core::model::Model;
+use sim_physics::model::Model;
 use std::path::PathBuf;
 
 const TARGET_US: f64 = 3.0;

@@ -11,7 +11,7 @@
 //!    (host steal), before and after the run.
 //! 2. Raw iceoryx2 one-way latency between two processes (a `[u64; 22]`, 176 bytes, default
 //!    service and port settings) against our command path (a `CommandMsg` through
-//!    `sim_core::ipc` with its service settings, `publish` -> `receive_latest` -> the
+//!    `sim_ipc` with its service settings, `publish` -> `receive_latest` -> the
 //!    solver's command check, echoed back in a `StateMsg` loaned and written in place):
 //!    interleaved blocks, the echo process busy-polls on the solver core, the sender on the
 //!    client core. Ratio ours / raw at p50 and p99.
@@ -26,13 +26,13 @@
 //!
 //! Nothing here is asserted: the figures are printed, ratios included, tails and all.
 
-use sim_core::ipc::iceoryx2;
-use sim_core::ipc::iceoryx2::prelude::*;
-use sim_core::ipc::{self, CommandMsg, CommandSource, DiagnosticsMsg, Message, StateMsg};
-use sim_core::rt::{
+use sim_ipc::iceoryx2;
+use sim_ipc::iceoryx2::prelude::*;
+use sim_ipc::rt::{
     LatencyHistogram, OverrunPolicy, PeriodicTimer, allow_all_cores, current_scheduling,
     monotonic_ns, pin_to_core, set_fifo_priority, set_other_scheduling, sleep_until,
 };
+use sim_ipc::{self as ipc, CommandMsg, CommandSource, DiagnosticsMsg, Message, StateMsg};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -218,7 +218,7 @@ fn run_echo(kind: &str, prefix: &str, core: usize) -> Result<(), String> {
             let states =
                 ipc::publisher(&ipc::open_state(&node, prefix).map_err(|e| e.to_string())?)
                     .map_err(|e| e.to_string())?;
-            let mut gate = sim_core::app::command::CommandGate::new(u64::MAX);
+            let mut gate = sim_session::command::CommandGate::new(u64::MAX);
             while Instant::now() < deadline {
                 let got = ipc::receive_latest(&commands).map_err(|e| e.to_string())?;
                 nap(got.is_some());

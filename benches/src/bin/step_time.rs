@@ -11,14 +11,14 @@
 //! repeat means is the figure to compare, the p99 shows the noise.
 
 use sim_benches::{REPEATS, STEPS, StepFigures as Figures, sweep_command, time_repeats};
-use sim_core::model::Model;
+use sim_physics::model::Model;
 use std::path::PathBuf;
 
 /// With the scripted operator's cycle of the model as the input (each repeat runs on from
 /// the last: the cycle, the dug trench, the log's travels go on); the sweeping commands
 /// where the model lacks the operator's joints.
 fn measure_operated(model: &Model) -> Figures {
-    use sim_core::app::operator::Operator;
+    use sim_session::operator::Operator;
     match Operator::for_model(model) {
         Ok(mut op) => time_repeats(model, false, |data| op.command(data.q(), data.time)),
         Err(_) => measure(model),

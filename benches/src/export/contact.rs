@@ -22,10 +22,11 @@
 //! stiffness and damping stay MuJoCo's soft-contact defaults.
 
 use nalgebra::{Isometry3, Vector3};
-use sim_core::contact::Friction;
-use sim_core::contact::geometry::{Compiled, load_mesh};
-use sim_core::model::{JointKind, Model, Shape};
-use sim_core::terrain::heightfield::HeightGrid;
+use sim_physics::contact::Friction;
+use sim_physics::contact::geometry::Compiled;
+use sim_physics::load::mesh::load_mesh;
+use sim_physics::model::{JointKind, Model, Shape};
+use sim_physics::terrain::heightfield::HeightGrid;
 use std::fmt::Write;
 
 use super::{num, quat_wxyz, v3};
@@ -291,7 +292,7 @@ pub(super) fn contact_xml(model: &Model) -> ContactXml {
         .iter()
         .filter(|p| built[p.geom_a].is_some() && built[p.geom_b].is_some())
         .collect();
-    let mu_of = |p: &sim_core::contact::Pair| material_mu(&cm.materials[p.material].friction);
+    let mu_of = |p: &sim_physics::contact::Pair| material_mu(&cm.materials[p.material].friction);
     let explicit = used.len() > MAX_BITS
         || pairs
             .iter()
@@ -376,7 +377,7 @@ pub(super) fn contact_xml(model: &Model) -> ContactXml {
 #[cfg(test)]
 mod tests {
     use super::super::{MjcfOptions, to_mjcf_with};
-    use sim_core::model::Model;
+    use sim_physics::model::Model;
     use std::collections::BTreeSet;
     use std::path::PathBuf;
 

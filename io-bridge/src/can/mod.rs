@@ -1,6 +1,6 @@
 //! CAN input: one frame type for every transport (SocketCAN, slcan serial line, candump
 //! logs), the ISO 11783-7 / J1939 auxiliary valve messages, and the valve-command bridge
-//! that turns them into [`sim_core::ipc::CommandMsg`] samples and answers with estimated
+//! that turns them into [`sim_ipc::CommandMsg`] samples and answers with estimated
 //! flow.
 //!
 //! - [`j1939`]: 29-bit identifiers, PGN 0xFE30+n (auxiliary valve n command) decoding and

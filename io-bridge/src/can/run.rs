@@ -5,8 +5,8 @@ use super::socketcan_port::{CanPort, CandumpPort, PortEvent, SlcanPort, SocketCa
 use super::valve_bridge::{FrameOutcome, ValveBridge, ValveBridgeConfig, ValveCounters};
 use crate::publish::CommandPublisher;
 use crate::status::{Reporter, StateWatch};
-use sim_core::app::signals;
-use sim_core::ipc::{self, CommandSource};
+use sim_ipc::signals;
+use sim_ipc::{self as ipc, CommandSource};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 

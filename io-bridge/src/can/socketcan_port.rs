@@ -266,7 +266,7 @@ impl CanPort for CandumpPort {
     fn send(&mut self, frame: &CanFrame) -> io::Result<()> {
         if let Some(f) = &mut self.out {
             use std::io::Write;
-            let t = sim_core::ipc::monotonic_ns() as f64 * 1e-9;
+            let t = sim_ipc::monotonic_ns() as f64 * 1e-9;
             writeln!(f, "{}", candump::format_line(t, "feedback", frame))?;
         }
         Ok(())

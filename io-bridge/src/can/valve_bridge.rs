@@ -13,7 +13,7 @@ use super::j1939::{
     decode_aux_valve_command,
 };
 use crate::publish::CommandSample;
-use sim_core::ipc::{MAX_CHANNELS, SafetyState};
+use sim_ipc::{MAX_CHANNELS, SafetyState};
 
 /// Settings of the valve bridge.
 #[derive(Debug, Clone, PartialEq)]

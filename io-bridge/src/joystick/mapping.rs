@@ -17,7 +17,7 @@
 use super::events::{self, EV_ABS, EV_KEY, EV_SYN, InputEvent, SYN_DROPPED, SYN_REPORT};
 use crate::publish::CommandSample;
 use serde::Deserialize;
-use sim_core::ipc::MAX_CHANNELS;
+use sim_ipc::MAX_CHANNELS;
 use std::fmt;
 use std::path::Path;
 

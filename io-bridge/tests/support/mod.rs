@@ -4,8 +4,8 @@
 
 #![allow(dead_code)]
 
-use sim_core::ipc::iceoryx2::port::subscriber::Subscriber;
-use sim_core::ipc::{self, CommandMsg, Ipc, Message, StateMsg};
+use sim_ipc::iceoryx2::port::subscriber::Subscriber;
+use sim_ipc::{self as ipc, CommandMsg, Ipc, Message, StateMsg};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -164,7 +164,7 @@ impl Drop for Proc {
 
 /// The test's subscribers on one instance.
 pub struct Client {
-    pub node: sim_core::ipc::iceoryx2::node::Node<Ipc>,
+    pub node: sim_ipc::iceoryx2::node::Node<Ipc>,
     pub commands: Subscriber<Ipc, CommandMsg, ()>,
     pub states: Subscriber<Ipc, StateMsg, ()>,
 }
@@ -294,11 +294,11 @@ pub fn skip_or_fail(why: &str) {
 /// slew, boom, arm, bucket), which the hydraulic valves follow.
 pub fn driven_coordinate(channel: usize) -> (usize, usize) {
     let model =
-        sim_core::model::Model::load(workspace_root().join("models/excavator")).expect("model");
+        sim_physics::model::Model::load(workspace_root().join("models/excavator")).expect("model");
     let (body, dof) = match model.servos.iter().find(|s| s.channel == channel) {
         Some(s) => (model.dofs[s.dof].body, s.dof),
         None => {
-            let name = sim_core::app::operator::JOINTS[channel];
+            let name = sim_session::operator::JOINTS[channel];
             let b = model.joint_body(name).expect("joint of the channel");
             (b, model.bodies[b].joint.v_adr)
         }

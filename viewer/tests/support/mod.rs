@@ -8,8 +8,8 @@
 
 #![allow(dead_code)]
 
-use sim_core::ipc::iceoryx2;
-use sim_core::ipc::{self, CommandMsg, CommandSource, DiagnosticsMsg, Ipc, Message, StateMsg};
+use sim_ipc::iceoryx2;
+use sim_ipc::{self as ipc, CommandMsg, CommandSource, DiagnosticsMsg, Ipc, Message, StateMsg};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::Mutex;

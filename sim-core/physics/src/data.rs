@@ -1,0 +1,308 @@
+//! Every piece of mutable state and scratch, [`Data`], sized from the `Model` once
+//! (MuJoCo's `mjdata.h`), with the operator's [`Command`] and the counted [`Warnings`] and
+//! [`Fault`] the step records instead of failing. This file only allocates
+//! ([`Data::unassembled`], as `mj_makeData`); resetting, assembling the loops and stepping
+//! are in [`crate::step`]. Each subsystem's state is its own type from the floor below
+//! ([`crate::hydraulics::State`], [`crate::contact::ContactData`]).
+
+use crate::contact::ContactData;
+use crate::hydraulics;
+use crate::math::spatial::{Force, Inertia, Motion};
+use crate::model::Model;
+use nalgebra::{Matrix3, Vector3};
+
+/// Number of command channels (valve spools, joystick axes mapped to functions).
+pub const MAX_CHANNELS: usize = 16;
+
+/// Operator input for one step. Channels are normalized to [-1, 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    pub channels: [f64; MAX_CHANNELS],
+    /// Engine throttle, [0, 1].
+    pub throttle: f64,
+}
+
+impl Default for Command {
+    fn default() -> Self {
+        Command {
+            channels: [0.0; MAX_CHANNELS],
+            throttle: 0.0,
+        }
+    }
+}
+
+/// Counted warnings: nothing here stops the solver except a fault.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Warnings {
+    /// Command values that were NaN or infinite (replaced by neutral).
+    pub command_nonfinite: u64,
+    /// Command values outside their range (clamped).
+    pub command_clamped: u64,
+    /// Steps whose position projection stopped at the iteration limit above tolerance.
+    pub projection_not_converged: u64,
+    /// Steps refused because the state is faulted.
+    pub steps_while_faulted: u64,
+    /// The initial configuration could not be assembled to the projection tolerance.
+    pub assembly_not_converged: u64,
+}
+
+/// What made the state faulted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultKind {
+    /// A joint position became NaN or infinite (index into `q`).
+    NonFinitePosition(usize),
+    /// A joint velocity became NaN or infinite (index into `v`).
+    NonFiniteVelocity(usize),
+    /// A joint acceleration became NaN or infinite (index into `v`).
+    NonFiniteAcceleration(usize),
+    /// The leading matrix of eq. (10) lost positive definiteness at this pivot.
+    SingularSystem(usize),
+    /// A joint velocity beyond [`RUNAWAY_SPEED`]: a numerical blow-up in progress.
+    Runaway(usize),
+    /// A hydraulic node pressure became NaN or infinite (index into the circuit's nets).
+    NonFinitePressure(usize),
+    /// A hydraulic node pressure beyond [`hydraulics::RUNAWAY_PRESSURE`].
+    PressureRunaway(usize),
+}
+
+/// No machine joint turns or slides this fast (rad/s or m/s); beyond it the state is a
+/// numerical blow-up and is faulted before it reaches any consumer.
+pub const RUNAWAY_SPEED: f64 = 1e4;
+
+/// A fault: the state stays at the last finite values and `step` does nothing until reset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    pub time: f64,
+    pub kind: FaultKind,
+}
+
+/// Every piece of mutable state and scratch, sized from the `Model` once.
+#[derive(Debug, Clone)]
+pub struct Data {
+    /// Simulation time, s.
+    pub time: f64,
+    pub(crate) q: Vec<f64>,
+    pub(crate) v: Vec<f64>,
+    /// Joint accelerations of the last step.
+    pub vdot: Vec<f64>,
+    /// The command as accepted (after clamping).
+    pub input: Command,
+
+    pub body_rot: Vec<Matrix3<f64>>,
+    pub body_pos: Vec<Vector3<f64>>,
+    pub com_world: Vec<Vector3<f64>>,
+    pub body_inertia: Vec<Inertia>,
+    pub body_twist: Vec<Motion>,
+    pub body_bias: Vec<Motion>,
+    pub dof_axis: Vec<Motion>,
+    /// Applied wrench per body (about the world origin), rebuilt every step.
+    pub body_force: Vec<Force>,
+    /// Applied generalized force per degree of freedom, rebuilt every step.
+    pub dof_force: Vec<f64>,
+    pub composite: Vec<Inertia>,
+    pub wrench_acc: Vec<Force>,
+    /// `M*`, row-major, lower triangle.
+    pub mass_matrix: Vec<f64>,
+    /// `Q*`.
+    pub bias_force: Vec<f64>,
+    /// Leading matrix of eq. (10), factored.
+    pub lhs: Vec<f64>,
+    pub rhs: Vec<f64>,
+    pub phi: Vec<f64>,
+    pub phi_dot: Vec<f64>,
+    /// `Φz`, row-major `nc × nv`.
+    pub phi_z: Vec<f64>,
+    pub gamma: Vec<f64>,
+    pub(crate) scratch: Vec<f64>,
+    pub(crate) row_scratch: Vec<f64>,
+    pub(crate) rk_acc: Vec<f64>,
+    pub(crate) rk_vel: Vec<f64>,
+    pub(crate) q_prev: Vec<f64>,
+    pub(crate) v_prev: Vec<f64>,
+    /// `lhs` holds the factor of eq. (10)'s leading matrix at the current positions.
+    pub(crate) factor_fresh: bool,
+
+    pub kinetic_energy: f64,
+    pub potential_energy: f64,
+    /// Largest loop-closure error of a length-type equation, m.
+    pub loop_violation_length: f64,
+    /// Largest loop-closure error of an orientation equation (dimensionless, ≈ rad).
+    pub loop_violation_angle: f64,
+    pub warnings: Warnings,
+    pub fault: Option<Fault>,
+    pub steps: u64,
+    /// The hydraulic circuit's state: pressures, spools, engine, fuel, oil counters.
+    pub hydraulics: hydraulics::State,
+    /// Contact, tire and soil state ([`crate::contact`]).
+    pub contact: ContactData,
+    /// The contact stage's wrenches for this step, about the world origin, per body.
+    pub contact_force: Vec<Force>,
+    /// Resistance taken off the soil force this step so that it does not push the bucket
+    /// back (see [`crate::step`]'s soil limit), N.
+    pub soil_draft_relief: f64,
+    pub(crate) soil_jac: Vec<f64>,
+    pub(crate) soil_y: Vec<f64>,
+}
+
+impl Data {
+    /// Buffers at the initial coordinates, loops not yet closed: allocation only.
+    /// [`Data::new`] (in [`crate::step`]) allocates, resets and assembles.
+    pub fn unassembled(model: &Model) -> Data {
+        let nb = model.bodies.len();
+        let (nv, nc) = (model.nv, model.nc);
+        Data {
+            time: 0.0,
+            q: model.q0.clone(),
+            v: model.v0.clone(),
+            vdot: vec![0.0; nv],
+            input: Command::default(),
+            body_rot: vec![Matrix3::identity(); nb],
+            body_pos: vec![Vector3::zeros(); nb],
+            com_world: vec![Vector3::zeros(); nb],
+            body_inertia: vec![Inertia::ZERO; nb],
+            body_twist: vec![Motion::ZERO; nb],
+            body_bias: vec![Motion::ZERO; nb],
+            dof_axis: vec![Motion::ZERO; nv],
+            body_force: vec![Force::ZERO; nb],
+            dof_force: vec![0.0; nv],
+            composite: vec![Inertia::ZERO; nb],
+            wrench_acc: vec![Force::ZERO; nb],
+            mass_matrix: vec![0.0; nv * nv],
+            bias_force: vec![0.0; nv],
+            lhs: vec![0.0; nv * nv],
+            rhs: vec![0.0; nv],
+            phi: vec![0.0; nc],
+            phi_dot: vec![0.0; nc],
+            phi_z: vec![0.0; nc * nv],
+            gamma: vec![0.0; nc],
+            scratch: vec![0.0; nv],
+            row_scratch: vec![0.0; nc],
+            rk_acc: vec![0.0; nv],
+            rk_vel: vec![0.0; nv],
+            q_prev: model.q0.clone(),
+            v_prev: model.v0.clone(),
+            factor_fresh: false,
+            kinetic_energy: 0.0,
+            potential_energy: 0.0,
+            loop_violation_length: 0.0,
+            loop_violation_angle: 0.0,
+            warnings: Warnings::default(),
+            fault: None,
+            steps: 0,
+            hydraulics: hydraulics::State::new(&model.hydraulics, model.nv),
+            contact: ContactData::new(&model.contact),
+            contact_force: vec![Force::ZERO; nb],
+            soil_draft_relief: 0.0,
+            soil_jac: vec![0.0; nv],
+            soil_y: vec![0.0; nv],
+        }
+    }
+
+    /// Joint positions (quaternions as w x y z for spherical and free joints).
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Joint velocities.
+    pub fn v(&self) -> &[f64] {
+        &self.v
+    }
+
+    /// Total mechanical energy, J.
+    pub fn energy(&self) -> f64 {
+        self.kinetic_energy + self.potential_energy
+    }
+
+    /// Every warning the step counts, by name: the solver's, the hydraulics' and the
+    /// contact stage's.
+    pub fn warning_counts(&self) -> [(&'static str, u64); 9] {
+        let Warnings {
+            command_nonfinite,
+            command_clamped,
+            projection_not_converged,
+            steps_while_faulted,
+            assembly_not_converged,
+        } = self.warnings;
+        let hw = &self.hydraulics.warnings;
+        let cw = &self.contact.warnings;
+        [
+            ("command_nonfinite", command_nonfinite),
+            ("command_clamped", command_clamped),
+            ("projection_not_converged", projection_not_converged),
+            ("assembly_not_converged", assembly_not_converged),
+            ("steps_while_faulted", steps_while_faulted),
+            ("active_set_not_converged", hw.active_set_not_converged),
+            ("cavitating_steps", hw.cavitating_steps),
+            ("contact_bodies_missing", cw.bodies_missing),
+            ("contact_nonfinite_pose", cw.nonfinite_pose),
+        ]
+    }
+
+    /// The warnings counted so far as `name=count`, the zero ones left out.
+    pub fn nonzero_warnings(&self) -> Vec<String> {
+        self.warning_counts()
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(k, n)| format!("{k}={n}"))
+            .collect()
+    }
+
+    /// A sentence naming what faulted, if anything did.
+    pub fn fault_message(&self, model: &Model) -> Option<String> {
+        let f = self.fault?;
+        let coord = |i: usize, velocity: bool| {
+            let b = model.bodies[1..].iter().find(|b| {
+                let j = &b.joint;
+                let (start, n) = if velocity {
+                    (j.v_adr, j.kind.nv())
+                } else {
+                    (j.q_adr, j.kind.nq())
+                };
+                (start..start + n).contains(&i)
+            });
+            b.map(|b| format!("joint '{}'", b.joint.name))
+                .unwrap_or_else(|| format!("coordinate {i}"))
+        };
+        Some(match f.kind {
+            FaultKind::NonFinitePosition(i) => {
+                format!(
+                    "t = {:.4} s: position of {} is not finite",
+                    f.time,
+                    coord(i, false)
+                )
+            }
+            FaultKind::NonFiniteVelocity(i) => {
+                format!(
+                    "t = {:.4} s: velocity of {} is not finite",
+                    f.time,
+                    coord(i, true)
+                )
+            }
+            FaultKind::NonFiniteAcceleration(i) => format!(
+                "t = {:.4} s: acceleration of {} is not finite",
+                f.time,
+                coord(i, true)
+            ),
+            FaultKind::Runaway(i) => format!(
+                "t = {:.4} s: velocity of {} ran away (beyond {RUNAWAY_SPEED:e})",
+                f.time,
+                coord(i, true)
+            ),
+            FaultKind::SingularSystem(i) => format!(
+                "t = {:.4} s: the system matrix is singular at {}",
+                f.time,
+                coord(i, true)
+            ),
+            FaultKind::NonFinitePressure(i) => format!(
+                "t = {:.4} s: the pressure of hydraulic node '{}' is not finite",
+                f.time, model.hydraulics.nets[i].name
+            ),
+            FaultKind::PressureRunaway(i) => format!(
+                "t = {:.4} s: the pressure of hydraulic node '{}' ran away (beyond {:e} Pa)",
+                f.time,
+                model.hydraulics.nets[i].name,
+                hydraulics::RUNAWAY_PRESSURE
+            ),
+        })
+    }
+}

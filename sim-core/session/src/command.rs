@@ -1,0 +1,229 @@
+//! The solver's command input: every received [`CommandMsg`] is checked and counted before
+//! anything of it reaches physics, and a watchdog puts the machine to neutral when commands
+//! stop. (CommandMsg, now) => (Command, SafetyState, counters). No allocation.
+//!
+//! - A message whose header is not this layout is rejected whole.
+//! - A NaN or infinite channel or throttle becomes neutral (0) and is counted as non-finite;
+//!   a finite value outside its range (channels -1..1, throttle 0..1) is clamped and counted.
+//!   Each value is counted once, when its message is taken (`sim::step` clamps again and
+//!   would count every step the command is held).
+//! - Gaps in `seq` count as lost; a `seq` that does not increase is a new publisher (a
+//!   restarted client) and starts a new sequence.
+//! - Watchdog: with no fresh command for `timeout_ns`, every channel is neutral and the
+//!   throttle idle (0), [`SafetyState::WatchdogNeutral`] is reported and a trip is counted
+//!   (once per silence). Before the first command the state is neutral too, without a trip.
+//! - [`COMMAND_FLAG_NEUTRAL`] gives neutral channels while set (the operator's own stop).
+
+use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandMsg, Message, SafetyState};
+use sim_physics::step::Command;
+
+/// Counters of the command path (cumulative over the process).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CommandCounters {
+    /// Messages taken.
+    pub received: u64,
+    /// Messages never seen (gaps in `seq`).
+    pub lost: u64,
+    /// Values that were NaN or infinite (made neutral).
+    pub nonfinite: u64,
+    /// Values out of range (clamped).
+    pub clamped: u64,
+    /// Messages rejected whole (wrong layout header).
+    pub rejected: u64,
+    /// Times the watchdog put the machine to neutral.
+    pub watchdog_trips: u64,
+}
+
+/// The newest accepted command and what is known about it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Taken {
+    /// Checked channels and throttle.
+    pub command: Command,
+    pub seq: u64,
+    pub send_time_ns: u64,
+    /// `CLOCK_MONOTONIC` ns when the solver took it.
+    pub recv_ns: u64,
+    pub source: u32,
+    pub flags: u32,
+}
+
+/// Checks, counts and holds the newest command; see the module docs.
+#[derive(Debug, Clone)]
+pub struct CommandGate {
+    timeout_ns: u64,
+    last: Option<Taken>,
+    tripped: bool,
+    pub counters: CommandCounters,
+}
+
+/// `x` clamped into `lo..=hi`, NaN/inf to `neutral`; counts into `(nonfinite, clamped)`.
+fn check(x: f64, lo: f64, hi: f64, neutral: f64, counts: &mut (u64, u64)) -> f64 {
+    if !x.is_finite() {
+        counts.0 += 1;
+        neutral
+    } else if x < lo || x > hi {
+        counts.1 += 1;
+        x.clamp(lo, hi)
+    } else {
+        x
+    }
+}
+
+/// The channels and throttle of a message as the physics' [`Command`], unchecked (the
+/// step's command check clamps and counts; [`sanitize`] checks here).
+pub fn command_of(msg: &CommandMsg) -> Command {
+    Command {
+        channels: msg.channels,
+        throttle: msg.throttle,
+    }
+}
+
+/// The checked command of a message and its (non-finite, clamped) counts.
+pub fn sanitize(msg: &CommandMsg) -> (Command, u64, u64) {
+    let mut counts = (0, 0);
+    let mut c = Command::default();
+    for (dst, &src) in c.channels.iter_mut().zip(&msg.channels) {
+        *dst = check(src, -1.0, 1.0, 0.0, &mut counts);
+    }
+    c.throttle = check(msg.throttle, 0.0, 1.0, 0.0, &mut counts);
+    (c, counts.0, counts.1)
+}
+
+impl CommandGate {
+    /// A gate whose watchdog trips after `timeout_ns` without a command.
+    pub fn new(timeout_ns: u64) -> CommandGate {
+        CommandGate {
+            timeout_ns,
+            last: None,
+            tripped: false,
+            counters: CommandCounters::default(),
+        }
+    }
+
+    /// The watchdog timeout, ns.
+    pub fn timeout_ns(&self) -> u64 {
+        self.timeout_ns
+    }
+
+    /// Takes a received message at `now_ns`.
+    pub fn take(&mut self, msg: &CommandMsg, now_ns: u64) {
+        if !msg.layout_matches() {
+            self.counters.rejected += 1;
+            return;
+        }
+        if let Some(prev) = &self.last
+            && msg.seq > prev.seq
+        {
+            self.counters.lost += msg.seq - prev.seq - 1;
+        }
+        let (command, nonfinite, clamped) = sanitize(msg);
+        self.counters.received += 1;
+        self.counters.nonfinite += nonfinite;
+        self.counters.clamped += clamped;
+        self.tripped = false;
+        self.last = Some(Taken {
+            command,
+            seq: msg.seq,
+            send_time_ns: msg.send_time_ns,
+            recv_ns: now_ns,
+            source: msg.source,
+            flags: msg.flags,
+        });
+    }
+
+    /// The newest accepted command, if any (also while the watchdog holds neutral).
+    pub fn last(&self) -> Option<&Taken> {
+        self.last.as_ref()
+    }
+
+    /// The command to step with at `now_ns` and whether the watchdog holds neutral.
+    pub fn effective(&mut self, now_ns: u64) -> (Command, SafetyState) {
+        let Some(last) = &self.last else {
+            return (Command::default(), SafetyState::WatchdogNeutral);
+        };
+        if now_ns.saturating_sub(last.recv_ns) > self.timeout_ns {
+            if !self.tripped {
+                self.tripped = true;
+                self.counters.watchdog_trips += 1;
+            }
+            return (Command::default(), SafetyState::WatchdogNeutral);
+        }
+        if last.flags & COMMAND_FLAG_NEUTRAL != 0 {
+            return (Command::default(), SafetyState::Ok);
+        }
+        (last.command, SafetyState::Ok)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg(seq: u64, ch0: f64) -> CommandMsg {
+        let mut m = CommandMsg::new();
+        m.seq = seq;
+        m.channels[0] = ch0;
+        m.throttle = 0.5;
+        m
+    }
+
+    #[test]
+    fn bad_values_are_counted_once_and_never_pass() {
+        let mut g = CommandGate::new(100);
+        let mut m = msg(1, f64::NAN);
+        m.channels[1] = f64::INFINITY;
+        m.channels[2] = 1e300;
+        m.channels[3] = -7.0;
+        m.throttle = f64::NEG_INFINITY;
+        g.take(&m, 0);
+        for t in 0..5 {
+            let (c, s) = g.effective(t);
+            assert_eq!(s, SafetyState::Ok);
+            assert_eq!(&c.channels[..4], &[0.0, 0.0, 1.0, -1.0]);
+            assert_eq!(c.throttle, 0.0);
+        }
+        assert_eq!((g.counters.nonfinite, g.counters.clamped), (3, 2));
+    }
+
+    #[test]
+    fn watchdog_trips_once_per_silence_and_recovers() {
+        let mut g = CommandGate::new(100);
+        assert_eq!(g.effective(0).1, SafetyState::WatchdogNeutral);
+        assert_eq!(
+            g.counters.watchdog_trips, 0,
+            "no trip before the first command"
+        );
+        g.take(&msg(1, 0.5), 10);
+        assert_eq!(
+            g.effective(110),
+            (command_of(&msg(1, 0.5)), SafetyState::Ok)
+        );
+        let (c, s) = g.effective(111);
+        assert_eq!((c, s), (Command::default(), SafetyState::WatchdogNeutral));
+        g.effective(500);
+        assert_eq!(g.counters.watchdog_trips, 1);
+        g.take(&msg(2, 0.5), 600);
+        assert_eq!(g.effective(601).1, SafetyState::Ok);
+        g.effective(1000);
+        assert_eq!(g.counters.watchdog_trips, 2);
+    }
+
+    #[test]
+    fn gaps_are_lost_and_a_restarted_client_is_not() {
+        let mut g = CommandGate::new(100);
+        g.take(&msg(1, 0.0), 0);
+        g.take(&msg(5, 0.0), 1);
+        assert_eq!(g.counters.lost, 3);
+        g.take(&msg(1, 0.0), 2);
+        g.take(&msg(2, 0.0), 3);
+        assert_eq!((g.counters.lost, g.counters.received), (3, 4));
+        let mut bad = msg(3, 0.0);
+        bad.layout_version = 99;
+        g.take(&bad, 4);
+        assert_eq!((g.counters.rejected, g.last().map(|t| t.seq)), (1, Some(2)));
+        let mut neutral = msg(4, 0.9);
+        neutral.flags = COMMAND_FLAG_NEUTRAL;
+        g.take(&neutral, 5);
+        assert_eq!(g.effective(6), (Command::default(), SafetyState::Ok));
+    }
+}

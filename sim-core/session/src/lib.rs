@@ -1,0 +1,23 @@
+//! Between the IPC layer and the physics: what turns received messages into physics input
+//! and physics output into published messages, shared by the solver, offline runs, replay
+//! and design studies.
+//!
+//! - [`command`]: the command gate (every received `CommandMsg` checked and counted, the
+//!   watchdog) => [`sim_physics::step::Command`]
+//! - [`state`]: filling the published `StateMsg` from `Data`, the seat tracker
+//! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
+//! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`)
+//! - [`trench`]: the open-loop trenching lever timeline
+//! - [`loading`]: model loading for the processes, with [`sim_physics::load::LoadError`]
+//!   kept typed
+
+#![allow(clippy::result_large_err)]
+
+pub mod command;
+pub mod loading;
+pub mod operator;
+pub mod state;
+pub mod timeline;
+pub mod trench;
+
+pub use loading::{LoadModelError, load_model};

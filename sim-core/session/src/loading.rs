@@ -1,0 +1,63 @@
+//! Model loading for the processes (solver, control service, offline, replay, study): the
+//! loader's [`LoadError`] kept typed (file, line, column, element), and the check that the
+//! model's state fits the published [`sim_ipc::StateMsg`].
+
+use crate::state::{CapacityError, check_capacity};
+use sim_physics::load::{LoadError, Loader};
+use sim_physics::model::Model;
+use std::fmt;
+use std::path::Path;
+
+// The command channels of the message and of the physics are one number.
+const _: () = assert!(sim_ipc::MAX_CHANNELS == sim_physics::step::MAX_CHANNELS);
+
+/// Why a model could not be loaded for a process.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LoadModelError {
+    /// The model tree itself: file, line, column, element and what is wrong.
+    Load(LoadError),
+    /// It loads, but its state does not fit the published message.
+    Capacity(CapacityError),
+}
+
+impl fmt::Display for LoadModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LoadModelError::Load(e) => write!(f, "{e}"),
+            LoadModelError::Capacity(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for LoadModelError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LoadModelError::Load(e) => Some(e),
+            LoadModelError::Capacity(e) => Some(e),
+        }
+    }
+}
+
+impl From<LoadError> for LoadModelError {
+    fn from(e: LoadError) -> Self {
+        LoadModelError::Load(e)
+    }
+}
+
+impl From<CapacityError> for LoadModelError {
+    fn from(e: CapacityError) -> Self {
+        LoadModelError::Capacity(e)
+    }
+}
+
+/// Loads `path` with the `(slot, variant)` choices and checks that its state fits the
+/// state message.
+pub fn load_model(path: &Path, choices: &[(String, String)]) -> Result<Model, LoadModelError> {
+    let mut loader = Loader::new(path);
+    for (s, v) in choices {
+        loader = loader.variant(s, v);
+    }
+    let model = loader.load()?;
+    check_capacity(&model)?;
+    Ok(model)
+}

@@ -1,0 +1,513 @@
+//! A scripted operator: a machine's work cycle as joint-space waypoints, followed in closed
+//! loop on the joint angles, as an operator steers by what the machine does.
+//!
+//! (cycle, joint coordinates q, time) => Command (the cycle's lever channels, throttle)
+//!
+//! An open-loop timeline of lever positions only repeats its path on the machine it was
+//! tuned for: a variant with a smaller arm cylinder moves faster at the same spool opening
+//! and ends up elsewhere (the excavator paper's operators adapted by eye). The operator
+//! drives each listed joint towards its target with a lever proportional to the error and
+//! eased by the joint's speed, `u = clamp(k (q* - q) - d q̇, -1, 1)` (`q̇` from the angles it
+//! sees), holds the others where the phase found them, and moves
+//! on when every listed joint is within its tolerance (and a phase's dwell has passed) or
+//! when the phase times out (a bucket stalled in the soil, a grip closed on a log). Every
+//! variant so runs the same path at its own speed, and the cycle time differs as it should.
+//!
+//! Two cycles are built in, chosen by the model's name ([`Cycle::for_model`]):
+//! - [`Cycle::trench`] for `models/excavator` (joints `slew`, `boom_pin`, `arm_pin`,
+//!   `bucket_pin` on channels 0-3);
+//! - [`Cycle::crane`] for `models/harvester` (slew, main boom, outer boom, telescope,
+//!   rotator, tilt and grip on channels 0-5 and 7).
+//!
+//! `q` is `Data::q()` offline, or the state's `q` over iceoryx2 (`sim script` subscribes to
+//! it). A joint's channel turns it the positive way at +1 (the models' convention).
+
+use sim_physics::model::Model;
+use sim_physics::step::{Command, MAX_CHANNELS};
+
+/// Joint names of the excavator's channels 0-3.
+pub const JOINTS: [&str; 4] = ["slew", "boom_pin", "arm_pin", "bucket_pin"];
+
+/// Most joints a cycle steers.
+pub const MAX_JOINTS: usize = 8;
+
+/// One steered joint: its name, lever channel, gain (1/rad or 1/m: full lever beyond 1/k of
+/// error), damping (lever per joint speed) and position tolerance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lever {
+    pub joint: &'static str,
+    pub channel: usize,
+    pub gain: f64,
+    pub damping: f64,
+    pub tolerance: f64,
+}
+
+/// One phase: targets for some of the cycle's joints (rad or m, in the order of
+/// [`Cycle::levers`]; `None` holds the joint), a dwell once there, a time limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Waypoint {
+    pub name: &'static str,
+    pub target: &'static [Option<f64>],
+    /// Seconds to stay once the targets are reached (pouring, say).
+    pub dwell: f64,
+    /// Seconds after which the phase ends wherever the machine is.
+    pub timeout: f64,
+    /// Added to the target of the cycle's second joint (the excavator's boom) per completed
+    /// cycle: each pass cuts deeper into the trench instead of sweeping the hole the last
+    /// one left.
+    pub boom_per_cycle: f64,
+}
+
+const fn wp(
+    name: &'static str,
+    target: &'static [Option<f64>],
+    dwell: f64,
+    timeout: f64,
+) -> Waypoint {
+    Waypoint {
+        name,
+        target,
+        dwell,
+        timeout,
+        boom_per_cycle: 0.0,
+    }
+}
+
+const fn dig(name: &'static str, target: &'static [Option<f64>], timeout: f64) -> Waypoint {
+    Waypoint {
+        boom_per_cycle: -0.03,
+        ..wp(name, target, 0.0, timeout)
+    }
+}
+
+/// Passes that cut deeper; later ones repeat the deepest.
+const DEEPEST_PASS: u32 = 5;
+
+/// The trenching cycle of `models/excavator` (the excavator paper's Fig. 9b movement):
+/// penetrate the sand pit in front, fill by curling the bucket, lift out, swing left to the
+/// hopper, dump, clear the rim, swing back, lower to the start pose. Each of the first
+/// passes digs a little deeper (`boom_per_cycle`). Joints as [`JOINTS`].
+pub const TRENCH: [Waypoint; 8] = [
+    dig(
+        "penetrate",
+        &[None, Some(0.30), Some(-1.62), Some(0.0)],
+        3.0,
+    ),
+    dig("fill", &[None, Some(0.30), Some(-1.45), Some(-0.93)], 3.0),
+    wp("lift", &[None, Some(0.55), None, None], 0.0, 2.5),
+    wp("swing", &[Some(0.87), Some(0.62), None, None], 0.0, 4.0),
+    wp("dump", &[None, None, None, Some(0.0)], 1.0, 3.5),
+    wp("clear", &[None, Some(0.68), None, None], 0.0, 1.5),
+    wp("return", &[Some(0.0), None, None, None], 0.0, 4.0),
+    wp(
+        "lower",
+        &[Some(0.0), Some(0.6), Some(-2.0), Some(0.0)],
+        0.0,
+        3.0,
+    ),
+];
+
+/// The excavator's levers: the slew is gentler and eased most, its upper structure has the
+/// most inertia and coasts.
+const TRENCH_LEVERS: [Lever; 4] = [
+    lever("slew", 0, 2.0, 1.0, 0.05),
+    lever("boom_pin", 1, 5.0, 0.3, 0.05),
+    lever("arm_pin", 2, 4.0, 0.3, 0.05),
+    lever("bucket_pin", 3, 4.0, 0.2, 0.05),
+];
+
+const fn lever(
+    joint: &'static str,
+    channel: usize,
+    gain: f64,
+    damping: f64,
+    tolerance: f64,
+) -> Lever {
+    Lever {
+        joint,
+        channel,
+        gain,
+        damping,
+        tolerance,
+    }
+}
+
+/// Slew angles of the two places in `models/harvester` where a log lies radially in a
+/// shallow valley: A, where it starts, and B, where the crane cycle puts it down.
+pub const CRANE_SLEW_A: f64 = 1.5577;
+pub const CRANE_SLEW_B: f64 = 2.62;
+
+/// The harvester's levers: slew, main boom (lift), outer boom (fold), telescope, rotator,
+/// tilt, grip (the left arm's angle, positive open).
+const CRANE_LEVERS: [Lever; 7] = [
+    lever("slew", 0, 3.0, 1.2, 0.005),
+    lever("boom_pin", 1, 6.0, 0.3, 0.02),
+    lever("outer_pin", 2, 6.0, 0.3, 0.02),
+    lever("telescope", 3, 5.0, 0.2, 0.02),
+    lever("rotator", 4, 3.0, 0.2, 0.03),
+    lever("tilt", 5, 4.0, 0.2, 0.05),
+    lever("grip_left", 7, 3.0, 0.1, 0.05),
+];
+
+const OPEN: Option<f64> = Some(1.5);
+/// Fully closed: on a log the arms stall before it, and the phase ends by its time limit.
+const CLOSED: Option<f64> = Some(-0.05);
+const BOOM_UP: Option<f64> = Some(0.25);
+const BOOM_AT_LOG: Option<f64> = Some(-0.11);
+const BOOM_PUT_DOWN: Option<f64> = Some(-0.05);
+
+/// Reach out to slew angle `at`, lower the open head onto the log, grip, lift.
+macro_rules! pick {
+    ($at:expr) => {
+        [
+            wp(
+                "reach",
+                &[
+                    Some($at),
+                    BOOM_UP,
+                    Some(-0.30),
+                    Some(0.31),
+                    Some(0.0),
+                    Some(0.0),
+                    OPEN,
+                ],
+                0.5,
+                10.0,
+            ),
+            wp(
+                "lower",
+                &[Some($at), BOOM_AT_LOG, None, None, Some(0.0), None, OPEN],
+                1.0,
+                6.0,
+            ),
+            wp(
+                "grip",
+                &[None, None, None, None, None, None, CLOSED],
+                0.5,
+                3.0,
+            ),
+            wp(
+                "lift",
+                &[None, BOOM_UP, None, None, None, None, CLOSED],
+                0.3,
+                5.0,
+            ),
+        ]
+    };
+}
+
+/// Swing the gripped log to slew angle `to`, put it down, release, raise the open head.
+macro_rules! place {
+    ($to:expr) => {
+        [
+            wp(
+                "swing",
+                &[Some($to), None, None, None, Some(0.0), None, CLOSED],
+                0.5,
+                10.0,
+            ),
+            wp(
+                "put down",
+                &[None, BOOM_PUT_DOWN, None, None, None, None, CLOSED],
+                0.3,
+                5.0,
+            ),
+            wp(
+                "release",
+                &[None, None, None, None, None, None, OPEN],
+                0.5,
+                3.0,
+            ),
+            wp(
+                "raise",
+                &[None, BOOM_UP, None, None, None, None, OPEN],
+                0.0,
+                5.0,
+            ),
+        ]
+    };
+}
+
+const PICK_A: [Waypoint; 4] = pick!(CRANE_SLEW_A);
+const PLACE_B: [Waypoint; 4] = place!(CRANE_SLEW_B);
+const PICK_B: [Waypoint; 4] = pick!(CRANE_SLEW_B);
+const PLACE_A: [Waypoint; 4] = place!(CRANE_SLEW_A);
+
+/// The harvester's crane cycle: settle, then reach out over the log lying at A (slew 89°),
+/// lower the open head onto it, grip, lift, swing 61° to B, put it down, release, raise;
+/// and the same from B back to A, so cycle after cycle the log goes back and forth. Joints
+/// as [`CRANE_LEVERS`]: slew, boom, outer boom, telescope, rotator, tilt, grip.
+pub fn crane_waypoints() -> Vec<Waypoint> {
+    let mut w = vec![wp(
+        "settle",
+        &[None, None, None, None, Some(0.0), Some(0.0), OPEN],
+        1.5,
+        3.0,
+    )];
+    for part in [PICK_A, PLACE_B, PICK_B, PLACE_A] {
+        w.extend_from_slice(&part);
+    }
+    w
+}
+
+/// A work cycle: the joints it steers and its waypoints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cycle {
+    pub name: &'static str,
+    pub levers: Vec<Lever>,
+    pub waypoints: Vec<Waypoint>,
+}
+
+impl Cycle {
+    /// The excavator's trenching cycle.
+    pub fn trench() -> Cycle {
+        Cycle {
+            name: "trench",
+            levers: TRENCH_LEVERS.to_vec(),
+            waypoints: TRENCH.to_vec(),
+        }
+    }
+
+    /// The harvester's crane cycle.
+    pub fn crane() -> Cycle {
+        Cycle {
+            name: "crane",
+            levers: CRANE_LEVERS.to_vec(),
+            waypoints: crane_waypoints(),
+        }
+    }
+
+    /// The cycle of a model: `crane` for the harvester, `trench` for everything else.
+    pub fn for_model(model: &Model) -> Cycle {
+        if model.name == "harvester" {
+            Cycle::crane()
+        } else {
+            Cycle::trench()
+        }
+    }
+}
+
+/// Follows a cycle's waypoints, cycle after cycle.
+#[derive(Debug, Clone)]
+pub struct Operator {
+    cycle: Cycle,
+    /// `q` index of each steered joint.
+    q_index: Vec<usize>,
+    phase: usize,
+    entered: f64,
+    reached: Option<f64>,
+    hold: [f64; MAX_JOINTS],
+    last: Option<(f64, [f64; MAX_JOINTS])>,
+    speed: [f64; MAX_JOINTS],
+    /// Cycles completed.
+    pub cycles: u32,
+    /// Phases that ended by their time limit.
+    pub timeouts: u32,
+    pub throttle: f64,
+    started: bool,
+}
+
+impl Operator {
+    /// The operator for `model` with the trenching waypoints.
+    pub fn trench(model: &Model) -> Result<Operator, String> {
+        Operator::new(model, Cycle::trench())
+    }
+
+    /// The operator for `model` with its own cycle ([`Cycle::for_model`]).
+    pub fn for_model(model: &Model) -> Result<Operator, String> {
+        Operator::new(model, Cycle::for_model(model))
+    }
+
+    pub fn new(model: &Model, cycle: Cycle) -> Result<Operator, String> {
+        if cycle.waypoints.is_empty() {
+            return Err("the operator needs at least one waypoint".into());
+        }
+        let n = cycle.levers.len();
+        if n == 0 || n > MAX_JOINTS {
+            return Err(format!(
+                "cycle '{}' steers {n} joints; 1 to {MAX_JOINTS} are possible",
+                cycle.name
+            ));
+        }
+        if let Some(w) = cycle.waypoints.iter().find(|w| w.target.len() != n) {
+            return Err(format!(
+                "cycle '{}': waypoint '{}' has {} targets for {n} joints",
+                cycle.name,
+                w.name,
+                w.target.len()
+            ));
+        }
+        let mut q_index = Vec::with_capacity(n);
+        for l in &cycle.levers {
+            if l.channel >= MAX_CHANNELS {
+                return Err(format!(
+                    "joint '{}': channel {} is out of range",
+                    l.joint, l.channel
+                ));
+            }
+            let names: Vec<&str> = cycle.levers.iter().map(|l| l.joint).collect();
+            let b = model.joint_body(l.joint).ok_or_else(|| {
+                format!(
+                    "cycle '{}' drives joints {names:?}; model '{}' has no joint '{}'",
+                    cycle.name, model.name, l.joint
+                )
+            })?;
+            let j = &model.bodies[b].joint;
+            if j.kind.nq() != 1 {
+                return Err(format!("joint '{}' is not a one-coordinate joint", l.joint));
+            }
+            q_index.push(j.q_adr);
+        }
+        Ok(Operator {
+            cycle,
+            q_index,
+            phase: 0,
+            entered: 0.0,
+            reached: None,
+            hold: [0.0; MAX_JOINTS],
+            last: None,
+            speed: [0.0; MAX_JOINTS],
+            cycles: 0,
+            timeouts: 0,
+            throttle: 0.8,
+            started: false,
+        })
+    }
+
+    /// The phase now.
+    pub fn phase(&self) -> &Waypoint {
+        &self.cycle.waypoints[self.phase]
+    }
+
+    /// The cycle followed.
+    pub fn cycle(&self) -> &Cycle {
+        &self.cycle
+    }
+
+    fn enter(&mut self, q: &[f64], t: f64) {
+        self.entered = t;
+        self.reached = None;
+        for (h, &i) in self.hold.iter_mut().zip(&self.q_index) {
+            *h = q.get(i).copied().unwrap_or(0.0);
+        }
+    }
+
+    /// The levers for joint coordinates `q` at time `t` (s, non-decreasing).
+    pub fn command(&mut self, q: &[f64], t: f64) -> Command {
+        if !self.started {
+            self.started = true;
+            self.enter(q, t);
+        }
+        let mut c = Command {
+            throttle: self.throttle,
+            ..Command::default()
+        };
+        let n = self.q_index.len();
+        let wp = self.cycle.waypoints[self.phase];
+        let mut now = [0.0; MAX_JOINTS];
+        for (x, &i) in now.iter_mut().zip(&self.q_index) {
+            let Some(&qk) = q.get(i) else {
+                return Command::default();
+            };
+            *x = qk;
+        }
+        // Joint speeds from the angles seen, lightly smoothed.
+        if let Some((t0, q0)) = self.last
+            && t > t0
+        {
+            for k in 0..n {
+                let v = (now[k] - q0[k]) / (t - t0);
+                self.speed[k] = 0.5 * self.speed[k] + 0.5 * v;
+            }
+        }
+        self.last = Some((t, now));
+        let mut there = true;
+        for (k, l) in self.cycle.levers.iter().enumerate() {
+            let qk = now[k];
+            let (target, listed) = match wp.target[k] {
+                Some(x) if k == 1 => (
+                    x + wp.boom_per_cycle * f64::from(self.cycles.min(DEEPEST_PASS)),
+                    true,
+                ),
+                Some(x) => (x, true),
+                None => (self.hold[k], false),
+            };
+            let e = target - qk;
+            if listed && e.abs() > l.tolerance {
+                there = false;
+            }
+            let u = (l.gain * e - l.damping * self.speed[k]).clamp(-1.0, 1.0);
+            c.channels[l.channel] = if u.is_finite() { u } else { 0.0 };
+        }
+        if there && self.reached.is_none() {
+            self.reached = Some(t);
+        }
+        let done_dwell = self.reached.is_some_and(|r| t - r >= wp.dwell);
+        let timed_out = t - self.entered >= wp.timeout;
+        if done_dwell || timed_out {
+            if timed_out && !done_dwell {
+                self.timeouts += 1;
+            }
+            self.phase += 1;
+            if self.phase == self.cycle.waypoints.len() {
+                self.phase = 0;
+                self.cycles += 1;
+            }
+            self.enter(q, t);
+        }
+        c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trench_waypoints_stay_within_the_joint_limits_of_the_excavator() {
+        let m = Model::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/excavator"
+        ))
+        .unwrap();
+        for (k, name) in JOINTS.iter().enumerate() {
+            assert_eq!(TRENCH_LEVERS[k].joint, *name);
+            let dof = m.bodies[m.joint_body(name).unwrap()].joint.v_adr;
+            if let Some(l) = m.joint_limits.iter().find(|l| l.dof == dof) {
+                for w in &TRENCH {
+                    if let Some(x) = w.target[k] {
+                        assert!(x > l.lower && x < l.upper, "{} {name} {x}", w.name);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn levers_point_at_the_target_and_the_phase_advances_when_there() {
+        let m = Model::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/excavator"
+        ))
+        .unwrap();
+        let mut op = Operator::trench(&m).unwrap();
+        let mut q = m.q0.clone();
+        let c = op.command(&q, 0.0);
+        // Penetrate: boom down (0.6 -> 0.30), arm in (-2.0 -> -1.62).
+        assert!(
+            c.channels[1] < -0.9 && c.channels[2] > 0.9,
+            "{:?}",
+            c.channels
+        );
+        assert_eq!(op.phase().name, "penetrate");
+        for (k, x) in [(1, 0.30), (2, -1.62), (3, 0.0)] {
+            q[op.q_index[k]] = x;
+        }
+        op.command(&q, 0.5);
+        assert_eq!(op.phase().name, "fill");
+        // Time limit.
+        op.command(&q, 10.0);
+        assert_eq!(op.phase().name, "lift");
+        assert_eq!(op.timeouts, 1);
+    }
+}

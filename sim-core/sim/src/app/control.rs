@@ -1,0 +1,250 @@
+//! The solver's control service `{prefix}/control`, served on its own (non-real-time)
+//! thread: reset, pause and resume, select variants, load another model, set the rate, ping.
+//!
+//! Reset, select variants and load model build a new `Model` + `Data` here (file reading,
+//! compiling, allocating), hand it to the loop through the [`Exchange`](sim_ipc::rt::exchange)
+//! and drop the old one here once the loop gave it back: the process keeps running and its
+//! services stay up. Every request is answered; a malformed one (unknown kind, bad string,
+//! rate out of range) is `Invalid` and counted in `DiagnosticsMsg::control_rejected`.
+
+use super::solver::{Current, Instance, RATE_RANGE, Shared, fault_sentence, model_label};
+use sim_ipc::{
+    self as ipc, ControlKind, ControlRequest, ControlResponse, ControlStatus, Message, SafetyState,
+    decode_str,
+};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+/// How long a handed-over model may wait for the loop to take it.
+const HANDOVER_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// Serves requests until the process stops.
+pub fn serve(prefix: &str, shared: &Shared) -> Result<(), String> {
+    let node = ipc::node("sim_control").map_err(|e| e.to_string())?;
+    let service = ipc::open_control(&node, prefix).map_err(|e| e.to_string())?;
+    let server = ipc::control_server(&service).map_err(|e| e.to_string())?;
+    while !shared.stop.load(Ordering::Relaxed) && !sim_ipc::signals::stop_requested() {
+        match server.receive() {
+            Ok(Some(active)) => {
+                let request = *active.payload();
+                let response = handle(shared, &request);
+                if let Err(e) = active.send_copy(response) {
+                    eprintln!("sim solver: cannot answer a control request: {e:?}");
+                }
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(1)),
+            Err(e) => {
+                eprintln!("sim solver: control receive failed: {e:?}");
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn reject(
+    shared: &Shared,
+    req: &ControlRequest,
+    status: ControlStatus,
+    msg: &str,
+) -> ControlResponse {
+    if status == ControlStatus::Invalid {
+        shared.control_rejected.fetch_add(1, Ordering::Relaxed);
+    }
+    ControlResponse::answer(req, status, msg)
+}
+
+/// The answer to one request (runs the request).
+pub fn handle(shared: &Shared, req: &ControlRequest) -> ControlResponse {
+    if !req.layout_matches() {
+        return reject(
+            shared,
+            req,
+            ControlStatus::VersionMismatch,
+            &format!(
+                "request layout {} / {} bytes, solver layout {} / {} bytes",
+                req.layout_version,
+                req.msg_size,
+                ipc::LAYOUT_VERSION,
+                std::mem::size_of::<ControlRequest>()
+            ),
+        );
+    }
+    let Some(kind) = ControlKind::from_u32(req.kind) else {
+        return reject(
+            shared,
+            req,
+            ControlStatus::Invalid,
+            &format!("unknown request kind {}", req.kind),
+        );
+    };
+    let ok = |msg: &str| ControlResponse::answer(req, ControlStatus::Ok, msg);
+    match kind {
+        ControlKind::Ping => ok(&status_text(shared)),
+        ControlKind::Pause => {
+            shared.paused.store(true, Ordering::Relaxed);
+            ok("paused")
+        }
+        ControlKind::Resume => {
+            shared.paused.store(false, Ordering::Relaxed);
+            ok("running")
+        }
+        ControlKind::SetRate => {
+            let r = req.rate_hz;
+            if !(r >= RATE_RANGE.0 && r <= RATE_RANGE.1) {
+                return reject(
+                    shared,
+                    req,
+                    ControlStatus::Invalid,
+                    &format!(
+                        "rate {r} Hz is outside {}..={} Hz",
+                        RATE_RANGE.0, RATE_RANGE.1
+                    ),
+                );
+            }
+            let period = (1e9 / r).round() as u64;
+            shared.period_ns.store(period, Ordering::Relaxed);
+            if shared.offline {
+                ok(&format!(
+                    "rate {r} Hz stored; the offline loop runs as fast as possible"
+                ))
+            } else {
+                ok(&format!("rate {r} Hz (period {period} ns)"))
+            }
+        }
+        ControlKind::Reset => {
+            let model = current(shared).1;
+            let label = model_label(&model);
+            match hand_over(shared, model) {
+                Ok(()) => ok(&format!("reset {label}")),
+                Err(e) => ControlResponse::answer(req, ControlStatus::Busy, &e),
+            }
+        }
+        ControlKind::SelectVariants => {
+            let mut wanted = Vec::new();
+            for c in req.variant_choices() {
+                match c {
+                    Ok((s, v)) if !s.is_empty() && !v.is_empty() => {
+                        wanted.push((s.to_owned(), v.to_owned()))
+                    }
+                    Ok(_) => {
+                        return reject(
+                            shared,
+                            req,
+                            ControlStatus::Invalid,
+                            "empty slot or variant name",
+                        );
+                    }
+                    Err(e) => {
+                        return reject(
+                            shared,
+                            req,
+                            ControlStatus::Invalid,
+                            &format!("bad UTF-8: {e}"),
+                        );
+                    }
+                }
+            }
+            if wanted.is_empty() {
+                return reject(shared, req, ControlStatus::Invalid, "no variant choices");
+            }
+            let (path, mut choices) = loader(shared);
+            for (s, v) in wanted {
+                choices.retain(|(cs, _)| *cs != s);
+                choices.push((s, v));
+            }
+            load_and_hand_over(shared, req, path, choices)
+        }
+        ControlKind::LoadModel => match decode_str(&req.path) {
+            Ok(p) if !p.is_empty() => load_and_hand_over(shared, req, PathBuf::from(p), Vec::new()),
+            Ok(_) => reject(shared, req, ControlStatus::Invalid, "empty model path"),
+            Err(e) => reject(
+                shared,
+                req,
+                ControlStatus::Invalid,
+                &format!("bad UTF-8: {e}"),
+            ),
+        },
+    }
+}
+
+fn current(shared: &Shared) -> (u64, Arc<Model>) {
+    let c = shared.current.lock().unwrap_or_else(|p| p.into_inner());
+    (c.generation, Arc::clone(&c.model))
+}
+
+use sim_physics::model::Model;
+use sim_session::load_model;
+
+fn loader(shared: &Shared) -> (PathBuf, Vec<(String, String)>) {
+    let l = shared.loader.lock().unwrap_or_else(|p| p.into_inner());
+    (l.path.clone(), l.choices.clone())
+}
+
+fn load_and_hand_over(
+    shared: &Shared,
+    req: &ControlRequest,
+    path: PathBuf,
+    choices: Vec<(String, String)>,
+) -> ControlResponse {
+    let model = match load_model(&path, &choices) {
+        Ok(m) => Arc::new(m),
+        Err(e) => return ControlResponse::answer(req, ControlStatus::Failed, &e.to_string()),
+    };
+    let label = model_label(&model);
+    match hand_over(shared, model) {
+        Ok(()) => {
+            let mut l = shared.loader.lock().unwrap_or_else(|p| p.into_inner());
+            l.path = path;
+            l.choices = choices;
+            ControlResponse::answer(req, ControlStatus::Ok, &format!("loaded {label}"))
+        }
+        Err(e) => ControlResponse::answer(req, ControlStatus::Busy, &e),
+    }
+}
+
+/// Builds fresh data for `model`, hands it to the loop and drops the old instance here.
+fn hand_over(shared: &Shared, model: Arc<Model>) -> Result<(), String> {
+    drop(shared.exchange.collect());
+    let generation = shared.next_generation.fetch_add(1, Ordering::Relaxed);
+    let inst = Box::new(Instance::new(Arc::clone(&model), generation));
+    if shared.exchange.offer(inst).is_err() {
+        return Err("another model change is in progress".to_owned());
+    }
+    let start = Instant::now();
+    loop {
+        if let Some(old) = shared.exchange.collect() {
+            {
+                let mut c = shared.current.lock().unwrap_or_else(|p| p.into_inner());
+                *c = Current { generation, model };
+            }
+            drop(old);
+            return Ok(());
+        }
+        // A withdraw that finds nothing means the loop took it meanwhile: the old one is
+        // about to come back.
+        if start.elapsed() > HANDOVER_TIMEOUT && shared.exchange.withdraw().is_some() {
+            return Err(format!(
+                "the solver loop did not take the new model within {HANDOVER_TIMEOUT:?}"
+            ));
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+fn status_text(shared: &Shared) -> String {
+    let (_, model) = current(shared);
+    let t = f64::from_bits(shared.sim_time_bits.load(Ordering::Relaxed));
+    let steps = shared.steps.load(Ordering::Relaxed);
+    let safety = shared.safety.load(Ordering::Relaxed);
+    let what = match SafetyState::from_u32(safety) {
+        Some(SafetyState::Ok) => "ok".to_owned(),
+        Some(SafetyState::WatchdogNeutral) => "watchdog neutral".to_owned(),
+        Some(SafetyState::Paused) => "paused".to_owned(),
+        Some(SafetyState::Faulted) => format!("FAULTED: {}", fault_sentence(shared)),
+        None => format!("safety state {safety}"),
+    };
+    format!("{} t={t:.3}s steps={steps} {what}", model.name)
+}

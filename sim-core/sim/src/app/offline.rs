@@ -1,0 +1,255 @@
+//! `sim offline`: the model stepped in this process, as fast as possible, with the scripted
+//! operator's cycle of the model (trenching for the excavator, the crane cycle for the
+//! harvester; the lever timeline for a model without the cycle's joints), and a summary
+//! (bodies, degrees of freedom, steps per second, energy, loop closure, warnings). No
+//! iceoryx2, no real-time requests: the quick look at a model.
+
+use super::solver::model_label;
+use sim_physics::load::Loader;
+use sim_physics::mbs::constraints::mobility;
+use sim_physics::model::Model;
+use sim_physics::step::{Command, Data, step};
+use sim_session::operator::Operator;
+use sim_session::timeline::{Column, Timeline};
+use sim_session::trench::trench_command;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What `sim offline` runs.
+#[derive(Debug, Clone)]
+pub struct OfflineConfig {
+    pub model: PathBuf,
+    /// `slot=variant` arguments.
+    pub variants: Vec<String>,
+    /// Simulated time, s.
+    pub seconds: f64,
+    /// Write the operator's first complete cycle here as a command timeline
+    /// (`docs/timeline.md`).
+    pub write_cycle: Option<PathBuf>,
+}
+
+/// Largest difference between the operator's command and the written timeline, on every
+/// channel and the throttle.
+pub const CYCLE_FILE_TOLERANCE: f64 = 1e-4;
+
+/// The command channels the model reads (its valves and servos) and the throttle.
+pub fn model_columns(model: &Model) -> Vec<Column> {
+    let mut ch: Vec<usize> = model
+        .hydraulics
+        .valves
+        .iter()
+        .map(|v| v.params.channel)
+        .chain(model.servos.iter().map(|s| s.channel))
+        .collect();
+    ch.sort_unstable();
+    ch.dedup();
+    let mut cols: Vec<Column> = ch.into_iter().map(Column::Channel).collect();
+    cols.push(Column::Throttle);
+    cols
+}
+
+/// What drives each channel of `model`, for a timeline's header comment.
+fn channel_names(model: &Model) -> String {
+    let mut names: Vec<(usize, &str)> = model
+        .hydraulics
+        .valves
+        .iter()
+        .map(|v| (v.params.channel, v.name.as_str()))
+        .chain(model.servos.iter().map(|s| (s.channel, s.name.as_str())))
+        .collect();
+    names.sort_unstable();
+    names
+        .iter()
+        .map(|(c, n)| format!("c{c} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Runs and prints the summary.
+pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
+    let mut loader = Loader::new(&cfg.model);
+    for v in &cfg.variants {
+        loader = loader.variant_arg(v)?;
+    }
+    let model: Model = loader.load().map_err(|e| e.to_string())?;
+    let mut data = Data::new(&model);
+    let dof = mobility(&model, &mut data);
+    println!(
+        "{}: {} bodies, {} joint coordinates, {} loop-closure equations, {} degrees of freedom",
+        model_label(&model),
+        model.body_count(),
+        model.nv,
+        model.loops.iter().map(|l| l.rows).sum::<usize>(),
+        dof,
+    );
+    // The scripted operator where the model has its joints, else the lever timeline.
+    let mut operator = Operator::for_model(&model).ok();
+    if cfg.write_cycle.is_some() && operator.is_none() {
+        return Err(format!(
+            "--write-cycle: {} has no scripted operator cycle (sim-core/src/app/operator.rs)",
+            model_label(&model)
+        ));
+    }
+    if let Some(path) = &cfg.write_cycle {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => std::path::Path::new("."),
+        };
+        if !dir.is_dir() {
+            return Err(format!(
+                "--write-cycle {}: the folder {} does not exist",
+                path.display(),
+                dir.display()
+            ));
+        }
+    }
+    // The operator's commands until its first cycle is complete, for --write-cycle.
+    let mut cycle: Vec<(f64, Command)> = Vec::new();
+    let e0 = data.energy();
+    let steps = (cfg.seconds / model.timestep).round() as u64;
+    let start = Instant::now();
+    let mut worst_loop: f64 = 0.0;
+    for _ in 0..steps {
+        let cmd = match &mut operator {
+            Some(op) => {
+                let cmd = op.command(data.q(), data.time);
+                if cfg.write_cycle.is_some() && op.cycles == 0 {
+                    cycle.push((data.time, cmd));
+                }
+                cmd
+            }
+            None => trench_command(data.time),
+        };
+        step(&model, &mut data, &cmd);
+        worst_loop = worst_loop.max(data.loop_violation_length);
+        if data.fault.is_some() {
+            break;
+        }
+    }
+    let wall = start.elapsed().as_secs_f64().max(1e-9);
+    if let Some(msg) = data.fault_message(&model) {
+        return Err(format!("the simulation faulted: {msg}"));
+    }
+    println!(
+        "ran {:.2} s simulated in {:.3} s wall: {:.0} steps/s, {:.2} us/step, {:.0}x real time",
+        data.time,
+        wall,
+        steps as f64 / wall,
+        1e6 * wall / steps.max(1) as f64,
+        data.time / wall
+    );
+    println!(
+        "energy: start {:.1} J, end {:.1} J (kinetic {:.1} J); loop closure worst {:.2e} m",
+        e0,
+        data.energy(),
+        data.kinetic_energy,
+        worst_loop
+    );
+    let w = data.warnings;
+    println!(
+        "warnings: {} non-finite and {} clamped command values, {} projections not converged",
+        w.command_nonfinite, w.command_clamped, w.projection_not_converged
+    );
+    if let Some(soil) = &data.contact.soil {
+        println!(
+            "soil: dug {:.0} kg, delivered {:.0} kg, spilled {:.0} kg, in the bucket {:.0} kg",
+            soil.removed_mass, soil.delivered_mass, soil.spilled_mass, soil.payload_mass
+        );
+    }
+    if !model.contact.counters.is_empty() {
+        let counts: Vec<String> = model
+            .contact
+            .counters
+            .iter()
+            .zip(&data.contact.counts)
+            .map(|(n, c)| format!("{n} {c}"))
+            .collect();
+        println!("collisions: {}", counts.join(", "));
+    }
+    if !model.hydraulics.is_empty() {
+        let hw = data.hydraulics.warnings;
+        println!(
+            "hydraulics: {} cavitating steps, {} active sets not converged; fuel {:.3} kg ({:.3} L)",
+            hw.cavitating_steps,
+            hw.active_set_not_converged,
+            data.hydraulics.engine.fuel_used_kg,
+            data.hydraulics.engine.fuel_used_l
+        );
+    }
+    if let Some(op) = &operator {
+        println!(
+            "operator: {} {} cycles, {} phases ended by their time limit",
+            op.cycles,
+            op.cycle().name,
+            op.timeouts
+        );
+        if let Some(path) = &cfg.write_cycle {
+            let mut command = format!("sim offline --model {}", cfg.model.display());
+            for v in &cfg.variants {
+                command += &format!(" --variant {v}");
+            }
+            command += &format!(
+                " --seconds {} --write-cycle {}",
+                cfg.seconds,
+                path.display()
+            );
+            write_cycle(path, &model, op.cycle().name, op.cycles, &cycle, &command)?;
+        }
+    }
+    Ok(())
+}
+
+fn write_cycle(
+    path: &std::path::Path,
+    model: &Model,
+    name: &str,
+    cycles: u32,
+    samples: &[(f64, Command)],
+    command: &str,
+) -> Result<(), String> {
+    let what = path.display();
+    if cycles == 0 {
+        return Err(format!(
+            "--write-cycle {what}: the {name} cycle did not complete in the simulated time \
+             (give more --seconds)"
+        ));
+    }
+    let columns = model_columns(model);
+    let t = Timeline::fit(&columns, samples, CYCLE_FILE_TOLERANCE)
+        .ok_or_else(|| format!("--write-cycle {what}: the operator's commands do not fit"))?;
+    let comment = format!(
+        "The {name} cycle of {} by the scripted operator (sim-core/src/app/operator.rs),\n\
+         its first cycle, {:.3} s, within {CYCLE_FILE_TOLERANCE} of the operator's commands.\n\
+         Written by: {command}\n\
+         Channels: {}",
+        model_label(model),
+        t.duration(),
+        channel_names(model)
+    );
+    let text = t.to_csv(&comment);
+    // What a reader gets back: every sample within the tolerance (and the 1e-6 of the
+    // file's digits).
+    let back = Timeline::parse(path, &text).map_err(|e| format!("--write-cycle: {e}"))?;
+    let worst = samples.iter().fold(0.0f64, |w, (ts, c)| {
+        let b = back.sample(*ts);
+        columns.iter().fold(w, |w, col| {
+            let (x, y) = match col {
+                Column::Channel(i) => (b.channels[*i], c.channels[*i]),
+                Column::Throttle => (b.throttle, c.throttle),
+            };
+            w.max((x - y).abs())
+        })
+    });
+    if worst > CYCLE_FILE_TOLERANCE + 2e-6 {
+        return Err(format!(
+            "--write-cycle {what}: the timeline is {worst:.2e} off the operator's commands"
+        ));
+    }
+    std::fs::write(path, text).map_err(|e| format!("--write-cycle {what}: {e}"))?;
+    println!(
+        "wrote {what}: {} keyframes over {:.3} s",
+        t.keyframes().len(),
+        t.duration()
+    );
+    Ok(())
+}

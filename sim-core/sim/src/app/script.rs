@@ -1,0 +1,201 @@
+//! `sim script`: a scripted input client. It publishes [`CommandMsg`]s on `{prefix}/command`
+//! at a fixed rate (default 100 Hz, a joystick bridge's rate), source `Scripted`, each with
+//! its sequence number and send stamp: the trenching cycle driven by the scripted operator
+//! ([`sim_session::operator`], closed loop on the joint angles of `{prefix}/state`, for the model
+//! given by `--model`), the open-loop lever timeline
+//! ([`sim_session::cycle::trench_command`], `--open-loop`), or
+//! constant channel values (`--set CH=V`, for tests and manual checks). It ends after the
+//! given cycles or seconds, or on SIGINT/SIGTERM, with a last neutral command.
+//!
+//! The client opens the command service itself, so it may start before the solver and keeps
+//! publishing across a solver restart; the new solver simply hears it.
+
+use sim_ipc::rt::{OverrunPolicy, PeriodicTimer, monotonic_ns};
+use sim_ipc::signals;
+use sim_ipc::{
+    self as ipc, COMMAND_FLAG_NEUTRAL, CommandMsg, CommandSource, LAYOUT_VERSION, MAX_CHANNELS,
+    MAX_COORDS, Message, StateMsg,
+};
+use sim_physics::load::Loader;
+use sim_physics::step::Command;
+use sim_session::operator::Operator;
+use sim_session::trench::{TRENCH_CYCLE_S, trench_command};
+
+/// What `sim script` publishes.
+#[derive(Debug, Clone)]
+pub struct ScriptConfig {
+    pub prefix: String,
+    /// The model the solver runs, for the operator's joints (`None`: the open-loop lever
+    /// timeline [`trench_command`]).
+    pub model: Option<std::path::PathBuf>,
+    /// `slot=variant` arguments of that model.
+    pub variants: Vec<String>,
+    /// Publish rate, Hz.
+    pub rate_hz: f64,
+    /// Trenching cycles to run (`None`: until stopped).
+    pub cycles: Option<u32>,
+    /// Stop after this many seconds.
+    pub seconds: Option<f64>,
+    /// Constant channel values instead of the cycle.
+    pub set: Vec<(usize, f64)>,
+    /// Throttle with `set`.
+    pub throttle: f64,
+    pub quiet: bool,
+}
+
+impl Default for ScriptConfig {
+    fn default() -> Self {
+        ScriptConfig {
+            prefix: ipc::DEFAULT_PREFIX.to_owned(),
+            model: Some(sim_physics::load::default_model()),
+            variants: Vec::new(),
+            rate_hz: 100.0,
+            cycles: None,
+            seconds: None,
+            set: Vec::new(),
+            throttle: 0.8,
+            quiet: false,
+        }
+    }
+}
+
+/// Publishes until the end of the script or a signal; returns the commands sent.
+/// The operator for the configured model, if the cycle is the closed-loop one.
+fn operator(cfg: &ScriptConfig) -> Result<Option<Operator>, String> {
+    if !cfg.set.is_empty() {
+        return Ok(None);
+    }
+    let Some(path) = &cfg.model else {
+        return Ok(None);
+    };
+    let mut loader = Loader::new(path);
+    for v in &cfg.variants {
+        loader = loader.variant_arg(v)?;
+    }
+    let model = loader.load().map_err(|e| e.to_string())?;
+    Operator::for_model(&model).map(Some)
+}
+
+pub fn run(cfg: &ScriptConfig) -> Result<u64, String> {
+    signals::install()?;
+    let mut operator = operator(cfg)?;
+    let node = ipc::node("sim_script").map_err(|e| e.to_string())?;
+    let service = ipc::open_command(&node, &cfg.prefix).map_err(|e| e.to_string())?;
+    let publisher = ipc::publisher(&service).map_err(|e| e.to_string())?;
+    // The operator steers by the joint angles in the solver's state.
+    let states = match operator {
+        Some(_) => {
+            let st = ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?;
+            Some(ipc::subscriber(&st, None).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
+    let mut timer =
+        PeriodicTimer::with_rate(cfg.rate_hz, 0, OverrunPolicy::Skip).map_err(|e| e.to_string())?;
+    let mut end_s = cfg.seconds.unwrap_or(f64::INFINITY);
+    if cfg.set.is_empty()
+        && operator.is_none()
+        && let Some(n) = cfg.cycles
+    {
+        end_s = end_s.min(f64::from(n) * TRENCH_CYCLE_S);
+    }
+    if !cfg.quiet {
+        let what = if !cfg.set.is_empty() {
+            format!("constant channels {:?}", cfg.set)
+        } else if operator.is_some() {
+            "the trenching cycle, steering by the joint angles in the state".to_owned()
+        } else {
+            format!("the trenching lever timeline ({TRENCH_CYCLE_S} s)")
+        };
+        println!(
+            "sim script: publishing {what} on '{}/command' at {} Hz",
+            cfg.prefix.trim_end_matches('/'),
+            cfg.rate_hz
+        );
+    }
+    let start = monotonic_ns();
+    timer.start_at(start);
+    let mut msg = CommandMsg::new();
+    msg.source = CommandSource::Scripted as u32;
+    let mut seq = 0u64;
+    let mut q = [0.0f64; MAX_COORDS];
+    let mut state_time: Option<f64> = None;
+    loop {
+        timer.wait().map_err(|e| e.to_string())?;
+        let t = (monotonic_ns() - start) as f64 * 1e-9;
+        if let Some(sub) = &states
+            && let Ok(Some(l)) = ipc::receive_latest(sub)
+        {
+            let st: &StateMsg = &l.sample;
+            if st.layout_version == LAYOUT_VERSION {
+                let nq = (st.nq as usize).min(MAX_COORDS);
+                q[..nq].copy_from_slice(&st.q[..nq]);
+                state_time = Some(st.sim_time);
+            }
+        }
+        let cycles_done = match (&operator, cfg.cycles) {
+            (Some(op), Some(n)) => op.cycles >= n,
+            _ => false,
+        };
+        let stop = signals::stop_requested() || t >= end_s || cycles_done;
+        let cmd = if stop {
+            msg.flags = COMMAND_FLAG_NEUTRAL;
+            Command::default()
+        } else if let Some(op) = &mut operator {
+            match state_time {
+                Some(ts) => op.command(&q, ts),
+                // No state yet: levers in neutral, engine running.
+                None => Command {
+                    throttle: op.throttle,
+                    ..Command::default()
+                },
+            }
+        } else if cfg.set.is_empty() {
+            trench_command(t)
+        } else {
+            let mut c = Command {
+                throttle: cfg.throttle,
+                ..Command::default()
+            };
+            for &(ch, v) in &cfg.set {
+                if ch < MAX_CHANNELS {
+                    c.channels[ch] = v;
+                }
+            }
+            c
+        };
+        seq += 1;
+        msg.seq = seq;
+        msg.channels = cmd.channels;
+        msg.throttle = cmd.throttle;
+        msg.send_time_ns = monotonic_ns();
+        ipc::publish(&publisher, &msg).map_err(|e| e.to_string())?;
+        if stop {
+            break;
+        }
+    }
+    Ok(seq)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cycle_is_bounded_periodic_and_slews_back_to_where_it_started() {
+        let dt = 1e-3;
+        let n = (TRENCH_CYCLE_S / dt).round() as usize;
+        let mut sum = [0.0f64; 4];
+        for i in 0..n {
+            let c = trench_command(i as f64 * dt);
+            for (s, v) in sum.iter_mut().zip(&c.channels) {
+                *s += v * dt;
+            }
+            assert!(c.channels.iter().all(|v| v.abs() <= 1.0));
+        }
+        // The slew out and back are equal phases; boom and arm are trimmed for drives that
+        // are slower lifting than lowering, so they need not integrate to zero.
+        assert!(sum[0].abs() < 1e-2, "slew drifts {} per cycle", sum[0]);
+        assert_eq!(trench_command(1.0), trench_command(1.0 + TRENCH_CYCLE_S));
+    }
+}

@@ -1,0 +1,735 @@
+//! The solver process (`sim solver`): one real-time thread that steps the model and talks to
+//! the other processes over iceoryx2, and helper threads for everything that may block.
+//!
+//! # Threads
+//!
+//! - **solver** (real-time): marks itself for [`sim_ipc::rt::RtAllocator`] (so what iceoryx2
+//!   allocates for its ports and their connections is pool memory, and a connection torn
+//!   down while looping returns pool blocks), creates its node and ports (iceoryx2's `ipc`
+//!   ports are single-threaded), then pins itself, locks memory, prefaults its stack and the
+//!   pool, asks for `SCHED_FIFO` (one warning per refusal, then it runs without) and loops.
+//!   Its heap calls are counted from the first tick on. Each tick: wait for the absolute deadline
+//!   (`clock_nanosleep(TIMER_ABSTIME)`, optional final spin) -> take a handed-over model, if
+//!   any -> newest command without blocking, checked and counted, watchdog -> `step` (unless
+//!   paused or faulted) -> seat motion -> loan a state sample, write it in place, send ->
+//!   step time, lateness and overruns into the histograms -> diagnostics every
+//!   `1/diagnostics_hz`. It never blocks on a consumer (safe overflow everywhere) and never
+//!   drops anything it did not allocate: old models leave through [`Exchange`].
+//! - **control**: serves `{prefix}/control` ([`super::control`]); loads models off the
+//!   real-time thread.
+//! - **main**: waits for SIGINT/SIGTERM or the end of the run, prints a numerical fault as a
+//!   sentence naming the joint (`Data::fault_message`), then stops and joins the others and
+//!   prints the summary. Dropping the nodes removes the services once no other process uses
+//!   them.
+//!
+//! At start, the resources of crashed predecessors (nodes whose process is gone) are removed
+//! (iceoryx2 dead-node cleanup), so a solver killed with SIGKILL can simply be started again.
+
+use sim_ipc::rt::exchange::Exchange;
+use sim_ipc::rt::{
+    self, HeapStats, OverrunPolicy, PeriodicTimer, RtConfig, RtReport, monotonic_ns,
+};
+use sim_ipc::signals;
+use sim_ipc::{
+    self as ipc, DiagnosticsMsg, Message, RT_FLAG_FIFO, RT_FLAG_MEMORY_LOCKED, RT_FLAG_OFFLINE,
+    RT_FLAG_PINNED, RT_FLAG_STACK_PREFAULTED, SafetyState,
+};
+use sim_physics::model::Model;
+use sim_physics::step::{Data, step};
+use sim_session::command::CommandGate;
+use sim_session::load_model;
+use sim_session::state::{SeatTracker, StateInputs, fault_code, fill_state};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// Loop rates the solver accepts, Hz.
+pub const RATE_RANGE: (f64, f64) = (1.0, 10_000.0);
+
+/// What `sim solver` is asked to do.
+#[derive(Debug, Clone)]
+pub struct SolverConfig {
+    /// Machine folder or file.
+    pub model: PathBuf,
+    /// `(slot, variant)` choices.
+    pub variants: Vec<(String, String)>,
+    /// Service prefix.
+    pub prefix: String,
+    /// Pin the solver thread to this core.
+    pub core: Option<usize>,
+    /// `SCHED_FIFO` priority; `None` stays `SCHED_OTHER`.
+    pub priority: Option<i32>,
+    /// Loop rate, Hz (real time).
+    pub rate_hz: f64,
+    /// Busy-wait the last µs before each deadline.
+    pub spin_us: u64,
+    /// As fast as possible, no real-time requests.
+    pub offline: bool,
+    /// Stop after this many seconds: simulated offline, wall-clock in real time.
+    pub seconds: Option<f64>,
+    /// Command watchdog timeout, ms.
+    pub watchdog_ms: u64,
+    /// Diagnostics publish rate, Hz.
+    pub diagnostics_hz: f64,
+    /// `mlockall` (real time only).
+    pub lock_memory: bool,
+    /// No banner and no summary (warnings and errors still go to stderr).
+    pub quiet: bool,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        SolverConfig {
+            model: sim_physics::load::default_model(),
+            variants: Vec::new(),
+            prefix: ipc::DEFAULT_PREFIX.to_owned(),
+            core: None,
+            priority: Some(80),
+            rate_hz: 1000.0,
+            spin_us: 0,
+            offline: false,
+            seconds: None,
+            watchdog_ms: 250,
+            diagnostics_hz: 10.0,
+            lock_memory: true,
+            quiet: false,
+        }
+    }
+}
+
+/// A loaded machine as the real-time loop owns it: built and dropped off that thread.
+pub struct Instance {
+    pub model: Arc<Model>,
+    pub data: Data,
+    pub seat: SeatTracker,
+    /// Counts loads and resets from 1.
+    pub generation: u64,
+}
+
+impl Instance {
+    /// Fresh data for `model`.
+    pub fn new(model: Arc<Model>, generation: u64) -> Instance {
+        let data = Data::new(&model);
+        let seat = SeatTracker::new(&model);
+        Instance {
+            model,
+            data,
+            seat,
+            generation,
+        }
+    }
+}
+
+/// `excavator (bucket=medium)`.
+pub fn model_label(model: &Model) -> String {
+    let v: Vec<String> = model
+        .slots
+        .iter()
+        .map(|s| format!("{}={}", s.name, s.chosen))
+        .collect();
+    if v.is_empty() {
+        model.name.clone()
+    } else {
+        format!("{} ({})", model.name, v.join(", "))
+    }
+}
+
+/// What the model loader was last asked for (the control thread's view).
+#[derive(Debug, Clone)]
+pub struct LoaderState {
+    pub path: PathBuf,
+    pub choices: Vec<(String, String)>,
+}
+
+/// The current model for the non-real-time threads.
+pub struct Current {
+    pub generation: u64,
+    pub model: Arc<Model>,
+}
+
+/// State shared between the solver's threads. The real-time thread touches only atomics.
+pub struct Shared {
+    pub stop: AtomicBool,
+    pub paused: AtomicBool,
+    pub offline: bool,
+    /// Loop period, ns (control `SetRate`).
+    pub period_ns: AtomicU64,
+    pub exchange: Exchange<Instance>,
+    pub control_rejected: AtomicU64,
+    /// Published by the loop every tick: simulation time (f64 bits), steps, safety state.
+    pub sim_time_bits: AtomicU64,
+    pub steps: AtomicU64,
+    pub safety: AtomicU32,
+    pub generation: AtomicU64,
+    /// Incremented after the loop records a new fault in the fields below.
+    pub fault_seq: AtomicU64,
+    pub fault_code: AtomicU32,
+    pub fault_index: AtomicU32,
+    pub fault_time_bits: AtomicU64,
+    pub fault_generation: AtomicU64,
+    /// Non-real-time threads only.
+    pub current: Mutex<Current>,
+    pub loader: Mutex<LoaderState>,
+    pub next_generation: AtomicU64,
+}
+
+impl Shared {
+    fn stopping(&self) -> bool {
+        self.stop.load(Ordering::Relaxed) || signals::stop_requested()
+    }
+}
+
+/// The solver thread's figures at the end.
+#[derive(Debug, Clone)]
+pub struct SolverSummary {
+    pub diagnostics: DiagnosticsMsg,
+    /// Heap calls of the solver thread while it looped.
+    pub heap: HeapStats,
+    /// The allocator counted (it is the process's global allocator).
+    pub heap_counted: bool,
+    pub sim_time: f64,
+    pub wall_s: f64,
+    pub faulted: Option<String>,
+    pub stopped_by: String,
+    pub commands: sim_session::command::CommandCounters,
+}
+
+struct RtOutcome {
+    instance: Box<Instance>,
+    diagnostics: DiagnosticsMsg,
+    heap: HeapStats,
+    wall_s: f64,
+    commands: sim_session::command::CommandCounters,
+}
+
+fn rt_flags(report: &RtReport, offline: bool) -> u32 {
+    let mut f = 0;
+    if report.pinned.is_ok() {
+        f |= RT_FLAG_PINNED;
+    }
+    if report.memory_locked.is_ok() {
+        f |= RT_FLAG_MEMORY_LOCKED;
+    }
+    if report.stack_prefaulted.is_ok() {
+        f |= RT_FLAG_STACK_PREFAULTED;
+    }
+    if report.fifo.is_ok() {
+        f |= RT_FLAG_FIFO;
+    }
+    if offline {
+        f |= RT_FLAG_OFFLINE;
+    }
+    f
+}
+
+fn diag_every(period_ns: u64, diagnostics_hz: f64) -> u64 {
+    ((1e9 / diagnostics_hz) / period_ns as f64).round().max(1.0) as u64
+}
+
+/// The real-time thread. Sends its set-up result through `ready`, then loops until asked
+/// to stop or the run ends.
+fn rt_main(
+    cfg: &SolverConfig,
+    shared: &Shared,
+    mut inst: Box<Instance>,
+    ready: std::sync::mpsc::Sender<Result<RtReport, String>>,
+) -> Result<RtOutcome, String> {
+    // Marked from here on, so that what iceoryx2 allocates for the ports and their
+    // connections comes from the pool too: a connection set up now and torn down while
+    // looping (a client leaving) then returns pool blocks instead of calling `free`.
+    let mark = rt::mark_current_thread();
+    let setup = || -> Result<_, ipc::IpcError> {
+        let node = ipc::node("sim_solver")?;
+        let command_service = ipc::open_command(&node, &cfg.prefix)?;
+        let state_service = ipc::open_state(&node, &cfg.prefix)?;
+        let diag_service = ipc::open_diagnostics(&node, &cfg.prefix)?;
+        let commands = ipc::subscriber(&command_service, None)?;
+        let states = ipc::publisher(&state_service)?;
+        let diags = ipc::publisher(&diag_service)?;
+        Ok((
+            node,
+            command_service,
+            state_service,
+            diag_service,
+            commands,
+            states,
+            diags,
+        ))
+    };
+    let (node, command_service, state_service, diag_service, commands, states, diags) =
+        match setup() {
+            Ok(p) => p,
+            Err(e) => {
+                let msg = e.to_string();
+                let _ = ready.send(Err(msg.clone()));
+                return Err(msg);
+            }
+        };
+    let rt_config = if cfg.offline {
+        RtConfig::NONE
+    } else {
+        RtConfig {
+            core: cfg.core,
+            lock_memory: cfg.lock_memory,
+            prefault_stack_bytes: 512 * 1024,
+            fifo_priority: cfg.priority,
+        }
+    };
+    let report = rt::setup_current_thread(&rt_config);
+    rt::alloc::prefault_pool();
+    let period0 = shared.period_ns.load(Ordering::Relaxed);
+    let mut timer = match PeriodicTimer::new(
+        period0,
+        cfg.spin_us.saturating_mul(1000),
+        OverrunPolicy::Skip,
+    ) {
+        Ok(t) => t,
+        Err(e) => {
+            let _ = ready.send(Err(e.to_string()));
+            return Err(e.to_string());
+        }
+    };
+    let mut diag = DiagnosticsMsg::new();
+    diag.rt_flags = rt_flags(&report, cfg.offline);
+    diag.rt_core = match (report.pinned.is_ok(), cfg.core) {
+        (true, Some(c)) => c as i32,
+        _ => -1,
+    };
+    diag.rt_priority = match (report.fifo.is_ok(), cfg.priority) {
+        (true, Some(p)) => p,
+        _ => 0,
+    };
+    diag.period_ns = if cfg.offline { 0 } else { period0 };
+    let mut gate = CommandGate::new(cfg.watchdog_ms.saturating_mul(1_000_000));
+    let mut every = diag_every(period0, cfg.diagnostics_hz);
+    let diag_interval_ns = (1e9 / cfg.diagnostics_hz) as u64;
+    let mut state_seq = 0u64;
+    let mut reported_fault_gen = 0u64;
+    let _ = ready.send(Ok(report));
+
+    let heap0 = rt::heap_stats();
+    let start_ns = monotonic_ns();
+    diag.stats_since_ns = start_ns;
+    let end_ns = match (cfg.offline, cfg.seconds) {
+        (false, Some(s)) => start_ns + (s * 1e9) as u64,
+        _ => u64::MAX,
+    };
+    let end_time = match (cfg.offline, cfg.seconds) {
+        (true, Some(s)) => s,
+        _ => f64::INFINITY,
+    };
+    let mut last_diag_ns = start_ns;
+    if !cfg.offline {
+        timer.start_at(start_ns + period0);
+    }
+    let mut result = Ok(());
+    while !shared.stopping() {
+        let (woke, lateness, missed) = if cfg.offline {
+            (monotonic_ns(), None, 0)
+        } else {
+            match timer.wait() {
+                Ok(t) => (t.woke_ns, Some(t.lateness_ns), t.missed),
+                Err(e) => {
+                    result = Err(e.to_string());
+                    break;
+                }
+            }
+        };
+        let period = shared.period_ns.load(Ordering::Relaxed);
+        if !cfg.offline && period != timer.period_ns() && timer.set_period(period).is_ok() {
+            diag.period_ns = period;
+            every = diag_every(period, cfg.diagnostics_hz);
+        }
+        if shared.exchange.swap_in(&mut inst) {
+            shared.generation.store(inst.generation, Ordering::Relaxed);
+        }
+
+        match ipc::receive_latest(&commands) {
+            Ok(Some(latest)) => gate.take(&latest.sample, woke),
+            Ok(None) => {}
+            Err(_) => diag.receive_failures += 1,
+        }
+        let (cmd, watchdog) = gate.effective(woke);
+        let paused = shared.paused.load(Ordering::Relaxed);
+        let inst_ref = &mut *inst;
+        if !paused {
+            let was_faulted = inst_ref.data.fault.is_some();
+            step(&inst_ref.model, &mut inst_ref.data, &cmd);
+            if !was_faulted && inst_ref.data.fault.is_none() {
+                inst_ref.seat.update(&inst_ref.model, &inst_ref.data);
+            }
+        }
+        let safety = if inst_ref.data.fault.is_some() {
+            SafetyState::Faulted
+        } else if paused {
+            SafetyState::Paused
+        } else {
+            watchdog
+        };
+        if let Some(f) = &inst_ref.data.fault
+            && reported_fault_gen != inst_ref.generation
+        {
+            reported_fault_gen = inst_ref.generation;
+            let (code, index) = fault_code(&f.kind);
+            shared.fault_code.store(code as u32, Ordering::Relaxed);
+            shared.fault_index.store(index, Ordering::Relaxed);
+            shared
+                .fault_time_bits
+                .store(f.time.to_bits(), Ordering::Relaxed);
+            shared
+                .fault_generation
+                .store(inst_ref.generation, Ordering::Relaxed);
+            shared.fault_seq.fetch_add(1, Ordering::Release);
+        }
+
+        match ipc::loan(&states) {
+            Ok(mut sample) => {
+                state_seq += 1;
+                let inputs = StateInputs {
+                    seq: state_seq,
+                    stamp_ns: 0,
+                    safety,
+                    gate: &gate,
+                    seat: &inst_ref.seat.motion,
+                };
+                let st = sample.payload_mut();
+                fill_state(st, &inst_ref.model, &inst_ref.data, &inputs);
+                st.stamp_ns = monotonic_ns();
+                if ipc::send(sample).is_err() {
+                    diag.publish_failures += 1;
+                }
+            }
+            Err(_) => diag.publish_failures += 1,
+        }
+        let done = monotonic_ns();
+        diag.steps += 1;
+        diag.step_time.record(done.saturating_sub(woke));
+        if let Some(late) = lateness {
+            diag.lateness.record(late);
+            diag.missed_deadlines += missed;
+            if done > timer.next_deadline_ns() {
+                diag.overruns += 1;
+            }
+        }
+        shared
+            .sim_time_bits
+            .store(inst_ref.data.time.to_bits(), Ordering::Relaxed);
+        shared.steps.store(inst_ref.data.steps, Ordering::Relaxed);
+        shared.safety.store(safety as u32, Ordering::Relaxed);
+
+        let finished = done >= end_ns || inst_ref.data.time >= end_time;
+        let due = if cfg.offline {
+            done - last_diag_ns >= diag_interval_ns
+        } else {
+            diag.steps.is_multiple_of(every)
+        };
+        if due || finished {
+            last_diag_ns = done;
+            update_diagnostics(&mut diag, &gate, inst_ref, shared, safety, &heap0);
+            diag.seq += 1;
+            diag.stamp_ns = monotonic_ns();
+            if ipc::publish(&diags, &diag).is_err() {
+                diag.publish_failures += 1;
+            }
+        }
+        if finished {
+            break;
+        }
+    }
+    let wall_s = (monotonic_ns() - start_ns) as f64 * 1e-9;
+    let heap = rt::heap_stats().since(&heap0);
+    drop(mark);
+    update_diagnostics(
+        &mut diag,
+        &gate,
+        &inst,
+        shared,
+        SafetyState::from_u32(shared.safety.load(Ordering::Relaxed)).unwrap_or(SafetyState::Ok),
+        &heap0,
+    );
+    diag.solver_allocations = heap.system_calls();
+    drop((commands, states, diags));
+    drop((command_service, state_service, diag_service, node));
+    result.map(|()| RtOutcome {
+        instance: inst,
+        diagnostics: diag,
+        heap,
+        wall_s,
+        commands: gate.counters,
+    })
+}
+
+fn update_diagnostics(
+    diag: &mut DiagnosticsMsg,
+    gate: &CommandGate,
+    inst: &Instance,
+    shared: &Shared,
+    safety: SafetyState,
+    heap0: &HeapStats,
+) {
+    let w = &inst.data.warnings;
+    diag.solver_allocations = rt::heap_stats().since(heap0).system_calls();
+    diag.projection_not_converged = w.projection_not_converged;
+    diag.steps_while_faulted = w.steps_while_faulted;
+    diag.assembly_not_converged = w.assembly_not_converged;
+    diag.commands_nonfinite = gate.counters.nonfinite;
+    diag.commands_clamped = gate.counters.clamped;
+    diag.watchdog_trips = gate.counters.watchdog_trips;
+    diag.receive_failures = diag.receive_failures.max(gate.counters.rejected);
+    diag.control_rejected = shared.control_rejected.load(Ordering::Relaxed);
+    diag.safety_state = safety as u32;
+}
+
+/// The sentence for the fault the loop last recorded.
+pub fn fault_sentence(shared: &Shared) -> String {
+    let code = shared.fault_code.load(Ordering::Relaxed);
+    let index = shared.fault_index.load(Ordering::Relaxed);
+    let time = f64::from_bits(shared.fault_time_bits.load(Ordering::Relaxed));
+    let generation = shared.fault_generation.load(Ordering::Relaxed);
+    let current = match shared.current.lock() {
+        Ok(c) => (c.generation, Arc::clone(&c.model)),
+        Err(p) => {
+            let c = p.into_inner();
+            (c.generation, Arc::clone(&c.model))
+        }
+    };
+    match sim_session::state::fault_from_code(code, index, time) {
+        Some(fault) if current.0 == generation => {
+            // `fault_message` reads only `fault`; a scratch Data built here carries it.
+            let mut scratch = Data::new(&current.1);
+            scratch.fault = Some(fault);
+            scratch
+                .fault_message(&current.1)
+                .unwrap_or_else(|| format!("fault code {code} at index {index}, t = {time:.4} s"))
+        }
+        _ => format!("fault code {code} at index {index}, t = {time:.4} s"),
+    }
+}
+
+fn banner(cfg: &SolverConfig, model: &Model, report: &RtReport, seat: bool) -> String {
+    let mode = if cfg.offline {
+        "offline (as fast as possible)".to_owned()
+    } else {
+        format!("{} Hz", cfg.rate_hz)
+    };
+    format!(
+        "sim solver: {} on '{}/{{command,state,diagnostics,control}}', {mode}, step {} ms, \
+         watchdog {} ms, seat marker {}; {report}",
+        model_label(model),
+        cfg.prefix.trim_end_matches('/'),
+        model.timestep * 1e3,
+        cfg.watchdog_ms,
+        if seat { "found" } else { "none" },
+    )
+}
+
+/// One warning line for every real-time request the kernel refused.
+fn rt_warning(report: &RtReport) -> Option<String> {
+    let w = report.warnings();
+    (!w.is_empty()).then(|| format!("sim solver: {}", w.join("; ")))
+}
+
+/// Runs the solver process until SIGINT/SIGTERM or the end of `--seconds`.
+pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
+    signals::install()?;
+    if !(cfg.rate_hz >= RATE_RANGE.0 && cfg.rate_hz <= RATE_RANGE.1) {
+        return Err(format!(
+            "--rate {} is outside {}..={} Hz",
+            cfg.rate_hz, RATE_RANGE.0, RATE_RANGE.1
+        ));
+    }
+    if !(cfg.diagnostics_hz.is_finite() && cfg.diagnostics_hz > 0.0) {
+        return Err("the diagnostics rate must be > 0".to_owned());
+    }
+    match ipc::cleanup_dead_nodes() {
+        Ok(r) if !r.cleaned.is_empty() && !cfg.quiet => println!(
+            "sim solver: removed the stale resources of {} crashed process(es): {:?}",
+            r.cleaned.len(),
+            r.cleaned
+        ),
+        Ok(_) => {}
+        Err(e) => eprintln!("sim solver: warning: dead-node cleanup failed: {e}"),
+    }
+    let model = Arc::new(load_model(&cfg.model, &cfg.variants).map_err(|e| e.to_string())?);
+    let instance = Box::new(Instance::new(Arc::clone(&model), 1));
+    let seat = instance.seat.has_seat();
+    let period_ns = (1e9 / cfg.rate_hz).round() as u64;
+    let shared = Arc::new(Shared {
+        stop: AtomicBool::new(false),
+        paused: AtomicBool::new(false),
+        offline: cfg.offline,
+        period_ns: AtomicU64::new(period_ns),
+        exchange: Exchange::new(),
+        control_rejected: AtomicU64::new(0),
+        sim_time_bits: AtomicU64::new(0),
+        steps: AtomicU64::new(0),
+        safety: AtomicU32::new(SafetyState::WatchdogNeutral as u32),
+        generation: AtomicU64::new(1),
+        fault_seq: AtomicU64::new(0),
+        fault_code: AtomicU32::new(0),
+        fault_index: AtomicU32::new(0),
+        fault_time_bits: AtomicU64::new(0),
+        fault_generation: AtomicU64::new(0),
+        current: Mutex::new(Current {
+            generation: 1,
+            model: Arc::clone(&model),
+        }),
+        loader: Mutex::new(LoaderState {
+            path: cfg.model.clone(),
+            choices: cfg.variants.clone(),
+        }),
+        next_generation: AtomicU64::new(2),
+    });
+
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let rt_thread: JoinHandle<Result<RtOutcome, String>> = {
+        let cfg = cfg.clone();
+        let shared = Arc::clone(&shared);
+        std::thread::Builder::new()
+            .name("sim-solver".to_owned())
+            .stack_size(8 << 20)
+            .spawn(move || rt_main(&cfg, &shared, instance, ready_tx))
+            .map_err(|e| format!("cannot start the solver thread: {e}"))?
+    };
+    let report = match ready_rx.recv_timeout(Duration::from_secs(60)) {
+        Ok(Ok(r)) => r,
+        Ok(Err(e)) => {
+            let _ = rt_thread.join();
+            return Err(e);
+        }
+        Err(_) => {
+            shared.stop.store(true, Ordering::Relaxed);
+            return Err("the solver thread did not come up within 60 s".to_owned());
+        }
+    };
+    if !cfg.quiet {
+        println!("{}", banner(cfg, &model, &report, seat));
+    }
+    if let Some(w) = rt_warning(&report) {
+        eprintln!("{w}");
+    }
+    drop(model);
+
+    let control_thread = {
+        let shared = Arc::clone(&shared);
+        let prefix = cfg.prefix.clone();
+        std::thread::Builder::new()
+            .name("sim-control".to_owned())
+            .spawn(move || super::control::serve(&prefix, &shared))
+            .map_err(|e| format!("cannot start the control thread: {e}"))?
+    };
+
+    let mut fault_seen = 0u64;
+    let mut faulted = None;
+    while !shared.stopping() && !rt_thread.is_finished() {
+        let seq = shared.fault_seq.load(Ordering::Acquire);
+        if seq != fault_seen {
+            fault_seen = seq;
+            let s = fault_sentence(&shared);
+            eprintln!(
+                "sim solver: FAULT: {s}; valves neutral, state held at the last finite values \
+                 until a reset"
+            );
+            faulted = Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    shared.stop.store(true, Ordering::Relaxed);
+    let outcome = rt_thread
+        .join()
+        .map_err(|_| "the solver thread panicked".to_owned())?;
+    match control_thread.join() {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => eprintln!("sim solver: control service: {e}"),
+        Err(_) => eprintln!("sim solver: the control thread panicked"),
+    }
+    let outcome = outcome?;
+    drop(shared.exchange.collect());
+    drop(shared.exchange.withdraw());
+    if faulted.is_none() && outcome.instance.data.fault.is_some() {
+        faulted = outcome.instance.data.fault_message(&outcome.instance.model);
+    }
+    let stopped_by = match signals::received() {
+        Some(s) => signals::name(s),
+        None => "the end of the run".to_owned(),
+    };
+    Ok(SolverSummary {
+        diagnostics: outcome.diagnostics,
+        heap: outcome.heap,
+        heap_counted: rt::alloc::installed(),
+        sim_time: outcome.instance.data.time,
+        wall_s: outcome.wall_s,
+        faulted,
+        stopped_by,
+        commands: outcome.commands,
+    })
+}
+
+/// The summary lines `sim solver` prints at the end.
+pub fn summary_lines(s: &SolverSummary) -> Vec<String> {
+    let d = &s.diagnostics;
+    let st = d.step_time.summary();
+    let la = d.lateness.summary();
+    let us = |ns: u64| ns as f64 / 1e3;
+    let mut out = vec![format!(
+        "sim solver: stopped by {} after {:.3} s simulated in {:.3} s wall ({:.2}x real time), \
+         {} loop iterations",
+        s.stopped_by,
+        s.sim_time,
+        s.wall_s,
+        if s.wall_s > 0.0 {
+            s.sim_time / s.wall_s
+        } else {
+            0.0
+        },
+        d.steps
+    )];
+    out.push(format!(
+        "  step time p50 {:.1} us, p99 {:.1} us, p99.9 {:.1} us, max {:.1} us",
+        us(st.p50),
+        us(st.p99),
+        us(st.p999),
+        us(st.max)
+    ));
+    if d.rt_flags & RT_FLAG_OFFLINE == 0 {
+        out.push(format!(
+            "  wake-up lateness p50 {:.1} us, p99 {:.1} us, max {:.1} us; overruns {}, missed \
+             deadlines {}",
+            us(la.p50),
+            us(la.p99),
+            us(la.max),
+            d.overruns,
+            d.missed_deadlines
+        ));
+    }
+    let c = &s.commands;
+    out.push(format!(
+        "  commands: {} received, {} lost, {} non-finite and {} clamped values, {} rejected; \
+         watchdog trips {}; publish failures {}",
+        c.received,
+        c.lost,
+        c.nonfinite,
+        c.clamped,
+        c.rejected,
+        c.watchdog_trips,
+        d.publish_failures
+    ));
+    if s.heap_counted {
+        out.push(format!(
+            "  solver thread heap after start-up: {} pool allocations, {} system allocations, \
+             {} system frees",
+            s.heap.pool_allocations, s.heap.system_allocations, s.heap.system_frees
+        ));
+    } else {
+        out.push(
+            "  solver thread heap: not counted (RtAllocator is not the global allocator)"
+                .to_owned(),
+        );
+    }
+    if let Some(f) = &s.faulted {
+        out.push(format!("  FAULTED: {f}"));
+    }
+    out
+}

@@ -1,0 +1,206 @@
+//! `sim record`: subscribes to `{prefix}/command` and `{prefix}/state` and writes every
+//! message it receives to an MCAP file ([`super::file::Writer`]).
+//!
+//! Lifecycle: open the services and the file -> poll every `poll_us` (drain both queues,
+//! write, flush) -> on SIGINT/SIGTERM or after `--seconds`: one last drain, the end metadata,
+//! the summary and the footer. So a stopped recording holds everything received, and a
+//! killed one everything up to its last poll.
+//!
+//! The state queue holds `STATE_QOS.subscriber_max_buffer_size` (16) states, 16 ms at
+//! 1 kHz: a recorder that is not scheduled for longer loses the oldest ones. It counts them
+//! (gaps in `seq`) and says so; `--core` (the solver's core) and `--priority` (SCHED_FIFO
+//! below the solver's) keep it scheduled on a busy machine, see docs/recording.md.
+
+use super::file::{Writer, format_variants};
+use sim_ipc::rt::{self, RtConfig, monotonic_ns};
+use sim_ipc::signals;
+use sim_ipc::{self as ipc, Message};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// What `sim record` is asked to do.
+#[derive(Debug, Clone)]
+pub struct RecordConfig {
+    pub prefix: String,
+    pub out: PathBuf,
+    /// The model and variants the solver runs (written to the file for `sim replay`).
+    pub model: PathBuf,
+    pub variants: Vec<(String, String)>,
+    /// Stop after this many seconds (wall clock).
+    pub seconds: Option<f64>,
+    /// Pin the recorder to this core.
+    pub core: Option<usize>,
+    /// `SCHED_FIFO` priority; `None` stays `SCHED_OTHER`.
+    pub priority: Option<i32>,
+    /// Poll period, µs.
+    pub poll_us: u64,
+    pub quiet: bool,
+}
+
+impl Default for RecordConfig {
+    fn default() -> Self {
+        RecordConfig {
+            prefix: ipc::DEFAULT_PREFIX.to_owned(),
+            out: PathBuf::from("recording.mcap"),
+            model: sim_physics::load::default_model(),
+            variants: Vec::new(),
+            seconds: None,
+            core: None,
+            priority: None,
+            poll_us: 1000,
+            quiet: false,
+        }
+    }
+}
+
+/// What the recorder wrote.
+#[derive(Debug, Clone, Default)]
+pub struct RecordSummary {
+    pub commands: u64,
+    pub states: u64,
+    /// States never received (gaps in the state `seq`).
+    pub states_lost: u64,
+    /// Commands never received (gaps in the command `seq` of one publisher).
+    pub commands_lost: u64,
+    pub bytes: u64,
+    pub stopped_by: String,
+}
+
+/// `CLOCK_REALTIME - CLOCK_MONOTONIC`, ns: added to the message stamps to get log times
+/// since the Unix epoch (what Foxglove shows).
+fn realtime_offset_ns() -> i128 {
+    let real = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i128);
+    real - monotonic_ns() as i128
+}
+
+/// Records until SIGINT/SIGTERM or the end of `seconds`.
+pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
+    signals::install()?;
+    if cfg.poll_us == 0 || cfg.poll_us > 16_000 {
+        return Err(format!(
+            "--poll-us {}: must be 1..=16000 (the state queue holds 16 ms at 1 kHz)",
+            cfg.poll_us
+        ));
+    }
+    let model = std::fs::canonicalize(&cfg.model)
+        .map_err(|e| format!("--model {}: {e}", cfg.model.display()))?;
+    let node = ipc::node("sim_recorder").map_err(|e| e.to_string())?;
+    let command_service = ipc::open_command(&node, &cfg.prefix).map_err(|e| e.to_string())?;
+    let state_service = ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?;
+    let commands = ipc::subscriber(&command_service, None).map_err(|e| e.to_string())?;
+    let states = ipc::subscriber(&state_service, None).map_err(|e| e.to_string())?;
+
+    let offset = realtime_offset_ns();
+    let log_time = |stamp: u64| (stamp as i128 + offset).max(0) as u64;
+    let mut meta = BTreeMap::new();
+    meta.insert("model".to_owned(), model.display().to_string());
+    meta.insert("variants".to_owned(), format_variants(&cfg.variants));
+    meta.insert("prefix".to_owned(), cfg.prefix.clone());
+    meta.insert("layout_version".to_owned(), ipc::LAYOUT_VERSION.to_string());
+    meta.insert("realtime_minus_monotonic_ns".to_owned(), offset.to_string());
+    meta.insert(
+        "recorder".to_owned(),
+        concat!("sim record ", env!("CARGO_PKG_VERSION")).to_owned(),
+    );
+    let mut w = Writer::create(&cfg.out, &cfg.prefix, &meta).map_err(|e| e.to_string())?;
+
+    let report = rt::setup_current_thread(&RtConfig {
+        core: cfg.core,
+        lock_memory: false,
+        prefault_stack_bytes: 0,
+        fifo_priority: cfg.priority,
+    });
+    let warnings = report.warnings();
+    if !warnings.is_empty() {
+        eprintln!("sim record: {}", warnings.join("; "));
+    }
+    if !cfg.quiet {
+        println!(
+            "sim record: recording '{}/{{command,state}}' to {}",
+            cfg.prefix.trim_end_matches('/'),
+            cfg.out.display()
+        );
+    }
+    let mut sum = RecordSummary::default();
+    let mut last_state_seq: Option<u64> = None;
+    let mut last_command_seq: Option<u64> = None;
+    let start = monotonic_ns();
+    let end = cfg
+        .seconds
+        .map_or(u64::MAX, |s| start.saturating_add((s * 1e9) as u64));
+    let werr = |e: super::file::RecordError| e.to_string();
+    loop {
+        // Decided before the drain, so the last drain runs after the stop was asked for.
+        let stop = signals::stop_requested() || monotonic_ns() >= end;
+        let mut wrote = false;
+        while let Some(c) = commands.receive().map_err(|e| format!("command: {e:?}"))? {
+            let m = *c.payload();
+            drop(c);
+            if m.layout_matches() {
+                if let Some(p) = last_command_seq
+                    && m.seq > p
+                {
+                    sum.commands_lost += m.seq - p - 1;
+                }
+                last_command_seq = Some(m.seq);
+            }
+            let now = monotonic_ns();
+            w.command(&m, log_time(m.send_time_ns.max(1)), log_time(now))
+                .map_err(werr)?;
+            wrote = true;
+        }
+        while let Some(s) = states.receive().map_err(|e| format!("state: {e:?}"))? {
+            let m = *s.payload();
+            drop(s);
+            if let Some(p) = last_state_seq
+                && m.seq > p
+            {
+                sum.states_lost += m.seq - p - 1;
+            }
+            last_state_seq = Some(m.seq);
+            w.state(&m, log_time(m.stamp_ns.max(1)), log_time(monotonic_ns()))
+                .map_err(werr)?;
+            wrote = true;
+        }
+        if wrote {
+            w.flush().map_err(werr)?;
+        }
+        if stop {
+            break;
+        }
+        std::thread::sleep(Duration::from_micros(cfg.poll_us));
+    }
+    sum.commands = w.commands;
+    sum.states = w.states;
+    sum.stopped_by = match signals::received() {
+        Some(s) => signals::name(s),
+        None => "the end of --seconds".to_owned(),
+    };
+    let mut end_meta = BTreeMap::new();
+    end_meta.insert("commands".to_owned(), sum.commands.to_string());
+    end_meta.insert("states".to_owned(), sum.states.to_string());
+    end_meta.insert("states_lost".to_owned(), sum.states_lost.to_string());
+    end_meta.insert("commands_lost".to_owned(), sum.commands_lost.to_string());
+    end_meta.insert("stopped_by".to_owned(), sum.stopped_by.clone());
+    sum.bytes = w.finish(&end_meta).map_err(|e| e.to_string())?;
+    drop((commands, states, command_service, state_service, node));
+    Ok(sum)
+}
+
+/// The summary line `sim record` prints at the end.
+pub fn summary_line(cfg: &RecordConfig, s: &RecordSummary) -> String {
+    format!(
+        "sim record: stopped by {}: {} commands, {} states written to {} ({:.1} MB); \
+         lost before receipt: {} states, {} commands",
+        s.stopped_by,
+        s.commands,
+        s.states,
+        cfg.out.display(),
+        s.bytes as f64 / 1e6,
+        s.states_lost,
+        s.commands_lost
+    )
+}

@@ -1,0 +1,414 @@
+//! `sim replay FILE`: the recorded command stream fed back through the solver's step
+//! offline, with the recorded model and variants, and every state it produces compared
+//! bit for bit with the recorded one.
+//!
+//! # Which command each step used
+//!
+//! The solver loop (`app::solver`) takes the newest command *before* its step, so the state
+//! it publishes after step `k` (`step_count = k`) names the command that step used:
+//! `last_command_seq` and `last_command_send_time_ns` (together unique, also across a
+//! restarted client whose `seq` starts again). That command is then made what the loop made
+//! it ([`sim_session::command::sanitize`], neutral when the state says watchdog neutral or the
+//! command carries the neutral flag). A paused solver publishes states without stepping
+//! (`step_count` unchanged), a faulted one refuses the step. Nothing else of the loop reaches
+//! `step`, so the recording alone fixes the input of every step, with no change to the
+//! solver.
+//!
+//! # States the recorder did not receive
+//!
+//! A gap in the state `seq` hides the steps inside it. When the states on both sides used
+//! the same command (and the same watchdog state), every hidden step used it too. When they
+//! differ, the command switched at one of the hidden steps: each candidate step is tried
+//! from a copy of `Data`, and the one that reproduces the next recorded state bit for bit is
+//! taken. If none does (two switches inside one gap), the replay stops comparing there and
+//! says so.
+//!
+//! # What is compared
+//!
+//! Every byte of the state, with the loop's bookkeeping copied from the recorded state
+//! first: `seq`, `stamp_ns`, the newest command's `seq`, stamps and source, and the command
+//! counters (these come from the wall clock and the command stream, not from `step`), and
+//! the watchdog part of `safety_state` (an input). A fault is compared: the replayed `Data`
+//! must fault at the same step.
+
+use super::file::{self, Recording};
+use super::schema::{self, STATE_FIELDS};
+use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandMsg, Message, SafetyState, StateMsg};
+use sim_physics::model::Model;
+use sim_physics::step::{Command, Data, step};
+use sim_session::command::{CommandGate, sanitize};
+use sim_session::load_model;
+use sim_session::state::{SeatTracker, StateInputs, fill_state};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Longest run of lost steps a command switch is searched in (the search steps it
+/// `n (n + 1) / 2` times).
+pub const MAX_SEARCHED_GAP: u64 = 2000;
+
+/// What `sim replay` is asked to do.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayConfig {
+    pub file: PathBuf,
+    /// Instead of the recorded model.
+    pub model: Option<PathBuf>,
+    /// Instead of the recorded variants.
+    pub variants: Option<Vec<(String, String)>>,
+}
+
+/// The outcome of a replay.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayReport {
+    pub model_label: String,
+    pub states_recorded: usize,
+    pub commands_recorded: usize,
+    /// States compared bit for bit, and how many were identical.
+    pub states_compared: usize,
+    pub states_identical: usize,
+    /// Steps replayed.
+    pub steps: u64,
+    /// Gaps in the recorded states, and how many hid a command switch found by search.
+    pub gaps: usize,
+    pub gaps_searched: usize,
+    /// The first state that differs: where and which field.
+    pub first_mismatch: Option<String>,
+    /// Why the replay stopped before the last recorded state, if it did.
+    pub stopped_early: Option<String>,
+    pub truncated: Option<String>,
+    pub wall_s: f64,
+}
+
+impl ReplayReport {
+    /// Every recorded state was reproduced bit for bit.
+    pub fn identical(&self) -> bool {
+        self.first_mismatch.is_none()
+            && self.stopped_early.is_none()
+            && self.states_compared == self.states_recorded
+            && self.states_identical == self.states_compared
+    }
+}
+
+/// The recorded commands by `(seq, send_time_ns)`.
+pub struct CommandIndex {
+    by_key: HashMap<(u64, u64), CommandMsg>,
+}
+
+impl CommandIndex {
+    pub fn new(rec: &Recording) -> CommandIndex {
+        let by_key = rec
+            .commands
+            .iter()
+            .map(|(_, c)| ((c.seq, c.send_time_ns), *c))
+            .collect();
+        CommandIndex { by_key }
+    }
+
+    /// The command the step of `s` used, as the solver loop made it.
+    pub fn effective(&self, s: &StateMsg) -> Result<Command, String> {
+        if s.safety_state == SafetyState::WatchdogNeutral as u32 || s.last_command_seq == 0 {
+            return Ok(Command::default());
+        }
+        let Some(c) = self
+            .by_key
+            .get(&(s.last_command_seq, s.last_command_send_time_ns))
+        else {
+            return Err(format!(
+                "state seq {} (step {}) used command seq {}, which the recording does not \
+                 hold (the recorder did not receive it)",
+                s.seq, s.step_count, s.last_command_seq
+            ));
+        };
+        if c.flags & COMMAND_FLAG_NEUTRAL != 0 {
+            return Ok(Command::default());
+        }
+        Ok(sanitize(c).0)
+    }
+}
+
+/// One replayed machine: what the solver's `Instance` holds.
+#[derive(Clone)]
+struct Machine {
+    data: Data,
+    seat: SeatTracker,
+}
+
+impl Machine {
+    /// One loop iteration's physics, as in `app::solver`.
+    fn step(&mut self, model: &Model, cmd: &Command) {
+        let was_faulted = self.data.fault.is_some();
+        step(model, &mut self.data, cmd);
+        if !was_faulted && self.data.fault.is_none() {
+            self.seat.update(model, &self.data);
+        }
+    }
+
+    /// The state the solver would publish now, with `recorded`'s bookkeeping.
+    fn state(&self, model: &Model, recorded: &StateMsg, gate: &CommandGate) -> StateMsg {
+        let safety = match SafetyState::from_u32(recorded.safety_state) {
+            Some(SafetyState::Faulted) | None => SafetyState::Ok,
+            Some(s) => s,
+        };
+        let mut st = StateMsg::new();
+        let inputs = StateInputs {
+            seq: recorded.seq,
+            stamp_ns: recorded.stamp_ns,
+            safety,
+            gate,
+            seat: &self.seat.motion,
+        };
+        fill_state(&mut st, model, &self.data, &inputs);
+        st.last_command_seq = recorded.last_command_seq;
+        st.last_command_send_time_ns = recorded.last_command_send_time_ns;
+        st.last_command_recv_ns = recorded.last_command_recv_ns;
+        st.command_source = recorded.command_source;
+        st.commands_received = recorded.commands_received;
+        st.commands_lost = recorded.commands_lost;
+        st.commands_nonfinite = recorded.commands_nonfinite;
+        st.commands_clamped = recorded.commands_clamped;
+        st.watchdog_trips = recorded.watchdog_trips;
+        st
+    }
+}
+
+fn same_input(a: &StateMsg, b: &StateMsg) -> bool {
+    let neutral = |s: &StateMsg| s.safety_state == SafetyState::WatchdogNeutral as u32;
+    a.last_command_seq == b.last_command_seq
+        && a.last_command_send_time_ns == b.last_command_send_time_ns
+        && neutral(a) == neutral(b)
+}
+
+/// The model a recording names, or the override.
+pub fn recording_model(
+    rec: &Recording,
+    model: Option<&Path>,
+    variants: Option<&[(String, String)]>,
+) -> Result<Model, String> {
+    let (rec_model, rec_variants) = rec.model_and_variants();
+    let path = match (model, rec_model) {
+        (Some(p), _) => p.to_owned(),
+        (None, Some(p)) => p,
+        (None, None) => {
+            return Err(format!(
+                "{} names no model (no sim_recording metadata): pass --model",
+                rec.path.display()
+            ));
+        }
+    };
+    let variants = variants.map_or(rec_variants, <[_]>::to_vec);
+    load_model(&path, &variants).map_err(|e| format!("model {}: {e}", path.display()))
+}
+
+/// Replays `rec` on `model`; see the module docs.
+pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, String> {
+    let t0 = std::time::Instant::now();
+    let mut rep = ReplayReport {
+        model_label: crate::app::solver::model_label(model),
+        states_recorded: rec.states.len(),
+        commands_recorded: rec.commands.len(),
+        truncated: rec.truncated.clone(),
+        ..ReplayReport::default()
+    };
+    let Some((_, first)) = rec.states.first() else {
+        return Err(format!(
+            "{} holds no state messages: nothing to replay",
+            rec.path.display()
+        ));
+    };
+    let nb = model.bodies.len().min(sim_ipc::MAX_BODIES) as u32;
+    if (first.body_count, first.nq, first.nv) != (nb, model.nq as u32, model.nv as u32) {
+        return Err(format!(
+            "the recorded states have {} bodies, {} coordinates and {} velocities, the model \
+             {} has {nb}, {} and {}: replay with the recorded --model and --variant",
+            first.body_count,
+            first.nq,
+            first.nv,
+            crate::app::solver::model_label(model),
+            model.nq,
+            model.nv
+        ));
+    }
+    if first.seq > 1 && first.last_command_seq != 0 {
+        return Err(format!(
+            "{} starts at state seq {} (step {}), after the solver had taken command seq {}: \
+             the commands before are not recorded, so the session cannot be replayed from \
+             the model's initial state; start the recorder before the input",
+            rec.path.display(),
+            first.seq,
+            first.step_count,
+            first.last_command_seq
+        ));
+    }
+    let index = CommandIndex::new(rec);
+    let gate = CommandGate::new(0);
+    let mut m = Machine {
+        data: Data::new(model),
+        seat: SeatTracker::new(model),
+    };
+    // Before the first state: step 0, no command.
+    let mut prev = StateMsg::new();
+    prev.safety_state = SafetyState::WatchdogNeutral as u32;
+    for (_, s) in &rec.states {
+        if s.step_count < prev.step_count {
+            rep.stopped_early = Some(format!(
+                "state seq {}: the step count went back from {} to {} (the solver was reset \
+                 or reloaded); the replay covers the states before",
+                s.seq, prev.step_count, s.step_count
+            ));
+            break;
+        }
+        let n = s.step_count - prev.step_count;
+        let paused = s.safety_state == SafetyState::Paused as u32;
+        let consecutive = s.seq == prev.seq + 1 && n <= 1;
+        if !consecutive {
+            rep.gaps += 1;
+        }
+        if n == 0 {
+            if !paused && m.data.fault.is_some() {
+                m.step(model, &Command::default());
+            }
+        } else if consecutive || same_input(&prev, s) {
+            let cmd = index.effective(s)?;
+            for _ in 0..n {
+                m.step(model, &cmd);
+            }
+        } else if n > MAX_SEARCHED_GAP {
+            rep.stopped_early = Some(format!(
+                "states seq {}..{} ({n} steps) were not recorded and the command changed \
+                 inside them: too long a gap to search (at most {MAX_SEARCHED_GAP} steps); \
+                 the replay stops comparing there",
+                prev.seq + 1,
+                s.seq - 1
+            ));
+            break;
+        } else {
+            // The command switched at one of the `n` hidden steps.
+            let before = index.effective(&prev)?;
+            let after = index.effective(s)?;
+            rep.gaps_searched += 1;
+            let mut found = None;
+            for j in 1..=n {
+                let mut c = m.clone();
+                for k in 1..=n {
+                    c.step(model, if k < j { &before } else { &after });
+                }
+                let st = c.state(model, s, &gate);
+                if schema::bytes_of(&st) == schema::bytes_of(s) {
+                    found = Some(c);
+                    break;
+                }
+            }
+            match found {
+                Some(c) => m = c,
+                None => {
+                    rep.stopped_early = Some(format!(
+                        "states seq {}..{} (steps {}..{}) were not recorded and no single \
+                         command switch inside them reproduces state seq {}; the replay \
+                         stops comparing there",
+                        prev.seq + 1,
+                        s.seq - 1,
+                        prev.step_count + 1,
+                        s.step_count,
+                        s.seq
+                    ));
+                    rep.steps += n;
+                    break;
+                }
+            }
+        }
+        rep.steps += n;
+        let st = m.state(model, s, &gate);
+        rep.states_compared += 1;
+        let (a, b) = (schema::bytes_of(s), schema::bytes_of(&st));
+        if a == b {
+            rep.states_identical += 1;
+        } else {
+            let what = schema::first_difference(STATE_FIELDS, a, b)
+                .map(|(f, x, y)| format!("{f}: recorded {x}, replayed {y}"))
+                .unwrap_or_default();
+            rep.first_mismatch = Some(format!(
+                "state seq {} (step {}, t = {:.3} s) differs first in {what}",
+                s.seq, s.step_count, s.sim_time
+            ));
+            break;
+        }
+        prev = *s;
+    }
+    rep.wall_s = t0.elapsed().as_secs_f64();
+    Ok(rep)
+}
+
+/// The command of every step of a recording, step 1 first: what the study runs a recorded
+/// session with. Hidden command switches (states the recorder lost) are put at the later
+/// recorded state; a reset ends the timeline.
+pub fn command_timeline(rec: &Recording) -> Result<Vec<Command>, String> {
+    let index = CommandIndex::new(rec);
+    let mut out = Vec::new();
+    let mut prev_step = 0u64;
+    let mut prev = StateMsg::new();
+    prev.safety_state = SafetyState::WatchdogNeutral as u32;
+    for (_, s) in &rec.states {
+        if s.step_count < prev_step {
+            break;
+        }
+        let cmd = index.effective(s)?;
+        let hold = if s.seq == prev.seq + 1 || same_input(&prev, s) {
+            cmd
+        } else {
+            index.effective(&prev)?
+        };
+        for k in prev_step + 1..=s.step_count {
+            out.push(if k == s.step_count { cmd } else { hold });
+        }
+        prev_step = s.step_count;
+        prev = *s;
+    }
+    if out.is_empty() {
+        return Err(format!(
+            "{} holds no stepped state: no command timeline",
+            rec.path.display()
+        ));
+    }
+    Ok(out)
+}
+
+/// Reads `cfg.file` and replays it.
+pub fn run(cfg: &ReplayConfig) -> Result<ReplayReport, String> {
+    let rec = file::read(&cfg.file).map_err(|e| e.to_string())?;
+    let model = recording_model(&rec, cfg.model.as_deref(), cfg.variants.as_deref())?;
+    replay(&rec, &model)
+}
+
+/// The lines `sim replay` prints.
+pub fn report_lines(r: &ReplayReport) -> Vec<String> {
+    let mut out = vec![format!(
+        "sim replay: {}: {} steps replayed in {:.3} s; {} of {} recorded states compared, \
+         {} identical bit for bit; {} commands recorded",
+        r.model_label,
+        r.steps,
+        r.wall_s,
+        r.states_compared,
+        r.states_recorded,
+        r.states_identical,
+        r.commands_recorded
+    )];
+    if r.gaps > 0 {
+        out.push(format!(
+            "  {} gaps in the recorded states ({} with a command switch found by search)",
+            r.gaps, r.gaps_searched
+        ));
+    }
+    if let Some(t) = &r.truncated {
+        out.push(format!("  truncated recording: {t}"));
+    }
+    if let Some(s) = &r.stopped_early {
+        out.push(format!("  stopped early: {s}"));
+    }
+    match &r.first_mismatch {
+        Some(m) => out.push(format!("  MISMATCH: {m}")),
+        None if r.identical() => {
+            out.push("  identical: the replay reproduces every recorded state".to_owned())
+        }
+        None => {}
+    }
+    out
+}

@@ -1,0 +1,244 @@
+//! One variant through the work cycle, and what it measures:
+//! (Model, Cycle) => (Metrics, Series).
+//!
+//! Every step: the arm cylinder's rod force (the excavator paper's pick force, its Fig. 9a)
+//! and chamber pressures, the highest node pressure, from `Data::hydraulics`. Every
+//! `series_every` steps: the published state ([`fill_state`], the solver's own mapping of
+//! `Data`), from which payload, delivered mass and the per-pair collision counts are taken,
+//! so they are whatever the soil and contact stages publish there (0 until they do), and a
+//! row of the time series. Fuel from the engine at the end.
+
+use crate::study::cycle::Cycle;
+use sim_ipc::{MAX_PAIRS, Message, SafetyState, StateMsg};
+use sim_physics::model::Model;
+use sim_physics::step::{Data, step};
+use sim_session::command::CommandGate;
+use sim_session::state::{SeatMotion, StateInputs, fill_state};
+
+/// The figures of one variant over the cycle.
+#[derive(Debug, Clone, Default)]
+pub struct Metrics {
+    /// `slot=variant` choices, in the sweep's slot order.
+    pub choices: Vec<(String, String)>,
+    pub sim_time_s: f64,
+    pub steps: u64,
+    pub wall_s: f64,
+    /// Arm-cylinder rod force, |F| peak and time mean, N (None: no arm cylinder).
+    pub arm_force_peak_n: Option<f64>,
+    pub arm_force_mean_n: Option<f64>,
+    pub fuel_l: f64,
+    pub fuel_kg: f64,
+    /// Mean time between dumps when two or more were seen, else the cycle's length, s.
+    pub cycle_time_s: f64,
+    /// Dumps seen (onsets of the delivered mass rising).
+    pub dumps: u32,
+    pub delivered_kg: f64,
+    pub productivity_kg_per_h: f64,
+    /// Mean payload carried to a dump (in the bucket when the dump starts), kg; without a
+    /// dump the most the bucket held.
+    pub payload_per_cycle_kg: f64,
+    /// Collisions per named collision counter (published order), and the counters' names.
+    pub collisions: Vec<u64>,
+    pub pair_names: Vec<String>,
+    /// Highest pressure of any hydraulic node, Pa.
+    pub peak_pressure_pa: f64,
+    /// Highest pressure in the arm cylinder's piston (A) and rod (B) chambers, Pa.
+    pub arm_peak_pressure_a_pa: Option<f64>,
+    pub arm_peak_pressure_b_pa: Option<f64>,
+    /// Counted warnings, `name=count` joined by `; `.
+    pub warnings: String,
+    pub fault: Option<String>,
+}
+
+impl Metrics {
+    pub fn collisions_total(&self) -> u64 {
+        self.collisions.iter().sum()
+    }
+
+    /// `arm_cylinder=large bucket=small` (no comma: a plain CSV cell).
+    pub fn label(&self) -> String {
+        self.choices
+            .iter()
+            .map(|(s, v)| format!("{s}={v}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}
+
+/// Time series columns, one row every `series_every` steps.
+pub const SERIES_COLUMNS: [&str; 9] = [
+    "t_s",
+    "arm_force_N",
+    "arm_pressure_a_Pa",
+    "arm_pressure_b_Pa",
+    "engine_speed_rad_s",
+    "fuel_l",
+    "payload_kg",
+    "delivered_kg",
+    "collisions_total",
+];
+
+/// One row of [`SERIES_COLUMNS`].
+pub type SeriesRow = [f64; 9];
+
+/// The arm cylinder: `name` if given, else `arm_cyl`, else the first cylinder whose name
+/// starts with `arm`.
+pub fn arm_cylinder(model: &Model, name: Option<&str>) -> Result<Option<usize>, String> {
+    let c = &model.hydraulics;
+    if let Some(n) = name {
+        return c.cylinder(n).map(Some).ok_or_else(|| {
+            let names: Vec<&str> = c.cylinders.iter().map(|c| c.name.as_str()).collect();
+            format!(
+                "--arm-cylinder '{n}': the model has no such cylinder (it has: {})",
+                if names.is_empty() {
+                    "none".to_owned()
+                } else {
+                    names.join(", ")
+                }
+            )
+        });
+    }
+    Ok(c.cylinder("arm_cyl")
+        .or_else(|| c.cylinders.iter().position(|cy| cy.name.starts_with("arm"))))
+}
+
+/// Runs `model` through `cycle`; `progress` is called with steps done, every 1000 steps,
+/// and adds up to the cycle's steps.
+pub fn run_variant(
+    model: &Model,
+    cycle: &Cycle,
+    arm: Option<usize>,
+    series_every: u64,
+    mut progress: impl FnMut(u64),
+) -> (Metrics, Vec<SeriesRow>) {
+    let t0 = std::time::Instant::now();
+    let mut data = Data::new(model);
+    let steps = cycle.steps(model.timestep);
+    let cycle_len = cycle.cycle_length(model.timestep);
+    let gate = CommandGate::new(0);
+    let seat = SeatMotion::default();
+    let mut st = Box::new(StateMsg::new());
+    let nets = arm.map(|k| model.hydraulics.actuator_nets(k));
+    let mut m = Metrics::default();
+    let (mut f_peak, mut f_sum) = (0.0f64, 0.0f64);
+    let (mut pa_peak, mut pb_peak, mut p_peak) = (f64::MIN, f64::MIN, f64::MIN);
+    let mut series = Vec::with_capacity((steps / series_every.max(1)) as usize + 2);
+    // Payload carried to each dump: in the bucket at the dump's first sample plus what that
+    // sample already delivered. Without a dump, the most the bucket held.
+    let mut carried: Vec<f64> = Vec::new();
+    let mut payload_max = 0.0f64;
+    let mut dump_onsets: Vec<f64> = Vec::new();
+    let (mut last_delivered, mut last_rise_t) = (0.0f64, f64::NEG_INFINITY);
+    let mut collisions = [0u64; MAX_PAIRS];
+    let mut pair_count = 0usize;
+    let mut done = 0u64;
+    let mut driver = match cycle.driver(model) {
+        Ok(d) => d,
+        Err(e) => {
+            m.fault = Some(format!("the cycle cannot drive this model: {e}"));
+            return (m, series);
+        }
+    };
+    for i in 0..steps {
+        let cmd = driver.command(i, &data);
+        step(model, &mut data, &cmd);
+        if data.fault.is_some() {
+            m.fault = data.fault_message(model);
+            break;
+        }
+        let h = &data.hydraulics;
+        let force = arm.map_or(0.0, |k| h.force[k]);
+        f_peak = f_peak.max(force.abs());
+        f_sum += force.abs();
+        if let Some((a, b)) = nets {
+            pa_peak = pa_peak.max(h.pressure[a]);
+            pb_peak = pb_peak.max(h.pressure[b]);
+        }
+        for &p in &h.pressure {
+            p_peak = p_peak.max(p);
+        }
+        done = i + 1;
+        if done.is_multiple_of(1000) {
+            progress(1000);
+        }
+        if done.is_multiple_of(series_every) || done == steps {
+            *st = StateMsg::new();
+            let inputs = StateInputs {
+                seq: done,
+                stamp_ns: 0,
+                safety: SafetyState::Ok,
+                gate: &gate,
+                seat: &seat,
+            };
+            fill_state(&mut st, model, &data, &inputs);
+            let t = data.time;
+            payload_max = payload_max.max(st.payload_mass);
+            if st.delivered_mass > last_delivered + 1e-9 {
+                if t - last_rise_t > 1.0 {
+                    dump_onsets.push(t);
+                    carried.push(st.payload_mass + st.delivered_mass - last_delivered);
+                }
+                last_rise_t = t;
+                last_delivered = st.delivered_mass;
+            }
+            pair_count = (st.pair_count as usize).min(MAX_PAIRS);
+            collisions[..pair_count].copy_from_slice(&st.pair_collisions[..pair_count]);
+            series.push([
+                t,
+                force,
+                nets.map_or(f64::NAN, |(a, _)| h.pressure[a]),
+                nets.map_or(f64::NAN, |(_, b)| h.pressure[b]),
+                h.engine.speed,
+                h.engine.fuel_used_l,
+                st.payload_mass,
+                st.delivered_mass,
+                st.pair_collisions[..pair_count].iter().sum::<u64>() as f64,
+            ]);
+        }
+    }
+    // The rest, also the steps a faulted run did not take: the bar counts the sweep's work.
+    progress(steps - (done / 1000) * 1000);
+    let e = &data.hydraulics.engine;
+    m.steps = done;
+    m.sim_time_s = data.time;
+    m.fuel_l = e.fuel_used_l;
+    m.fuel_kg = e.fuel_used_kg;
+    if arm.is_some() && done > 0 {
+        m.arm_force_peak_n = Some(f_peak);
+        m.arm_force_mean_n = Some(f_sum / done as f64);
+        m.arm_peak_pressure_a_pa = Some(pa_peak);
+        m.arm_peak_pressure_b_pa = Some(pb_peak);
+    }
+    m.peak_pressure_pa = if p_peak == f64::MIN { 0.0 } else { p_peak };
+    m.delivered_kg = last_delivered;
+    m.productivity_kg_per_h = if data.time > 0.0 {
+        last_delivered / data.time * 3600.0
+    } else {
+        0.0
+    };
+    m.payload_per_cycle_kg = if carried.is_empty() {
+        payload_max
+    } else {
+        carried.iter().sum::<f64>() / carried.len() as f64
+    };
+    m.dumps = dump_onsets.len() as u32;
+    m.cycle_time_s = if dump_onsets.len() >= 2 {
+        (dump_onsets[dump_onsets.len() - 1] - dump_onsets[0]) / (dump_onsets.len() - 1) as f64
+    } else {
+        cycle_len
+    };
+    m.collisions = collisions[..pair_count].to_vec();
+    m.pair_names = (0..pair_count)
+        .map(|i| {
+            model
+                .contact
+                .counters
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("pair{i}"))
+        })
+        .collect();
+    m.warnings = data.nonzero_warnings().join("; ");
+    m.wall_s = t0.elapsed().as_secs_f64();
+    (m, series)
+}

@@ -1,0 +1,304 @@
+//! Design studies over component variants, the excavator paper's method automated: every
+//! combination of the swept slots' variants runs the same work cycle offline, in parallel
+//! across cores, and the figures the paper compares come out as a table, plots and time
+//! series.
+//!
+//! What this module owns:
+//! - [`sweep`]: the combinations, checked against the slots the machine declares;
+//! - [`cycle`]: the work cycle (the scripted trenching, a keyframe timeline, a recorded
+//!   session);
+//! - [`metrics`]: one variant through the cycle and what it measures (pick force of the arm
+//!   cylinder, fuel, cycle time, delivered mass, productivity, payload per cycle,
+//!   collisions per pair, peak pressures, warnings);
+//! - [`report`]: `metrics.csv`, `summary.md`, `series/*.csv`; [`plots`]: the paper's
+//!   Figs. 9a (arm-cylinder force), 10 (fuel) and 7 (productivity against collisions) as
+//!   PNG and SVG;
+//! - [`refine`]: the next round's three values of a parameter, and their variant folders;
+//! - [`cli`]: `sim study` and `sim study refine`.
+//!
+//! Reads `Model`/`Data` and the published state mapping (`app::state::fill_state`); writes
+//! only files in the output folder (and, for `refine --write`, variant folders).
+//! docs/study.md has the columns, the cycle format and an example.
+
+pub mod cli;
+pub mod cycle;
+pub mod metrics;
+pub mod plots;
+pub mod refine;
+pub mod report;
+pub mod sweep;
+
+use cycle::{Cycle, CycleSource};
+use metrics::{Metrics, SeriesRow};
+use sim_physics::load::Loader;
+use sim_physics::model::Model;
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// What `sim study` is asked to do.
+#[derive(Debug, Clone)]
+pub struct StudyConfig {
+    pub model: PathBuf,
+    /// `--sweep SLOT[=A,B]`; empty: every slot the model declares.
+    pub sweep: Vec<(String, Option<Vec<String>>)>,
+    /// Slots held at one variant.
+    pub fixed: Vec<(String, String)>,
+    pub cycle: CycleSource,
+    /// Repeats of a scripted cycle.
+    pub cycles: u32,
+    /// Instead of `cycles`: run this long (scripted cycles), s.
+    pub seconds: Option<f64>,
+    pub out: PathBuf,
+    /// Worker threads (default: the cores available).
+    pub threads: Option<usize>,
+    /// The arm cylinder's name in the circuit (default: `arm_cyl`, else the first `arm*`).
+    pub arm_cylinder: Option<String>,
+    /// Time-series rate, Hz.
+    pub series_hz: f64,
+    pub plots: bool,
+    pub quiet: bool,
+}
+
+impl Default for StudyConfig {
+    fn default() -> Self {
+        StudyConfig {
+            model: sim_physics::load::default_model(),
+            sweep: Vec::new(),
+            fixed: Vec::new(),
+            cycle: CycleSource::Operator,
+            cycles: 1,
+            seconds: None,
+            out: PathBuf::from("study"),
+            threads: None,
+            arm_cylinder: None,
+            series_hz: 100.0,
+            plots: true,
+            quiet: false,
+        }
+    }
+}
+
+/// One finished variant.
+#[derive(Debug, Clone)]
+pub struct VariantRun {
+    pub metrics: Metrics,
+    pub series: Vec<SeriesRow>,
+}
+
+/// What a study produced.
+#[derive(Debug, Clone)]
+pub struct StudyResult {
+    pub slots: Vec<String>,
+    pub runs: Vec<VariantRun>,
+    pub wall_s: f64,
+    pub threads: usize,
+    /// Files written, relative to the output folder.
+    pub files: Vec<String>,
+    pub notes: Vec<String>,
+}
+
+impl StudyResult {
+    /// Simulated seconds of every run over the wall time of the study.
+    pub fn aggregate_speedup(&self) -> f64 {
+        let sim: f64 = self.runs.iter().map(|r| r.metrics.sim_time_s).sum();
+        if self.wall_s > 0.0 {
+            sim / self.wall_s
+        } else {
+            0.0
+        }
+    }
+}
+
+fn load(path: &std::path::Path, choices: &[(String, String)]) -> Result<Model, String> {
+    let mut l = Loader::new(path);
+    for (s, v) in choices {
+        l = l.variant(s, v);
+    }
+    l.load().map_err(|e| e.to_string())
+}
+
+/// The cycle, cut to `seconds` if given.
+fn the_cycle(cfg: &StudyConfig) -> Result<Cycle, String> {
+    let mut c = Cycle::load(&cfg.cycle, cfg.cycles)?;
+    if let Some(s) = cfg.seconds {
+        c.set_duration(s)?;
+    }
+    Ok(c)
+}
+
+/// Runs the study and writes its files.
+pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
+    if !(cfg.series_hz.is_finite() && cfg.series_hz > 0.0) {
+        return Err(format!("--series-hz {}: must be > 0", cfg.series_hz));
+    }
+    // The slots checked on the defaults first, so that a bad name gets the sweep's message.
+    let slots = sweep::resolve(&load(&cfg.model, &[])?, &cfg.sweep, &cfg.fixed)?;
+    let base = load(&cfg.model, &cfg.fixed)?;
+    let combos = sweep::combinations(&slots);
+    let cycle = the_cycle(cfg)?;
+    let arm = metrics::arm_cylinder(&base, cfg.arm_cylinder.as_deref())?;
+    let series_every = ((1.0 / cfg.series_hz) / base.timestep).round().max(1.0) as u64;
+    let threads = cfg
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, combos.len());
+    let total_steps = cycle.steps(base.timestep) * combos.len() as u64;
+    let slot_names: Vec<String> = slots.iter().map(|s| s.slot.clone()).collect();
+    if !cfg.quiet {
+        println!(
+            "sim study: {} ({}): {} combinations of {} over {} ({:.1} s each), {} threads",
+            base.name,
+            cfg.model.display(),
+            combos.len(),
+            slots
+                .iter()
+                .map(|s| format!("{} ({})", s.slot, s.variants.join(", ")))
+                .collect::<Vec<_>>()
+                .join(" x "),
+            cycle.name,
+            cycle.steps(base.timestep) as f64 * base.timestep,
+            threads
+        );
+    }
+    // Every model loads before anything runs, so a bad variant stops the study at once.
+    let mut models = Vec::with_capacity(combos.len());
+    for c in &combos {
+        let mut choices = cfg.fixed.clone();
+        choices.extend(c.iter().cloned());
+        models.push(
+            load(&cfg.model, &choices)
+                .map_err(|e| format!("{}: {e}", crate::record::file::format_variants(c)))?,
+        );
+    }
+    std::fs::create_dir_all(cfg.out.join("series"))
+        .map_err(|e| format!("{}: {e}", cfg.out.display()))?;
+
+    let bar = if cfg.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(total_steps);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% {pos}/{len} steps, {elapsed} elapsed, eta {eta}",
+        ) {
+            b.set_style(style);
+        }
+        b
+    };
+    let t0 = std::time::Instant::now();
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<VariantRun>>> = Mutex::new(vec![None; combos.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= combos.len() {
+                        break;
+                    }
+                    let (mut m, series) =
+                        metrics::run_variant(&models[i], &cycle, arm, series_every, |n| bar.inc(n));
+                    m.choices = combos[i].clone();
+                    if let Ok(mut r) = results.lock() {
+                        r[i] = Some(VariantRun { metrics: m, series });
+                    }
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let wall_s = t0.elapsed().as_secs_f64();
+    let runs: Vec<VariantRun> = results
+        .into_inner()
+        .map_err(|_| "a study worker panicked".to_owned())?
+        .into_iter()
+        .collect::<Option<Vec<_>>>()
+        .ok_or("a study worker panicked")?;
+
+    let mut res = StudyResult {
+        slots: slot_names,
+        runs,
+        wall_s,
+        threads,
+        files: Vec::new(),
+        notes: Vec::new(),
+    };
+    if arm.is_none() {
+        res.notes.push(format!(
+            "{} has no arm cylinder in its hydraulics: no pick force and no arm pressures",
+            base.name
+        ));
+    }
+    if res
+        .runs
+        .iter()
+        .all(|r| r.metrics.delivered_kg == 0.0 && r.metrics.payload_per_cycle_kg == 0.0)
+    {
+        res.notes.push(
+            "payload and delivered mass are 0 for every variant: the model publishes no soil \
+             (cycle time is then the cycle's length)"
+                .to_owned(),
+        );
+    }
+    write_outputs(cfg, &base, &cycle, &mut res)?;
+    if !cfg.quiet {
+        println!(
+            "sim study: {} variants in {:.2} s wall, {:.0}x real time in aggregate; wrote {} \
+             ({})",
+            res.runs.len(),
+            res.wall_s,
+            res.aggregate_speedup(),
+            cfg.out.display(),
+            res.files.join(", ")
+        );
+    }
+    Ok(res)
+}
+
+fn write_outputs(
+    cfg: &StudyConfig,
+    base: &Model,
+    cycle: &Cycle,
+    res: &mut StudyResult,
+) -> Result<(), String> {
+    let write = |name: &str, text: &str| {
+        let p = cfg.out.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let rows: Vec<Metrics> = res.runs.iter().map(|r| r.metrics.clone()).collect();
+    write("metrics.csv", &report::metrics_csv(&res.slots, &rows))?;
+    res.files.push("metrics.csv".to_owned());
+    for r in &res.runs {
+        let name = format!("series/{}", report::series_file_name(&r.metrics));
+        report::write_series(&cfg.out.join(&name), &r.series)?;
+    }
+    res.files.push("series/*.csv".to_owned());
+    let mut plot_files = Vec::new();
+    if cfg.plots {
+        match plots::write_all(&cfg.out, &res.slots, &res.runs) {
+            Ok(files) => plot_files = files,
+            Err(e) => res.notes.push(format!("plots not written: {e}")),
+        }
+    }
+    res.files.extend(plot_files.iter().cloned());
+    let pngs: Vec<String> = plot_files
+        .iter()
+        .filter(|f| f.ends_with(".png"))
+        .cloned()
+        .collect();
+    let facts = report::RunFacts {
+        model: &format!("{} ({})", base.name, cfg.model.display()),
+        cycle: &format!(
+            "{} ({:.1} s simulated per variant)",
+            cycle.name,
+            cycle.steps(base.timestep) as f64 * base.timestep
+        ),
+        threads: res.threads,
+        wall_s: res.wall_s,
+        plots: &pngs,
+        notes: &res.notes,
+    };
+    write("summary.md", &report::summary_md(&rows, &facts))?;
+    res.files.push("summary.md".to_owned());
+    Ok(())
+}

@@ -1,0 +1,663 @@
+//! The refinement step of the excavator paper's iterations: three variants span a
+//! parameter (min, mid, max; e.g. bucket breadth), a study measured a metric for each, and
+//! the next round tries three new values. (metrics.csv, values, metric) => three values,
+//! and with `write` their variant folders and `<variant>` lines in machine.xml.
+//!
+//! The rule, with `d` the old spacing `(max - min) / 2`:
+//! - best at the middle: zoom in around the vertex `x*` of the parabola through the three
+//!   points (the middle value if the parabola does not peak inside the range):
+//!   `x* - d/2, x*, x* + d/2`;
+//! - best at an end: move the range past that end with the same spacing, keeping the best:
+//!   `max, max + d, max + 2d` (or `min - 2d, min - d, min`);
+//! - the metric equal at all three: widen, `min - d, mid, max + d`.
+//!
+//! Values are then held within `--min`/`--max`.
+
+use std::path::{Path, PathBuf};
+
+/// What `sim study refine` is asked to do.
+#[derive(Debug, Clone, Default)]
+pub struct RefineConfig {
+    pub metrics: PathBuf,
+    pub metric: String,
+    pub maximize: bool,
+    pub slot: String,
+    /// `(variant, parameter value)` of the three variants.
+    pub values: Vec<(String, f64)>,
+    pub model: Option<PathBuf>,
+    pub template: Option<String>,
+    pub set: Vec<AttrRef>,
+    pub scale: Vec<AttrRef>,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+    pub write: bool,
+}
+
+/// `TAG.ATTR[I]` (the I-th number of an attribute) or `TAG.ATTR` (every number).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AttrRef {
+    pub tag: String,
+    pub attr: String,
+    pub index: Option<usize>,
+}
+
+impl AttrRef {
+    pub fn parse(s: &str, needs_index: bool) -> Result<AttrRef, String> {
+        let (path, index) = match s.split_once('[') {
+            Some((p, rest)) => {
+                let i = rest
+                    .strip_suffix(']')
+                    .and_then(|n| n.parse::<usize>().ok())
+                    .ok_or_else(|| format!("'{s}': the index must be [N]"))?;
+                (p, Some(i))
+            }
+            None => (s, None),
+        };
+        let (tag, attr) = path
+            .split_once('.')
+            .filter(|(t, a)| !t.is_empty() && !a.is_empty())
+            .ok_or_else(|| format!("'{s}' is not TAG.ATTR[INDEX]"))?;
+        if needs_index && index.is_none() {
+            // A scalar attribute: its only number.
+            return Ok(AttrRef {
+                tag: tag.to_owned(),
+                attr: attr.to_owned(),
+                index: Some(0),
+            });
+        }
+        Ok(AttrRef {
+            tag: tag.to_owned(),
+            attr: attr.to_owned(),
+            index,
+        })
+    }
+}
+
+/// `small=0.7,medium=0.9,large=1.1`.
+pub fn parse_values(s: &str) -> Result<Vec<(String, f64)>, String> {
+    let mut v = Vec::new();
+    for part in s.split(',') {
+        let (n, x) = part
+            .split_once('=')
+            .ok_or_else(|| format!("--values: '{part}' is not VARIANT=VALUE"))?;
+        let x: f64 = x
+            .trim()
+            .parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite())
+            .ok_or_else(|| format!("--values: '{}' is not a number", x.trim()))?;
+        v.push((n.trim().to_owned(), x));
+    }
+    if v.len() != 3 {
+        return Err(format!(
+            "--values needs the three variants (min, mid, max), got {}",
+            v.len()
+        ));
+    }
+    Ok(v)
+}
+
+/// The next round.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Proposal {
+    pub values: [f64; 3],
+    pub reason: String,
+}
+
+/// The rule of the module docs on three `(x, metric)` points.
+pub fn propose(
+    points: &[(f64, f64); 3],
+    maximize: bool,
+    lower: Option<f64>,
+    upper: Option<f64>,
+) -> Result<Proposal, String> {
+    let mut p = *points;
+    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let [(x0, y0), (x1, y1), (x2, y2)] = p;
+    if !(x0 < x1 && x1 < x2) {
+        return Err(format!("the three values must differ: {x0}, {x1}, {x2}"));
+    }
+    let sign = if maximize { 1.0 } else { -1.0 };
+    let s = [sign * y0, sign * y1, sign * y2];
+    let d = (x2 - x0) / 2.0;
+    let scale = s.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+    let (values, reason) =
+        if (s[0] - s[1]).abs() <= 1e-12 * scale && (s[1] - s[2]).abs() <= 1e-12 * scale {
+            (
+                [x0 - d, x1, x2 + d],
+                "the metric is the same at all three values: widen the range".to_owned(),
+            )
+        } else if s[1] >= s[0] && s[1] >= s[2] {
+            // Vertex of the parabola through the three points.
+            let num = (x1 - x0).powi(2) * (s[1] - s[2]) - (x1 - x2).powi(2) * (s[1] - s[0]);
+            let den = (x1 - x0) * (s[1] - s[2]) - (x1 - x2) * (s[1] - s[0]);
+            let v = x1 - 0.5 * num / den;
+            let xs = if den.abs() > 0.0 && v.is_finite() && v > x0 && v < x2 {
+                v
+            } else {
+                x1
+            };
+            (
+                [xs - d / 2.0, xs, xs + d / 2.0],
+                format!("best inside the range: zoom in around {xs:.6} with half the spacing"),
+            )
+        } else if s[2] > s[0] {
+            (
+                [x2, x2 + d, x2 + 2.0 * d],
+                "best at the largest value: move the range up".to_owned(),
+            )
+        } else {
+            (
+                [x0 - 2.0 * d, x0 - d, x0],
+                "best at the smallest value: move the range down".to_owned(),
+            )
+        };
+    let lo = lower.unwrap_or(f64::NEG_INFINITY);
+    let hi = upper.unwrap_or(f64::INFINITY);
+    // Rounded to 1e-9 so that 0.9 + 0.2 is written 1.1, not 1.1000000000000001.
+    let mut v = values.map(|x| ((x * 1e9).round() / 1e9).clamp(lo, hi));
+    v.sort_by(f64::total_cmp);
+    if v[0] == v[1] || v[1] == v[2] {
+        return Err(format!(
+            "the bounds {lo}..{hi} leave no room for three values ({reason}: {values:?})"
+        ));
+    }
+    Ok(Proposal { values: v, reason })
+}
+
+/// The metric of each of `variants` of `slot` in a metrics.csv: the mean over the
+/// combinations of the other swept slots that all of them ran without a fault (a run that
+/// faulted stopped early, and a mean over different partners would compare unlike rows).
+/// Returns `(variant, mean, rows)`.
+pub fn metric_by_variant(
+    csv: &str,
+    file: &Path,
+    slot: &str,
+    metric: &str,
+    variants: &[&str],
+) -> Result<Vec<(String, f64, usize)>, String> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: empty", file.display()))?
+        .split(',')
+        .collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            format!(
+                "{}: no column '{name}' (columns: {})",
+                file.display(),
+                header.join(", ")
+            )
+        })
+    };
+    let (cs, cm) = (col(slot)?, col(metric)?);
+    let fault = header.iter().position(|h| *h == "fault");
+    // The slot columns sit between `variant` and the first metric.
+    let first_metric = header
+        .iter()
+        .position(|h| *h == "sim_time_s")
+        .unwrap_or(header.len());
+    let others: Vec<usize> = (1..first_metric).filter(|&c| c != cs && c != cm).collect();
+    // (variant, partners key, value)
+    let mut rows: Vec<(String, Vec<String>, f64)> = Vec::new();
+    let mut seen: Vec<String> = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let cells = split_csv(line);
+        let (Some(v), Some(x)) = (cells.get(cs), cells.get(cm)) else {
+            return Err(format!("{} line {}: too few cells", file.display(), i + 2));
+        };
+        if !seen.contains(v) {
+            seen.push(v.clone());
+        }
+        if fault
+            .and_then(|f| cells.get(f))
+            .is_some_and(|f| !f.is_empty())
+        {
+            continue;
+        }
+        let x: f64 = x.parse().map_err(|_| {
+            format!(
+                "{} line {}: {metric} '{x}' is not a number",
+                file.display(),
+                i + 2
+            )
+        })?;
+        let key = others
+            .iter()
+            .map(|&c| cells.get(c).cloned().unwrap_or_default())
+            .collect();
+        rows.push((v.clone(), key, x));
+    }
+    for v in variants {
+        if !seen.iter().any(|s| s == v) {
+            return Err(format!(
+                "{} has no row with {slot}={v} (it has: {})",
+                file.display(),
+                seen.join(", ")
+            ));
+        }
+    }
+    let complete = |key: &Vec<String>| {
+        variants
+            .iter()
+            .all(|v| rows.iter().any(|(n, k, _)| n == v && k == key))
+    };
+    let mut out = Vec::new();
+    for v in variants {
+        let xs: Vec<f64> = rows
+            .iter()
+            .filter(|(n, k, _)| n == v && complete(k))
+            .map(|r| r.2)
+            .collect();
+        if xs.is_empty() {
+            return Err(format!(
+                "{}: no combination of the other slots ran without a fault for all of {}",
+                file.display(),
+                variants.join(", ")
+            ));
+        }
+        out.push((
+            v.to_string(),
+            xs.iter().sum::<f64>() / xs.len() as f64,
+            xs.len(),
+        ));
+    }
+    Ok(out)
+}
+
+fn split_csv(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut cur)),
+            _ => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
+/// `p0_95` (`m` for a minus sign): a variant name (letters, digits, `_`, `-`) for a value.
+pub fn variant_name(x: f64) -> String {
+    let s = format!("{x:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    format!("p{}", s.replace('.', "_").replace('-', "m"))
+}
+
+/// Sets the chosen numbers of `text` (a component file) for `value`; `ratio` scales.
+pub fn edit_component(
+    text: &str,
+    set: &[AttrRef],
+    scale: &[AttrRef],
+    value: f64,
+    ratio: f64,
+) -> Result<String, String> {
+    let mut out = text.to_owned();
+    for (r, is_set) in set
+        .iter()
+        .map(|r| (r, true))
+        .chain(scale.iter().map(|r| (r, false)))
+    {
+        let mut hits = 0;
+        let open = format!("<{}", r.tag);
+        let mut at = 0;
+        while let Some(i) = out[at..].find(&open) {
+            let start = at + i;
+            let after = start + open.len();
+            let next = out[after..].chars().next().unwrap_or('>');
+            let end = out[start..].find('>').map_or(out.len(), |e| start + e);
+            if !(next.is_whitespace() || next == '/' || next == '>') {
+                at = after;
+                continue;
+            }
+            let key = format!(" {}=\"", r.attr);
+            if let Some(k) = out[start..end].find(&key) {
+                let vs = start + k + key.len();
+                let ve = out[vs..end].find('"').map_or(end, |q| vs + q);
+                let nums: Vec<&str> = out[vs..ve].split_whitespace().collect();
+                let mut new: Vec<String> = nums.iter().map(|s| s.to_string()).collect();
+                if is_set {
+                    let i = r.index.unwrap_or(0);
+                    if i >= nums.len() {
+                        return Err(format!(
+                            "<{} {}=\"{}\"> has no number [{i}]",
+                            r.tag,
+                            r.attr,
+                            &out[vs..ve]
+                        ));
+                    }
+                    new[i] = format!("{value}");
+                } else {
+                    for n in new.iter_mut() {
+                        let x: f64 = n.parse().map_err(|_| {
+                            format!("<{} {}>: '{n}' is not a number to scale", r.tag, r.attr)
+                        })?;
+                        *n = format!("{}", x * ratio);
+                    }
+                }
+                out.replace_range(vs..ve, &new.join(" "));
+                hits += 1;
+            }
+            at = after;
+        }
+        if hits == 0 {
+            return Err(format!(
+                "no <{} {}=\"...\"> in the template component",
+                r.tag, r.attr
+            ));
+        }
+    }
+    Ok(out)
+}
+
+fn copy_dir(from: &Path, to: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(to).map_err(|e| format!("{}: {e}", to.display()))?;
+    let rd = std::fs::read_dir(from).map_err(|e| format!("{}: {e}", from.display()))?;
+    for entry in rd {
+        let entry = entry.map_err(|e| format!("{}: {e}", from.display()))?;
+        let p = entry.path();
+        let q = to.join(entry.file_name());
+        if p.is_dir() {
+            copy_dir(&p, &q)?;
+        } else {
+            std::fs::copy(&p, &q)
+                .map_err(|e| format!("{} -> {}: {e}", p.display(), q.display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// What `refine` did.
+#[derive(Debug, Clone)]
+pub struct RefineOutcome {
+    pub proposal: Proposal,
+    /// `(variant, metric, rows)` read from the metrics.
+    pub measured: Vec<(String, f64, usize)>,
+    /// `(variant name, value, folder)` written.
+    pub written: Vec<(String, f64, PathBuf)>,
+}
+
+/// Reads the metrics, proposes, and with `write` generates the variants.
+pub fn run(cfg: &RefineConfig) -> Result<RefineOutcome, String> {
+    if cfg.values.len() != 3 {
+        return Err("--values needs the three variants (min, mid, max)".to_owned());
+    }
+    if cfg.metric.is_empty() || cfg.slot.is_empty() {
+        return Err("--metric and --slot are required (see sim study refine --help)".to_owned());
+    }
+    let csv = std::fs::read_to_string(&cfg.metrics)
+        .map_err(|e| format!("--metrics {}: {e}", cfg.metrics.display()))?;
+    let names: Vec<&str> = cfg.values.iter().map(|(n, _)| n.as_str()).collect();
+    let measured = metric_by_variant(&csv, &cfg.metrics, &cfg.slot, &cfg.metric, &names)?;
+    let mut pts = [(0.0, 0.0); 3];
+    for (i, (name, x)) in cfg.values.iter().enumerate() {
+        let m = measured.iter().find(|(n, _, _)| n == name).ok_or_else(|| {
+            format!(
+                "{} has no row with {}={name} (it has: {})",
+                cfg.metrics.display(),
+                cfg.slot,
+                measured
+                    .iter()
+                    .map(|m| m.0.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })?;
+        pts[i] = (*x, m.1);
+    }
+    let proposal = propose(&pts, cfg.maximize, cfg.lower, cfg.upper)?;
+    let mut written = Vec::new();
+    if cfg.write {
+        written = write_variants(cfg, &proposal)?;
+    }
+    Ok(RefineOutcome {
+        proposal,
+        measured,
+        written,
+    })
+}
+
+/// The lines `sim study refine` prints.
+pub fn report_lines(cfg: &RefineConfig, o: &RefineOutcome) -> Vec<String> {
+    let mut out = vec![format!(
+        "sim study refine: {} of slot {} ({}):",
+        cfg.metric,
+        cfg.slot,
+        if cfg.maximize { "maximize" } else { "minimize" }
+    )];
+    for (name, x) in &cfg.values {
+        if let Some((_, m, n)) = o.measured.iter().find(|(v, _, _)| v == name) {
+            out.push(format!(
+                "  {name} = {x}: {m:.6} (mean of {n} rows: the partners all three ran without a fault)"
+            ));
+        }
+    }
+    let v = o.proposal.values;
+    out.push(format!(
+        "  next values: {}, {}, {} ({})",
+        v[0], v[1], v[2], o.proposal.reason
+    ));
+    for (name, x, dir) in &o.written {
+        out.push(format!("  wrote variant {name} = {x}: {}", dir.display()));
+    }
+    out
+}
+
+fn write_variants(cfg: &RefineConfig, p: &Proposal) -> Result<Vec<(String, f64, PathBuf)>, String> {
+    let model = cfg.model.as_ref().ok_or("--write needs --model")?;
+    if cfg.set.is_empty() {
+        return Err("--write needs at least one --set TAG.ATTR[I] to put the value in".to_owned());
+    }
+    let machine = if model.is_dir() {
+        model.join("machine.xml")
+    } else {
+        model.clone()
+    };
+    let root = machine
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let spec = sim_physics::load::Loader::new(model)
+        .load_spec()
+        .map_err(|e| e.to_string())?;
+    let slot = spec
+        .slots
+        .iter()
+        .find(|s| s.name == cfg.slot)
+        .ok_or_else(|| format!("{} declares no slot '{}'", machine.display(), cfg.slot))?;
+    let template = cfg.template.clone().unwrap_or_else(|| {
+        let mut v = cfg.values.clone();
+        v.sort_by(|a, b| a.1.total_cmp(&b.1));
+        v[1].0.clone()
+    });
+    let (_, tpath) = slot
+        .variants
+        .iter()
+        .find(|(n, _)| *n == template)
+        .ok_or_else(|| format!("slot '{}' has no variant '{template}'", cfg.slot))?;
+    let tvalue = cfg
+        .values
+        .iter()
+        .find(|(n, _)| *n == template)
+        .map(|v| v.1)
+        .ok_or_else(|| format!("--values gives no value for the template '{template}'"))?;
+    let mut xml =
+        std::fs::read_to_string(&machine).map_err(|e| format!("{}: {e}", machine.display()))?;
+    let slot_open = format!("<slot name=\"{}\"", cfg.slot);
+    let so = xml.find(&slot_open).ok_or_else(|| {
+        format!(
+            "slot '{}' is not declared in {}: add the variants by hand",
+            cfg.slot,
+            machine.display()
+        )
+    })?;
+    let tline = format!("<variant name=\"{template}\" path=\"");
+    let tl = xml[so..]
+        .find(&tline)
+        .map(|i| so + i + tline.len())
+        .ok_or_else(|| {
+            format!(
+                "{}: no {tline}...\"> in slot '{}'",
+                machine.display(),
+                cfg.slot
+            )
+        })?;
+    let trel = xml[tl..].split('"').next().unwrap_or("").to_owned();
+    let rel_parent = Path::new(&trel)
+        .parent()
+        .map_or_else(PathBuf::new, Path::to_path_buf);
+    let mut written = Vec::new();
+    let mut lines = String::new();
+    for &x in &p.values {
+        if cfg.values.iter().any(|(_, v)| *v == x) {
+            continue; // measured already
+        }
+        let name = variant_name(x);
+        if slot.variants.iter().any(|(n, _)| *n == name) {
+            return Err(format!(
+                "slot '{}' already has a variant '{name}'",
+                cfg.slot
+            ));
+        }
+        let rel = rel_parent.join(&name);
+        let dest = root.join(&rel);
+        if dest.exists() {
+            return Err(format!("{} exists already", dest.display()));
+        }
+        let ratio = if tvalue != 0.0 { x / tvalue } else { 1.0 };
+        let component = if tpath.is_dir() {
+            copy_dir(tpath, &dest)?;
+            dest.join("component.xml")
+        } else {
+            std::fs::create_dir_all(&dest).map_err(|e| format!("{}: {e}", dest.display()))?;
+            let c = dest.join("component.xml");
+            std::fs::copy(tpath, &c).map_err(|e| format!("{}: {e}", c.display()))?;
+            c
+        };
+        let text = std::fs::read_to_string(&component)
+            .map_err(|e| format!("{}: {e}", component.display()))?;
+        let edited = edit_component(&text, &cfg.set, &cfg.scale, x, ratio)?;
+        let note = format!(
+            "<!-- Generated by `sim study refine` from variant \"{template}\": {} = {x} ({}). -->\n",
+            cfg.set
+                .iter()
+                .map(|r| format!("{}.{}[{}]", r.tag, r.attr, r.index.unwrap_or(0)))
+                .collect::<Vec<_>>()
+                .join(", "),
+            p.reason
+        );
+        std::fs::write(&component, format!("{note}{edited}"))
+            .map_err(|e| format!("{}: {e}", component.display()))?;
+        lines.push_str(&format!(
+            "    <variant name=\"{name}\" path=\"{}\"/>\n",
+            rel.display()
+        ));
+        written.push((name, x, dest));
+    }
+    let close = xml[so..]
+        .find("</slot>")
+        .map(|i| so + i)
+        .ok_or_else(|| format!("{}: slot '{}' has no </slot>", machine.display(), cfg.slot))?;
+    let line_start = xml[..close].rfind('\n').map_or(close, |i| i + 1);
+    xml.insert_str(line_start, &lines);
+    std::fs::write(&machine, xml).map_err(|e| format!("{}: {e}", machine.display()))?;
+    for (name, _, _) in &written {
+        sim_physics::load::Loader::new(model)
+            .variant(&cfg.slot, name)
+            .load()
+            .map_err(|e| format!("the generated variant '{name}' does not load: {e}"))?;
+    }
+    Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_proposal_zooms_in_moves_or_widens() {
+        let p = propose(&[(0.7, 10.0), (0.9, 14.0), (1.1, 12.0)], true, None, None).unwrap();
+        assert!(p.reason.contains("zoom"), "{p:?}");
+        assert!(p.values[1] > 0.9 && p.values[1] < 1.1, "{p:?}");
+        assert!((p.values[2] - p.values[0] - 0.2).abs() < 1e-12);
+        let p = propose(&[(0.7, 10.0), (0.9, 12.0), (1.1, 14.0)], true, None, None).unwrap();
+        assert_eq!(p.values, [1.1, 1.3, 1.5]);
+        let p = propose(
+            &[(0.7, 10.0), (0.9, 12.0), (1.1, 14.0)],
+            false,
+            Some(0.4),
+            None,
+        )
+        .unwrap();
+        assert!(
+            (p.values[0] - 0.4).abs() < 1e-12 && p.values[2] == 0.7,
+            "{p:?}"
+        );
+        let p = propose(&[(1.0, 5.0), (2.0, 5.0), (3.0, 5.0)], true, None, None).unwrap();
+        assert_eq!(p.values, [0.0, 2.0, 4.0]);
+        assert!(propose(&[(1.0, 5.0), (1.0, 6.0), (3.0, 5.0)], true, None, None).is_err());
+    }
+
+    #[test]
+    fn the_metric_is_compared_over_partners_every_variant_ran_without_a_fault() {
+        let csv = "variant,bucket,arm,sim_time_s,fuel_l,fault\n\
+                   x,a,s,1,10,\nx,a,l,1,1,\nx,b,s,1,0.5,\"boom\"\nx,b,l,1,2,\nx,c,s,1,30,\nx,c,l,1,3,\n";
+        let m = metric_by_variant(
+            csv,
+            Path::new("m.csv"),
+            "bucket",
+            "fuel_l",
+            &["a", "b", "c"],
+        )
+        .unwrap();
+        assert_eq!(
+            m,
+            [
+                ("a".into(), 1.0, 1),
+                ("b".into(), 2.0, 1),
+                ("c".into(), 3.0, 1)
+            ]
+        );
+        let e = metric_by_variant(
+            csv,
+            Path::new("m.csv"),
+            "bucket",
+            "fuel_l",
+            &["a", "z", "c"],
+        )
+        .unwrap_err();
+        assert!(e.contains("no row with bucket=z"), "{e}");
+    }
+
+    #[test]
+    fn component_numbers_are_set_and_scaled() {
+        let t = r#"<body><inertial mass="700" com="0 0 0"/><visual shape="box" size="1.2 0.9 0.9"/><visualx size="1 1 1"/></body>"#;
+        let set = [AttrRef::parse("visual.size[1]", true).unwrap()];
+        let scale = [AttrRef::parse("inertial.mass", false).unwrap()];
+        let out = edit_component(t, &set, &scale, 1.2, 2.0).unwrap();
+        assert!(out.contains(r#"size="1.2 1.2 0.9""#), "{out}");
+        assert!(out.contains(r#"mass="1400""#), "{out}");
+        assert!(out.contains(r#"<visualx size="1 1 1"/>"#), "{out}");
+        assert!(
+            edit_component(
+                t,
+                &[AttrRef::parse("joint.axis[0]", true).unwrap()],
+                &[],
+                1.0,
+                1.0
+            )
+            .is_err()
+        );
+        assert_eq!(variant_name(0.95), "p0_95");
+        assert_eq!(variant_name(-1.5), "pm1_5");
+        assert_eq!(variant_name(2.0), "p2");
+    }
+}

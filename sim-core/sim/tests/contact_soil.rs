@@ -1,0 +1,274 @@
+//! Soil: a straight cut at constant depth and speed against the fundamental earthmoving
+//! equation solved independently here, and a dig-dump cycle's mass balance.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use sim_physics::contact::{self, Bodies, ContactData, ContactModelBuilder};
+use sim_physics::mbs::spatial::{Force, Motion};
+use sim_physics::terrain::bucket::{BucketSpec, Hopper, SoilModel};
+use sim_physics::terrain::heightfield::HeightGrid;
+use sim_physics::terrain::soil::{Soil, SoilParams};
+
+const G: f64 = 9.81;
+const H: f64 = 1e-3;
+
+/// The wedge of McKyes' method solved as a 2 x 2 force balance (blade force P at δ from the
+/// blade normal, failure-plane force R at φ from its normal), minimized over the failure
+/// angle β by a fine scan. Returns (draft H, vertical V).
+fn wedge_reference(s: &SoilParams, alpha: f64, d: f64, w: f64) -> (f64, f64) {
+    let gamma = s.density * G;
+    let mut best = (f64::INFINITY, 0.0);
+    let mut beta = 0.1f64.to_radians();
+    while beta < 89.9f64.to_radians() {
+        let (sa, ca) = (alpha.sin(), alpha.cos());
+        let (sb, cb) = (beta.sin(), beta.cos());
+        let weight = gamma * w * d * d * (ca / sa + cb / sb) / 2.0;
+        let surcharge = s.surcharge * w * d * (ca / sa + cb / sb);
+        let adhesion = s.adhesion * d * w / sa;
+        let cohesion = s.cohesion * d * w / sb;
+        // Blade on soil: P (sin(α+δ), cos(α+δ)) - C_a t_b, t_b = (-cos α, sin α).
+        // Plane on soil: R (-sin(β+φ), cos(β+φ)) - C t_f, t_f = (cos β, sin β).
+        let (a11, a12) = (
+            (alpha + s.tool_friction_angle).sin(),
+            -(beta + s.friction_angle).sin(),
+        );
+        let (a21, a22) = (
+            (alpha + s.tool_friction_angle).cos(),
+            (beta + s.friction_angle).cos(),
+        );
+        let b1 = -(adhesion * ca) + cohesion * cb;
+        let b2 = weight + surcharge + adhesion * sa + cohesion * sb;
+        let det = a11 * a22 - a12 * a21;
+        let p = (b1 * a22 - a12 * b2) / det;
+        let r = (a11 * b2 - b1 * a21) / det;
+        if det > 0.0 && p > 0.0 && r > 0.0 {
+            let draft = p * a11 + adhesion * ca;
+            if draft < best.0 {
+                best = (draft, p * a21 - adhesion * sa);
+            }
+        }
+        beta += 0.005f64.to_radians();
+    }
+    best
+}
+
+fn bucket(alpha: f64, width: f64, capacity: f64) -> BucketSpec {
+    BucketSpec {
+        body: 1,
+        edge_a: Vector3::new(0.0, -0.5 * width, 0.0),
+        edge_b: Vector3::new(0.0, 0.5 * width, 0.0),
+        blade: Vector3::new(-alpha.cos(), 0.0, alpha.sin()),
+        mouth: Vector3::z(),
+        heaped_capacity: capacity,
+        payload_com: Vector3::new(-0.4, 0.0, 0.3),
+        dump_angle: 100f64.to_radians(),
+        release_time: 1.0,
+    }
+}
+
+fn bed() -> HeightGrid {
+    HeightGrid::flat(241, 61, 0.05, 0.05, [-2.0, -1.5], 0.0).unwrap()
+}
+
+fn run(
+    model: &contact::ContactModel,
+    data: &mut ContactData,
+    t: f64,
+    pose: (Vector3<f64>, f64),
+    next: (Vector3<f64>, f64),
+) -> Force {
+    let (p, theta) = pose;
+    let v = (next.0 - p) / H;
+    let w = Vector3::new(0.0, (next.1 - theta) / H, 0.0);
+    let rot = [
+        Matrix3::identity(),
+        *Rotation3::from_euler_angles(0.0, theta, 0.0).matrix(),
+    ];
+    let pos = [Vector3::zeros(), p];
+    let twist = [
+        Motion::ZERO,
+        Motion {
+            ang: w,
+            lin: v - w.cross(&p),
+        },
+    ];
+    let mut force = [Force::ZERO; 2];
+    let bodies = Bodies {
+        rot: &rot,
+        pos: &pos,
+        twist: &twist,
+    };
+    contact::step(model, data, &bodies, t, H, &mut force);
+    force[1]
+}
+
+#[test]
+fn straight_cut_at_constant_depth_and_speed_matches_the_earthmoving_equation_within_5_percent() {
+    let cases = [
+        ("dry sand", SoilParams::sand(), 45f64, 0.3, 1.0),
+        (
+            "cohesive sand",
+            SoilParams {
+                cohesion: 5e3,
+                adhesion: 2e3,
+                surcharge: 1e3,
+                ..SoilParams::sand()
+            },
+            60.0,
+            0.2,
+            0.8,
+        ),
+        (
+            "clayey",
+            SoilParams {
+                density: 1800.0,
+                cohesion: 20e3,
+                friction_angle: 15f64.to_radians(),
+                tool_friction_angle: 10f64.to_radians(),
+                adhesion: 8e3,
+                surcharge: 0.0,
+            },
+            75.0,
+            0.15,
+            0.6,
+        ),
+    ];
+    for (name, params, rake_deg, depth, width) in cases {
+        let alpha = rake_deg.to_radians();
+        let soil = Soil::new(params, G, 1.0).unwrap();
+        let sm = SoilModel::new(soil, bed(), bucket(alpha, width, 10.0), None).unwrap();
+        let mut b = ContactModelBuilder::new(Vector3::new(0.0, 0.0, -G));
+        b.soil(sm);
+        let model = b.build().unwrap();
+        let mut data = ContactData::new(&model);
+        let speed = 0.5;
+        let start = Vector3::new(-1.0, 0.0, -depth);
+        let (mut sum_h, mut sum_v, mut n) = (0.0, 0.0, 0);
+        let steps = 6000;
+        for i in 0..steps {
+            let t = i as f64 * H;
+            let p = start + Vector3::x() * speed * t;
+            run(
+                &model,
+                &mut data,
+                t,
+                (p, 0.0),
+                (p + Vector3::x() * speed * H, 0.0),
+            );
+            if i > 1000 {
+                let f = data.soil.as_ref().unwrap().force;
+                sum_h += -f.x;
+                sum_v += -f.z;
+                n += 1;
+            }
+        }
+        let (h_sim, v_sim) = (sum_h / n as f64, sum_v / n as f64);
+        let (h_ref, v_ref) = wedge_reference(&params, alpha, depth, width);
+        let err = (h_sim - h_ref) / h_ref;
+        let sd = data.soil.as_ref().unwrap();
+        let travelled = speed * steps as f64 * H;
+        let swept = params.density * depth * width * travelled;
+        println!(
+            "{name}: α = {rake_deg}°, d = {depth} m, w = {width} m: draft {h_sim:.1} N vs wedge {h_ref:.1} N ({:+.3} %), vertical {v_sim:.1} vs {v_ref:.1} N; fill {:.1} kg vs ρ d w L = {swept:.1} kg",
+            err * 100.0,
+            sd.payload_mass
+        );
+        assert!(err.abs() < 0.05);
+        assert!((v_sim - v_ref).abs() < 0.05 * h_ref);
+        assert!(((sd.payload_mass - swept) / swept).abs() < 0.05);
+    }
+}
+
+/// Piecewise-linear key frames of (time, x, z, θ).
+fn keyframe(keys: &[(f64, f64, f64, f64)], t: f64) -> (Vector3<f64>, f64) {
+    let k = keys
+        .windows(2)
+        .find(|w| t < w[1].0)
+        .unwrap_or(&keys[keys.len() - 2..]);
+    let (a, b) = (k[0], k[1]);
+    let s = ((t - a.0) / (b.0 - a.0)).clamp(0.0, 1.0);
+    let lerp = |x: f64, y: f64| x + s * (y - x);
+    (
+        Vector3::new(lerp(a.1, b.1), 0.0, lerp(a.2, b.2)),
+        lerp(a.3, b.3),
+    )
+}
+
+#[test]
+fn dig_dump_cycle_conserves_mass_within_0_1_percent_and_delivers_into_the_hopper() {
+    let params = SoilParams::sand();
+    let soil = Soil::new(params, G, 1.0).unwrap();
+    let capacity = 0.15;
+    let hopper = Hopper {
+        min: Vector3::new(6.0, -1.0, 0.8),
+        max: Vector3::new(7.5, 1.0, 3.0),
+    };
+    let mut bed = bed();
+    // Make the bed uneven so that the depth varies along the cut.
+    for j in 0..bed.ny {
+        for i in 0..bed.nx {
+            bed.heights[j * bed.nx + i] =
+                0.05 * ((i as f64) * 0.1).sin() + 0.02 * ((j as f64) * 0.3).cos();
+        }
+    }
+    let v0 = bed.column_volume(-1.0);
+    let sm = SoilModel::new(
+        soil,
+        bed,
+        bucket(50f64.to_radians(), 0.8, capacity),
+        Some(hopper),
+    )
+    .unwrap();
+    let mut b = ContactModelBuilder::new(Vector3::new(0.0, 0.0, -G));
+    b.soil(sm);
+    let model = b.build().unwrap();
+    let mut data = ContactData::new(&model);
+    let tilt = 150f64.to_radians();
+    let keys = [
+        (0.0, -1.0, 0.1, 0.0),
+        (1.0, -0.7, -0.25, 0.0),
+        (4.0, 0.5, -0.25, 0.0),
+        (5.0, 0.5, 1.5, 0.0),
+        (7.0, 6.75, 1.5, 0.0),
+        (9.0, 6.75, 1.5, tilt),
+        (11.0, 6.75, 1.5, tilt),
+        (12.0, 6.75, 1.5, 0.0),
+        (14.0, 0.8, 1.5, 0.0),
+        (15.0, 0.8, -0.15, 0.0),
+        (17.0, 1.6, -0.15, 0.0),
+        (18.0, 1.6, 1.0, 0.0),
+        (20.0, 1.6, 1.0, tilt),
+        (23.0, 1.6, 1.0, tilt),
+    ];
+    let mut delivered_after_first = 0.0;
+    let steps = 23_000;
+    for i in 0..steps {
+        let t = i as f64 * H;
+        run(
+            &model,
+            &mut data,
+            t,
+            keyframe(&keys, t),
+            keyframe(&keys, t + H),
+        );
+        if i == 12_000 {
+            delivered_after_first = data.soil.as_ref().unwrap().delivered_mass;
+        }
+    }
+    let sd = data.soil.as_ref().unwrap();
+    let removed_bed = params.density * (v0 - sd.bed.column_volume(-1.0));
+    let accounted = sd.payload_mass + sd.delivered_mass + sd.spilled_mass;
+    println!(
+        "removed {:.3} kg (bed says {removed_bed:.3}), in bucket {:.3}, delivered {:.3} (after first dump {delivered_after_first:.3}), spilled {:.3}; ledger error {:.3e} kg",
+        sd.removed_mass,
+        sd.payload_mass,
+        sd.delivered_mass,
+        sd.spilled_mass,
+        sd.ledger_error()
+    );
+    assert!(((sd.removed_mass - accounted) / sd.removed_mass).abs() < 1e-3);
+    assert!(((removed_bed - sd.removed_mass) / sd.removed_mass).abs() < 1e-3);
+    // The first pass overfills the bucket: a full heaped load reaches the hopper.
+    let full = params.density * capacity;
+    assert!(((delivered_after_first - full) / full).abs() < 1e-3);
+    assert!(sd.spilled_mass > 0.0 && sd.payload_mass.abs() < 1e-9);
+}

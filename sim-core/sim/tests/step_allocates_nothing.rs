@@ -1,0 +1,134 @@
+//! The solver `step` performs no heap allocation after `Data::new`: a counting global
+//! allocator watches 10 000 steps of the default excavator with every servo moving, the loop
+//! projections active, a joint limit engaged and bad command values being rejected.
+
+use sim_physics::model::Model;
+use sim_physics::sim::{Command, Data, step};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static WATCHING: Cell<bool> = const { Cell::new(false) };
+    // Per thread: the tests run in parallel, each counts only its own allocations.
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: the allocator may be called while a thread's locals are torn down.
+    let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if WATCHING.try_with(|w| w.get()).unwrap_or(false) {
+            count();
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if WATCHING.try_with(|w| w.get()).unwrap_or(false) {
+            count();
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn watched<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let before = ALLOCATIONS.with(|a| a.get());
+    WATCHING.with(|w| w.set(true));
+    let r = f();
+    WATCHING.with(|w| w.set(false));
+    (r, ALLOCATIONS.with(|a| a.get()) - before)
+}
+
+#[test]
+fn step_allocates_nothing_over_10000_steps_of_the_excavator() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/excavator");
+    let model = Model::load(path).expect("default excavator loads");
+    let mut data = Data::new(&model);
+    // The counter works: an allocation under watch is seen.
+    let (_, seen) = watched(|| std::hint::black_box(vec![1u8; 16]));
+    assert!(seen >= 1, "the counting allocator does not count");
+
+    let ((), allocations) = watched(|| {
+        let mut cmd = Command::default();
+        for i in 0..10_000 {
+            let t = i as f64 * model.timestep;
+            cmd.channels[0] = (0.7 * t).sin();
+            cmd.channels[1] = (0.5 * t).sin();
+            cmd.channels[2] = (0.9 * t).cos();
+            // Drives the bucket into its stop and back.
+            cmd.channels[3] = if (t % 4.0) < 2.0 { 1.0 } else { -1.0 };
+            cmd.channels[5] = if i % 100 == 0 { f64::NAN } else { 3.0 };
+            step(&model, &mut data, &cmd);
+        }
+    });
+    assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+    assert!(data.warnings.command_nonfinite >= 100 && data.warnings.command_clamped > 0);
+    assert_eq!(allocations, 0, "step allocated {allocations} times");
+}
+
+#[test]
+fn step_allocates_nothing_over_10000_steps_of_the_hydraulic_excavator() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../benches/models/excavator_hydraulic"
+    );
+    let model = Model::load(path).expect("hydraulic excavator loads");
+    let mut data = Data::new(&model);
+    let ((), allocations) = watched(|| {
+        let mut cmd = Command::default();
+        for i in 0..10_000 {
+            let t = i as f64 * model.timestep;
+            cmd.throttle = 0.6 + 0.3 * (0.2 * t).sin();
+            cmd.channels[0] = (0.7 * t).sin();
+            cmd.channels[1] = (0.5 * t).sin();
+            cmd.channels[2] = (0.9 * t).cos();
+            // Drives the bucket cylinder into its end damper and back.
+            cmd.channels[3] = if (t % 4.0) < 2.0 { 1.0 } else { -1.0 };
+            cmd.channels[5] = if i % 100 == 0 { f64::NAN } else { 3.0 };
+            step(&model, &mut data, &cmd);
+        }
+    });
+    assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+    assert!(data.hydraulics.oil.pumped > 0.0 && data.hydraulics.engine.fuel_used_l > 0.0);
+    assert_eq!(allocations, 0, "step allocated {allocations} times");
+}
+
+#[test]
+fn step_allocates_nothing_over_20000_steps_of_the_harvester_gripping_its_log() {
+    use sim_session::operator::Operator;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/harvester");
+    let model = Model::load(path).expect("harvester loads");
+    let mut data = Data::new(&model);
+    let mut op = Operator::for_model(&model).expect("crane cycle");
+    // Commands prepared outside the watch would hide nothing: the operator allocates
+    // nothing either, so the whole loop is watched (tires, grip and log contact, the
+    // crane hydraulics, two closed loops and the grip link).
+    let ((), allocations) = watched(|| {
+        for _ in 0..20_000 {
+            let c = op.command(data.q(), data.time);
+            step(&model, &mut data, &c);
+        }
+    });
+    assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+    // 20 s in, the log hangs in the closed grip: the grip-log pairs carry it.
+    let gripping: f64 = model
+        .contact
+        .pairs
+        .iter()
+        .zip(&data.contact.response)
+        .filter(|(p, _)| p.name.starts_with("grip-log"))
+        .map(|(_, r)| r.normal)
+        .sum();
+    assert!(gripping > 1000.0, "grip force {gripping} N at 20 s");
+    assert_eq!(allocations, 0, "step allocated {allocations} times");
+}
