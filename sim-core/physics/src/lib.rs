@@ -59,3 +59,64 @@ pub mod sim {
     pub use crate::data::*;
     pub use crate::step::{coupling, step};
 }
+
+// The old crate name, for the compatibility test below: what a dependency renamed
+// `sim_core = { package = "sim-physics", … }` sees.
+#[cfg(test)]
+extern crate self as sim_core;
+
+#[cfg(test)]
+mod compat {
+    // Every path of the single `sim-core` crate that the physics kept, as users and tests
+    // wrote them before the split.
+    use sim_core::contact::{ContactModel, Friction, Pair};
+    use sim_core::hydraulics::Circuit;
+    use sim_core::mbs::constraints::mobility;
+    use sim_core::mbs::spatial::{Force, Motion};
+    use sim_core::model::spec::Source;
+    use sim_core::model::{
+        ErrorKind, IntegratorKind, JointKind, LoadError, Loader, Location, Model, Shape,
+    };
+    use sim_core::sim::{Command, Data, FaultKind, MAX_CHANNELS, step};
+    use sim_core::terrain::heightfield::HeightGrid;
+    use sim_core::terrain::lugre::LuGre;
+
+    #[test]
+    fn old_sim_core_paths_still_name_the_same_items() {
+        let xml = r#"<machine name="pendulum">
+            <body name="bob"><inertial mass="1" com="0 0 -0.5" inertia="0.1 0.1 0.1"/></body>
+            <joint name="pivot" type="revolute" parent="world" child="bob" axis="0 1 0"/>
+        </machine>"#;
+        let loaded = Model::from_xml_str("compat.xml", xml);
+        let model = match loaded {
+            Ok(m) => m,
+            Err(e) => {
+                let e: LoadError = e;
+                panic!("{e}")
+            }
+        };
+        let mut data = Data::new(&model);
+        step(&model, &mut data, &Command::default());
+        assert_eq!(data.steps, 1);
+        assert_eq!(Command::default().channels.len(), MAX_CHANNELS);
+        assert_eq!(model.integrator, IntegratorKind::SemiImplicitEuler);
+        assert_eq!(JointKind::from_name("revolute"), Some(JointKind::Revolute));
+        let _: fn(&str) -> Loader = Loader::new::<&str>;
+        let _ = (
+            std::mem::size_of::<ErrorKind>(),
+            std::mem::size_of::<Location>(),
+            std::mem::size_of::<Source>(),
+            std::mem::size_of::<Shape>(),
+            std::mem::size_of::<FaultKind>(),
+            std::mem::size_of::<Force>(),
+            std::mem::size_of::<Motion>(),
+            std::mem::size_of::<ContactModel>(),
+            std::mem::size_of::<Friction>(),
+            std::mem::size_of::<Pair>(),
+            std::mem::size_of::<Circuit>(),
+            std::mem::size_of::<HeightGrid>(),
+            std::mem::size_of::<LuGre>(),
+        );
+        let _ = mobility;
+    }
+}

@@ -5,5 +5,7 @@
 #![allow(clippy::result_large_err)]
 
 pub mod app;
+#[cfg(test)]
+mod layering;
 pub mod record;
 pub mod study;
