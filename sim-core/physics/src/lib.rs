@@ -101,7 +101,7 @@ mod compat {
         assert_eq!(Command::default().channels.len(), MAX_CHANNELS);
         assert_eq!(model.integrator, IntegratorKind::SemiImplicitEuler);
         assert_eq!(JointKind::from_name("revolute"), Some(JointKind::Revolute));
-        let _: fn(&str) -> Loader = Loader::new::<&str>;
+        let _: Loader = Loader::new("models/excavator").variant("bucket", "small");
         let _ = (
             std::mem::size_of::<ErrorKind>(),
             std::mem::size_of::<Location>(),
