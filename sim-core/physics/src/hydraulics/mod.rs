@@ -45,7 +45,7 @@
 //! solve, at most [`MAX_ACTIVE_SET_ITERATIONS`]), so a relief valve opens in the step its
 //! setting is reached instead of letting the pressure overshoot by `Be/V · Q h`. (The active
 //! set is chosen at the start-of-step velocities; a make-up check from a tank that the
-//! mechanism's step then draws past its cracking pressure opens in [`finish`], see
+//! mechanism's step then draws past its cracking pressure opens in [`crate::step::coupling::finish`], see
 //! [`check`].) One sparse LU of a ~10 × 10 matrix a step (nodes in minimum-degree order,
 //! [`sparse`]) costs far less than sub-stepping.
 //!
@@ -54,7 +54,7 @@
 //! `F_{n+1} = F* − K_c (ẋ_{n+1} − ẋ_n)`, `K_c = Bᵀ (C/h + G)⁻¹ B` scaled by friction, plus
 //! the friction, viscous and end-damper slopes (`h k` for an engaged end spring). The
 //! hydraulic stiffness the mechanism feels, `Be A²/V` (~1e8-1e9 N/m), becomes a damping
-//! matrix `≈ h Be A²/V` on the new velocities, which [`couple`] folds into eq. (10)'s
+//! matrix `≈ h Be A²/V` on the new velocities, which [`crate::step::coupling::couple`] folds into eq. (10)'s
 //! solve with the Woodbury identity on the factor the dynamics stage already has: `z̈`
 //! is exactly the solution of `(A + h Jᵀ K_c J) z̈ = rhs`. Explicit coupling (forces from
 //! `p_n`) is symplectic Euler on the mass-on-oil-spring and stable only for `ω h < 2`,
@@ -71,7 +71,7 @@
 //! is stable for any of them. Its price is numerical damping of the oil-spring mode,
 //! damping ratio ≈ `ω h / 2` (0.03 at 10 Hz) and a frequency error ≈ `(ω h)²/3` (0.1 % at
 //! 10 Hz), both far below the damping real circuits have. After the mechanical step
-//! [`finish`] takes the actuator velocity as the stroke change over the step, so the
+//! [`crate::step::coupling::finish`] takes the actuator velocity as the stroke change over the step, so the
 //! chamber volumes and the flows that fill them agree exactly, and the oil counters balance
 //! to round-off.
 //!
@@ -697,7 +697,7 @@ impl State {
         s
     }
 
-    /// Back to the initial state of the circuit (strokes are refreshed by [`reset`]).
+    /// Back to the initial state of the circuit (strokes are refreshed by [`crate::step::coupling::reset`]).
     pub fn reset(&mut self, c: &Circuit) {
         for (p, n) in self.pressure.iter_mut().zip(&c.nets) {
             *p = n.tank.unwrap_or(n.initial_pressure);

@@ -1,7 +1,6 @@
 //! `<joint>` with its `<limit>`s and `<spring>`s (tree and cut joints), and `<driver>`.
 
 use super::El;
-use super::machine::read_penalty;
 use crate::load::error::{ErrorKind, LoadError};
 use crate::load::spec::*;
 use nalgebra::Vector3;
@@ -172,5 +171,14 @@ pub(super) fn read_driver(child: &El<'_>) -> Result<DriverSpec, LoadError> {
         speed: child.f64_or("speed", 0.0)?,
         penalty: read_penalty(child)?,
         source: child.source(),
+    })
+}
+
+pub(super) fn read_penalty(s: &El<'_>) -> Result<PenaltySpec, LoadError> {
+    let xi = s.opt_f64("xi")?;
+    Ok(PenaltySpec {
+        alpha: s.opt_positive("alpha")?,
+        xi: s.check_opt("xi", xi, |x| x >= 0.0, "must be >= 0")?,
+        omega: s.opt_positive("omega")?,
     })
 }

@@ -4,7 +4,7 @@
 use super::body::{read_body, read_geometry, read_marker, unique_geometry_name};
 use super::force::{read_load, read_servo, read_spring_damper};
 use super::hydraulics::read_hydraulics;
-use super::joint::{read_driver, read_joint};
+use super::joint::{read_driver, read_joint, read_penalty};
 use super::{El, contact};
 use crate::load::error::{ErrorKind, LoadError};
 use crate::load::spec::*;
@@ -261,15 +261,6 @@ fn read_solver(s: &El<'_>) -> Result<SolverSpec, LoadError> {
             .unwrap_or(d.projection_tolerance),
         projection_iterations: s.usize_or("projection_iterations", d.projection_iterations)?,
         penalty: read_penalty(s)?,
-    })
-}
-
-pub(super) fn read_penalty(s: &El<'_>) -> Result<PenaltySpec, LoadError> {
-    let xi = s.opt_f64("xi")?;
-    Ok(PenaltySpec {
-        alpha: s.opt_positive("alpha")?,
-        xi: s.check_opt("xi", xi, |x| x >= 0.0, "must be >= 0")?,
-        omega: s.opt_positive("omega")?,
     })
 }
 
