@@ -81,7 +81,7 @@ pub struct OperatedRun {
 
 /// Runs `steps` steps of `model` from its initial state under the trenching operator.
 pub fn record(model: &Model, steps: usize, sample_every: usize) -> Result<OperatedRun, String> {
-    let mut op = Operator::trench(model)?;
+    let mut op = Operator::trench(model).map_err(|e| e.to_string())?;
     let index: Vec<(usize, usize)> = JOINTS
         .iter()
         .map(|n| {

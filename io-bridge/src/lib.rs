@@ -17,8 +17,11 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod can;
+pub mod error;
 pub mod joystick;
 pub mod motion;
 pub mod publish;
 pub mod status;
 pub mod timeline;
+
+pub use error::BridgeError;

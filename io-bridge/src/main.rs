@@ -7,6 +7,7 @@
 //!
 //! `io-bridge SUBCOMMAND --help` lists the flags.
 
+use io_bridge::BridgeError;
 use io_bridge::can::run::{CanRunConfig, Transport};
 use io_bridge::can::valve_bridge::ValveBridgeConfig;
 use sim_ipc as ipc;
@@ -36,16 +37,20 @@ const CAN_HELP: &str = "io-bridge can: ISO 11783-7 auxiliary valve commands -> {
   --linger-s S          keep the publisher up S seconds after the end (0.2)
   --quiet";
 
-fn parse_u8(s: &str, flag: &str) -> Result<u8, String> {
+fn parse_u8(s: &str, flag: &str) -> Result<u8, BridgeError> {
     let r = if let Some(h) = s.strip_prefix("0x").or_else(|| s.strip_prefix("0X")) {
         u8::from_str_radix(h, 16)
     } else {
         s.parse()
     };
-    r.map_err(|_| format!("{flag}: '{s}' is not a byte (0..255 or 0x00..0xFF)"))
+    r.map_err(|_| BridgeError::BadValue {
+        flag: flag.to_owned(),
+        value: s.to_owned(),
+        expected: "a byte (0..255 or 0x00..0xFF)",
+    })
 }
 
-fn can_main(mut a: Args) -> Result<(), String> {
+fn can_main(mut a: Args) -> Result<(), BridgeError> {
     let mut transport = None;
     let (mut baud, mut bitrate) = (115_200u32, 250_000u32);
     let mut realtime = true;
@@ -83,8 +88,10 @@ fn can_main(mut a: Args) -> Result<(), String> {
                     cfg.valves.valve_channel = [None; 16];
                     custom_map = true;
                 }
-                let bad = || {
-                    format!("--valve: '{v}' is not N=CH or N=CH:GAIN (valve 0..15, channel 0..15)")
+                let bad = || BridgeError::BadValue {
+                    flag: "--valve".to_owned(),
+                    value: v.clone(),
+                    expected: "N=CH or N=CH:GAIN (valve 0..15, channel 0..15)",
                 };
                 let (n, rest) = v.split_once('=').ok_or_else(bad)?;
                 let (ch, gain) = rest.split_once(':').unwrap_or((rest, "1"));
@@ -114,7 +121,13 @@ fn can_main(mut a: Args) -> Result<(), String> {
             "--seconds" => cfg.seconds = Some(a.number(&flag, 0.0, 1e9)?),
             "--quiet" => cfg.quiet = true,
             "--linger-s" => cfg.linger_s = a.number(&flag, 0.0, 60.0)?,
-            other => return Err(format!("io-bridge can: unknown flag '{other}'\n{CAN_HELP}")),
+            other => {
+                return Err(BridgeError::UnknownFlag {
+                    command: "io-bridge can",
+                    flag: other.to_owned(),
+                    help: CAN_HELP,
+                });
+            }
         }
     }
     cfg.transport = match transport {
@@ -130,9 +143,11 @@ fn can_main(mut a: Args) -> Result<(), String> {
             feedback_log,
         },
         None => {
-            return Err(format!(
-                "io-bridge can: give --slcan, --socketcan or --candump\n{CAN_HELP}"
-            ));
+            return Err(BridgeError::Missing {
+                command: "io-bridge can",
+                what: "give --slcan, --socketcan or --candump",
+                help: CAN_HELP,
+            });
         }
     };
     io_bridge::can::run::run(&cfg).map(|_| ())
@@ -155,7 +170,10 @@ fn main() -> ExitCode {
             println!("{USAGE}");
             Ok(())
         }
-        other => Err(format!("unknown subcommand '{other}'\n{USAGE}")),
+        other => Err(BridgeError::UnknownSubcommand {
+            name: other.to_owned(),
+            usage: USAGE,
+        }),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -14,6 +14,7 @@
 //! 3.5,0,0,0.8
 //! ```
 
+use crate::BridgeError;
 use crate::publish::{CommandPublisher, CommandSample};
 use sim_ipc::cli::Args;
 use sim_ipc::rt::{OverrunPolicy, PeriodicTimer};
@@ -41,7 +42,7 @@ const HELP: &str =
   --loops N      play N times (1; 0 forever)
   --quiet";
 
-pub fn main(mut a: Args) -> Result<(), String> {
+pub fn main(mut a: Args) -> Result<(), BridgeError> {
     let mut file = None;
     let mut prefix = ipc::DEFAULT_PREFIX.to_owned();
     let mut rate = 100.0;
@@ -59,20 +60,20 @@ pub fn main(mut a: Args) -> Result<(), String> {
             "--quiet" => quiet = true,
             f if !f.starts_with("--") && file.is_none() => file = Some(f.to_owned()),
             other => {
-                return Err(format!(
-                    "io-bridge timeline: unknown flag '{other}'\n{HELP}"
-                ));
+                return Err(BridgeError::UnknownFlag {
+                    command: "io-bridge timeline",
+                    flag: other.to_owned(),
+                    help: HELP,
+                });
             }
         }
     }
-    let file = file.ok_or_else(|| HELP.to_owned())?;
-    let tl = Timeline::load(Path::new(&file)).map_err(|e| e.to_string())?;
+    let file = file.ok_or(BridgeError::Usage(HELP))?;
+    let tl = Timeline::load(Path::new(&file))?;
     signals::install()?;
     let mut publisher =
-        CommandPublisher::new(&prefix, "io_bridge_timeline", CommandSource::Scripted)
-            .map_err(|e| e.to_string())?;
-    let mut timer =
-        PeriodicTimer::with_rate(rate, 0, OverrunPolicy::Skip).map_err(|e| e.to_string())?;
+        CommandPublisher::new(&prefix, "io_bridge_timeline", CommandSource::Scripted)?;
+    let mut timer = PeriodicTimer::with_rate(rate, 0, OverrunPolicy::Skip)?;
     let start = ipc::monotonic_ns();
     timer.start_at(start);
     let total = if loops == 0 {
@@ -81,7 +82,7 @@ pub fn main(mut a: Args) -> Result<(), String> {
         tl.duration() * f64::from(loops)
     };
     loop {
-        timer.wait().map_err(|e| e.to_string())?;
+        timer.wait()?;
         let t = (ipc::monotonic_ns() - start) as f64 * 1e-9;
         if signals::stop_requested() || t > total {
             break;

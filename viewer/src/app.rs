@@ -3,6 +3,7 @@
 //! ([`screenshot`]). Both draw through [`draw_frame`], so the picture of `--screenshot` is
 //! the picture of the window.
 
+use crate::ViewerError;
 use crate::cli::{CameraMode, Options};
 use crate::configurator::{self, Configurator};
 use crate::link::{Connection, ControlWorker, Link};
@@ -10,7 +11,7 @@ use crate::plots::Plots;
 use crate::scene::{self, Scene, SceneModel};
 use crate::status::{CycleTimer, RealTimeFactor};
 use crate::ui;
-use sim_physics::model::{Loader, Model};
+use sim_physics::model::{LoadError, Loader, Model};
 use std::collections::VecDeque;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -53,17 +54,19 @@ pub struct Viewer {
     pub frozen: bool,
 }
 
-/// Loads the machine the viewer draws.
-pub fn load_model(path: &Path, choices: &[(String, String)]) -> Result<Model, String> {
+/// Loads the machine the viewer draws; the loader's error as sim-physics returns it (file,
+/// line, column, element).
+#[allow(clippy::result_large_err)] // set-up code, as in sim-physics
+pub fn load_model(path: &Path, choices: &[(String, String)]) -> Result<Model, LoadError> {
     let mut l = Loader::new(path);
     for (s, v) in choices {
         l = l.variant(s, v);
     }
-    l.load().map_err(|e| e.to_string())
+    l.load()
 }
 
 impl Viewer {
-    pub fn new(opts: Options) -> Result<Viewer, String> {
+    pub fn new(opts: Options) -> Result<Viewer, ViewerError> {
         let link = Link::open(&opts.prefix)?;
         let control = ControlWorker::start(&opts.prefix);
         let mut v = Viewer {
@@ -163,7 +166,7 @@ impl Viewer {
                 self.say(msg);
             }
             Err(e) => {
-                self.configurator.status = e.clone();
+                self.configurator.status = e.to_string();
                 self.say(format!("configurator: {e}"));
             }
         }
@@ -333,23 +336,19 @@ pub fn display_available() -> bool {
         .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
 }
 
-const NO_DISPLAY: &str = "no display: neither DISPLAY nor WAYLAND_DISPLAY is set (on a \
-                          machine without a screen run it under Xvfb, e.g. `Xvfb :99 &` and \
-                          DISPLAY=:99)";
-
 /// Runs `f`, turning a panic (winit and glutin panic when the display refuses) into an error.
-fn no_panic<T>(what: &str, f: impl FnOnce() -> T) -> Result<T, String> {
+fn no_panic<T>(what: &'static str, f: impl FnOnce() -> T) -> Result<T, ViewerError> {
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
     std::panic::set_hook(hook);
     r.map_err(|p| {
-        let msg = p
+        let message = p
             .downcast_ref::<String>()
             .cloned()
             .or_else(|| p.downcast_ref::<&str>().map(|s| (*s).to_owned()))
             .unwrap_or_else(|| "unknown panic".to_owned());
-        format!("{what}: {msg}")
+        ViewerError::Panicked { what, message }
     })
 }
 
@@ -363,11 +362,11 @@ pub struct Shot {
 
 /// Waits for a state (at most `--wait` s; with `--select`, also for the solver's answer
 /// and the reloaded state), renders one frame off-screen and writes it to `path` as PNG.
-pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, String> {
+pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, ViewerError> {
     if !display_available() {
-        return Err(format!(
-            "--screenshot needs an OpenGL context: {NO_DISPLAY}"
-        ));
+        return Err(ViewerError::NoDisplay {
+            what: "--screenshot needs an OpenGL context",
+        });
     }
     let wait = Duration::from_secs_f64(opts.wait_s);
     let (w, h) = opts.size;
@@ -418,7 +417,7 @@ pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, String> {
         "cannot create an off-screen OpenGL context",
         three_d::HeadlessContext::new,
     )?
-    .map_err(|e| format!("cannot create an off-screen OpenGL context: {e:?}"))?;
+    .map_err(ViewerError::Headless)?;
     let mut gpu = Gpu::new(&context, &viewer.opts);
     let mut gui = GUI::new(&context);
     let mut color = Texture2D::new_empty::<[u8; 4]>(
@@ -463,29 +462,37 @@ pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, String> {
 }
 
 /// Writes RGBA rows (top row first) as an RGB PNG.
-pub fn write_png(path: &Path, w: u32, h: u32, rgba: &[[u8; 4]]) -> Result<(), String> {
-    let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+pub fn write_png(path: &Path, w: u32, h: u32, rgba: &[[u8; 4]]) -> Result<(), ViewerError> {
+    let png = |error| ViewerError::Png {
+        path: path.to_path_buf(),
+        error,
+    };
     if rgba.len() != (w * h) as usize {
-        return Err(format!(
-            "cannot write {}: {} pixels read back for {w}x{h}",
-            path.display(),
-            rgba.len()
-        ));
+        return Err(ViewerError::PixelCount {
+            path: path.to_path_buf(),
+            pixels: rgba.len(),
+            size: (w, h),
+        });
     }
-    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
+    let file = std::fs::File::create(path).map_err(|error| ViewerError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    let mut writer = enc.write_header().map_err(|e| fail(&e))?;
+    let mut writer = enc.write_header().map_err(png)?;
     let rgb: Vec<u8> = rgba.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
-    writer.write_image_data(&rgb).map_err(|e| fail(&e))?;
-    writer.finish().map_err(|e| fail(&e))
+    writer.write_image_data(&rgb).map_err(png)?;
+    writer.finish().map_err(png)
 }
 
 /// Opens the window and draws until it is closed, SIGINT/SIGTERM, or `--seconds`.
-pub fn run_window(opts: Options) -> Result<(), String> {
+pub fn run_window(opts: Options) -> Result<(), ViewerError> {
     if !display_available() {
-        return Err(format!("cannot open a window: {NO_DISPLAY}"));
+        return Err(ViewerError::NoDisplay {
+            what: "cannot open a window",
+        });
     }
     sim_ipc::signals::install()?;
     let settings = WindowSettings {
@@ -498,8 +505,8 @@ pub fn run_window(opts: Options) -> Result<(), String> {
         },
         ..Default::default()
     };
-    let window = no_panic("cannot open a window", || Window::new(settings))?
-        .map_err(|e| format!("cannot open a window: {e:?}"))?;
+    let window =
+        no_panic("cannot open a window", || Window::new(settings))?.map_err(ViewerError::Window)?;
     let context = window.gl();
     let max_fps = opts.max_fps;
     let seconds = opts.seconds;

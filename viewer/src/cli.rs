@@ -1,6 +1,7 @@
 //! The viewer's command line. Every value is checked and every error names the flag; nothing
 //! here panics on what a user types.
 
+use sim_ipc::cli::ArgError;
 use std::path::PathBuf;
 
 /// Which camera the scene starts with.
@@ -107,6 +108,62 @@ OPTIONS:
     --quiet               no banner
 ";
 
+/// A command line the viewer refuses (exit status 2).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CliError {
+    /// A flag without its value, or a number out of its range.
+    Arg(ArgError),
+    /// `--prefix ""`.
+    EmptyPrefix,
+    /// A value not of the form the flag takes (`expected`).
+    BadValue {
+        flag: String,
+        value: String,
+        expected: &'static str,
+    },
+    Unknown {
+        arg: String,
+    },
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CliError::Arg(e) => write!(f, "{e}"),
+            CliError::EmptyPrefix => write!(f, "--prefix: empty"),
+            CliError::BadValue {
+                flag,
+                value,
+                expected,
+            } => write!(f, "{flag}: '{value}' is not {expected}"),
+            CliError::Unknown { arg } => write!(f, "unknown argument '{arg}' (see viewer --help)"),
+        }
+    }
+}
+
+impl std::error::Error for CliError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            CliError::Arg(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<ArgError> for CliError {
+    fn from(e: ArgError) -> Self {
+        CliError::Arg(e)
+    }
+}
+
+fn bad(flag: &str, value: &str, expected: &'static str) -> CliError {
+    CliError::BadValue {
+        flag: flag.to_owned(),
+        value: value.to_owned(),
+        expected,
+    }
+}
+
 /// The parsed command line, or the help text.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Parsed {
@@ -114,49 +171,56 @@ pub enum Parsed {
     Help,
 }
 
-fn slot_variant(flag: &str, arg: &str) -> Result<(String, String), String> {
+fn slot_variant(flag: &str, arg: &str) -> Result<(String, String), CliError> {
     match arg.split_once('=') {
         Some((s, v)) if !s.trim().is_empty() && !v.trim().is_empty() => {
             Ok((s.trim().to_owned(), v.trim().to_owned()))
         }
-        _ => Err(format!("{flag}: '{arg}' is not SLOT=NAME")),
+        _ => Err(bad(flag, arg, "SLOT=NAME")),
     }
 }
 
-fn triple(flag: &str, arg: &str) -> Result<[f32; 3], String> {
+fn triple(flag: &str, arg: &str) -> Result<[f32; 3], CliError> {
     let v: Vec<f32> = arg
         .split(',')
         .map(|x| x.trim().parse::<f32>())
         .collect::<Result<_, _>>()
-        .map_err(|_| format!("{flag}: '{arg}' is not X,Y,Z"))?;
+        .map_err(|_| bad(flag, arg, "X,Y,Z"))?;
     match v.as_slice() {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
-        _ => Err(format!("{flag}: '{arg}' is not three finite numbers X,Y,Z")),
+        _ => Err(bad(flag, arg, "three finite numbers X,Y,Z")),
     }
 }
 
-fn size(flag: &str, arg: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("{flag}: '{arg}' is not WIDTHxHEIGHT (16..=8192 each)");
-    let (w, h) = arg.split_once(['x', 'X']).ok_or_else(bad)?;
-    let w: u32 = w.trim().parse().map_err(|_| bad())?;
-    let h: u32 = h.trim().parse().map_err(|_| bad())?;
+fn size(flag: &str, arg: &str) -> Result<(u32, u32), CliError> {
+    let refuse = || bad(flag, arg, "WIDTHxHEIGHT (16..=8192 each)");
+    let (w, h) = arg.split_once(['x', 'X']).ok_or_else(refuse)?;
+    let w: u32 = w.trim().parse().map_err(|_| refuse())?;
+    let h: u32 = h.trim().parse().map_err(|_| refuse())?;
     if (16..=8192).contains(&w) && (16..=8192).contains(&h) {
         Ok((w, h))
     } else {
-        Err(bad())
+        Err(refuse())
     }
 }
 
-fn number(flag: &str, arg: &str, lo: f64, hi: f64) -> Result<f64, String> {
+fn number(flag: &str, arg: &str, lo: f64, hi: f64) -> Result<f64, CliError> {
     arg.trim()
         .parse::<f64>()
         .ok()
         .filter(|x| x.is_finite() && *x >= lo && *x <= hi)
-        .ok_or_else(|| format!("{flag}: '{arg}' is not a number in {lo}..={hi}"))
+        .ok_or_else(|| {
+            CliError::Arg(ArgError::OutOfRange {
+                flag: flag.to_owned(),
+                value: arg.to_owned(),
+                lo,
+                hi,
+            })
+        })
 }
 
 /// Parses the arguments after the program name.
-pub fn parse(args: &[String]) -> Result<Parsed, String> {
+pub fn parse(args: &[String]) -> Result<Parsed, CliError> {
     let mut o = Options::default();
     let mut it = args.iter();
     while let Some(flag) = it.next() {
@@ -164,14 +228,14 @@ pub fn parse(args: &[String]) -> Result<Parsed, String> {
         let mut value = || {
             it.next()
                 .cloned()
-                .ok_or_else(|| format!("{f} needs a value"))
+                .ok_or_else(|| CliError::Arg(ArgError::MissingValue { flag: f.to_owned() }))
         };
         match f {
             "-h" | "--help" => return Ok(Parsed::Help),
             "--prefix" => {
                 let p = value()?;
                 if p.trim().is_empty() {
-                    return Err("--prefix: empty".to_owned());
+                    return Err(CliError::EmptyPrefix);
                 }
                 o.prefix = p;
             }
@@ -183,7 +247,7 @@ pub fn parse(args: &[String]) -> Result<Parsed, String> {
                 o.camera = match value()?.as_str() {
                     "orbit" => CameraMode::Orbit,
                     "seat" => CameraMode::Seat,
-                    other => return Err(format!("--camera: '{other}' is not orbit or seat")),
+                    other => return Err(bad(f, other, "orbit or seat")),
                 }
             }
             "--eye" => o.eye = Some(triple(f, &value()?)?),
@@ -201,11 +265,15 @@ pub fn parse(args: &[String]) -> Result<Parsed, String> {
                     "2" => 2,
                     "4" => 4,
                     "8" => 8,
-                    other => return Err(format!("--msaa: '{other}' is not 0, 2, 4 or 8")),
+                    other => return Err(bad(f, other, "0, 2, 4 or 8")),
                 }
             }
             "--quiet" => o.quiet = true,
-            other => return Err(format!("unknown argument '{other}' (see viewer --help)")),
+            other => {
+                return Err(CliError::Unknown {
+                    arg: other.to_owned(),
+                });
+            }
         }
     }
     Ok(Parsed::Run(Box::new(o)))
@@ -249,7 +317,7 @@ mod tests {
             ("--prefix", "needs a value"),
             ("--bogus", "unknown argument"),
         ] {
-            let e = parse(&args(bad)).unwrap_err();
+            let e = parse(&args(bad)).unwrap_err().to_string();
             assert!(e.contains(needle), "{bad}: {e}");
         }
     }

@@ -7,9 +7,70 @@
 //! [`Configurator::on_outcome`], which says what the solver now runs so the viewer can load
 //! the same geometry.
 
-use crate::link::{ControlOutcome, ControlWorker};
+use crate::link::{ControlOutcome, ControlThreadGone, ControlWorker};
 use sim_ipc::ControlStatus;
 use sim_physics::model::Model;
+use std::fmt;
+
+/// Why a choice was not taken or not sent.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ConfiguratorError {
+    /// No variant group of that name (`groups`: the model's).
+    UnknownGroup {
+        slot: String,
+        groups: Vec<String>,
+    },
+    /// The group has no such variant.
+    UnknownVariant {
+        slot: String,
+        variant: String,
+        variants: Vec<String>,
+    },
+    /// A change is on its way already.
+    Busy,
+    /// The model declares no variant groups.
+    NoGroups,
+    Control(ControlThreadGone),
+}
+
+impl fmt::Display for ConfiguratorError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConfiguratorError::UnknownGroup { slot, groups } => write!(
+                f,
+                "the model has no variant group '{slot}' (groups: {})",
+                groups.join(", ")
+            ),
+            ConfiguratorError::UnknownVariant {
+                slot,
+                variant,
+                variants,
+            } => write!(
+                f,
+                "group '{slot}' has no variant '{variant}' (variants: {})",
+                variants.join(", ")
+            ),
+            ConfiguratorError::Busy => write!(f, "a variant change is already on its way"),
+            ConfiguratorError::NoGroups => write!(f, "the model declares no variant groups"),
+            ConfiguratorError::Control(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ConfiguratorError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ConfiguratorError::Control(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<ControlThreadGone> for ConfiguratorError {
+    fn from(e: ControlThreadGone) -> Self {
+        ConfiguratorError::Control(e)
+    }
+}
 
 /// One variant group.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,19 +113,20 @@ impl Configurator {
     }
 
     /// Picks `variant` for `slot`; an unknown slot or variant is an error naming the choices.
-    pub fn select(&mut self, slot: &str, variant: &str) -> Result<(), String> {
+    pub fn select(&mut self, slot: &str, variant: &str) -> Result<(), ConfiguratorError> {
         let names: Vec<String> = self.slots.iter().map(|s| s.name.clone()).collect();
         let Some(s) = self.slots.iter_mut().find(|s| s.name == slot) else {
-            return Err(format!(
-                "the model has no variant group '{slot}' (groups: {})",
-                names.join(", ")
-            ));
+            return Err(ConfiguratorError::UnknownGroup {
+                slot: slot.to_owned(),
+                groups: names,
+            });
         };
         if !s.variants.iter().any(|v| v == variant) {
-            return Err(format!(
-                "group '{slot}' has no variant '{variant}' (variants: {})",
-                s.variants.join(", ")
-            ));
+            return Err(ConfiguratorError::UnknownVariant {
+                slot: slot.to_owned(),
+                variant: variant.to_owned(),
+                variants: s.variants.clone(),
+            });
         }
         s.selected = variant.to_owned();
         Ok(())
@@ -85,13 +147,13 @@ impl Configurator {
 
     /// Sends the selection to the solver (every group, so the solver's choices match the
     /// panel whatever it ran before). The Apply button calls this.
-    pub fn apply(&mut self, worker: &mut ControlWorker) -> Result<(), String> {
+    pub fn apply(&mut self, worker: &mut ControlWorker) -> Result<(), ConfiguratorError> {
         if self.busy {
-            return Err("a variant change is already on its way".to_owned());
+            return Err(ConfiguratorError::Busy);
         }
         let choices = self.selection();
         if choices.is_empty() {
-            return Err("the model declares no variant groups".to_owned());
+            return Err(ConfiguratorError::NoGroups);
         }
         worker.send(choices.clone())?;
         self.busy = true;
@@ -164,8 +226,18 @@ mod tests {
             .find(|s| s.name == "bucket")
             .expect("bucket slot");
         assert_eq!(bucket.running, "medium");
-        assert!(c.select("bucket", "golden").unwrap_err().contains("small"));
-        assert!(c.select("wheels", "x").unwrap_err().contains("bucket"));
+        assert!(
+            c.select("bucket", "golden")
+                .unwrap_err()
+                .to_string()
+                .contains("small")
+        );
+        assert!(
+            c.select("wheels", "x")
+                .unwrap_err()
+                .to_string()
+                .contains("bucket")
+        );
         c.select("bucket", "large").unwrap();
         assert!(c.changed());
         let o = ControlOutcome {

@@ -14,7 +14,8 @@
 //!   histories; [`ui`]: the egui panels;
 //! - [`configurator`]: the variant groups of the model (excavator paper, Fig. 5), applied
 //!   through `{prefix}/control`;
-//! - [`app`]: the window loop and `--screenshot` (one frame off-screen, same drawing code).
+//! - [`app`]: the window loop and `--screenshot` (one frame off-screen, same drawing code);
+//!   [`ViewerError`] says why either failed.
 //!
 //! # Why three-d
 //!
@@ -35,9 +36,12 @@
 pub mod app;
 pub mod cli;
 pub mod configurator;
+pub mod error;
 pub mod link;
 pub mod plots;
 pub mod scene;
 pub mod shapes;
 pub mod status;
 pub mod ui;
+
+pub use error::ViewerError;

@@ -62,18 +62,10 @@ pub struct Link {
 
 impl Link {
     /// Opens the services of `prefix` (creating them if no solver runs yet).
-    pub fn open(prefix: &str) -> Result<Link, String> {
-        let node = ipc::node("viewer").map_err(|e| e.to_string())?;
-        let states = ipc::subscriber(
-            &ipc::open_state(&node, prefix).map_err(|e| e.to_string())?,
-            None,
-        )
-        .map_err(|e| e.to_string())?;
-        let diags = ipc::subscriber(
-            &ipc::open_diagnostics(&node, prefix).map_err(|e| e.to_string())?,
-            None,
-        )
-        .map_err(|e| e.to_string())?;
+    pub fn open(prefix: &str) -> Result<Link, ipc::IpcError> {
+        let node = ipc::node("viewer")?;
+        let states = ipc::subscriber(&ipc::open_state(&node, prefix)?, None)?;
+        let diags = ipc::subscriber(&ipc::open_diagnostics(&node, prefix)?, None)?;
         // The command service has few subscriber slots; the plots of the spool references
         // are worth one, but the viewer works without.
         let (commands, command_note) =
@@ -172,13 +164,59 @@ impl Link {
     }
 }
 
+/// Why a variant request got no answer from the solver.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum NoAnswer {
+    /// The control client could not be created.
+    NoClient(ipc::IpcError),
+    /// The choices do not fit the request.
+    Encode(ipc::StringTooLong),
+    /// The request failed or timed out.
+    Request(ipc::IpcError),
+    /// The control thread ended.
+    ThreadEnded,
+}
+
+impl std::fmt::Display for NoAnswer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NoAnswer::NoClient(e) => write!(f, "no control client: {e}"),
+            NoAnswer::Encode(e) => write!(f, "cannot encode the request: {e}"),
+            NoAnswer::Request(e) => write!(f, "{e}"),
+            NoAnswer::ThreadEnded => write!(f, "the control thread ended"),
+        }
+    }
+}
+
+impl std::error::Error for NoAnswer {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            NoAnswer::NoClient(e) | NoAnswer::Request(e) => Some(e),
+            NoAnswer::Encode(e) => Some(e),
+            NoAnswer::ThreadEnded => None,
+        }
+    }
+}
+
+/// The control thread is gone: no request can be sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ControlThreadGone;
+
+impl std::fmt::Display for ControlThreadGone {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "the control thread is gone")
+    }
+}
+
+impl std::error::Error for ControlThreadGone {}
+
 /// The solver's answer to a variant choice.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutcome {
     /// The choices asked for.
     pub choices: Vec<(String, String)>,
     /// Status and message of the solver, or why no answer came.
-    pub result: Result<(ControlStatus, String), String>,
+    pub result: Result<(ControlStatus, String), NoAnswer>,
 }
 
 /// How long a variant request may wait for the solver (it builds the model first).
@@ -208,10 +246,8 @@ impl ControlWorker {
     }
 
     /// Queues a request; the answer comes from [`ControlWorker::poll`].
-    pub fn send(&mut self, choices: Vec<(String, String)>) -> Result<(), String> {
-        self.tx
-            .send(choices)
-            .map_err(|_| "the control thread is gone".to_owned())?;
+    pub fn send(&mut self, choices: Vec<(String, String)>) -> Result<(), ControlThreadGone> {
+        self.tx.send(choices).map_err(|_| ControlThreadGone)?;
         self.pending += 1;
         Ok(())
     }
@@ -233,7 +269,7 @@ impl ControlWorker {
                 self.pending = 0;
                 Some(ControlOutcome {
                     choices: Vec::new(),
-                    result: Err("the control thread ended".to_owned()),
+                    result: Err(NoAnswer::ThreadEnded),
                 })
             }
             Err(TryRecvError::Disconnected) => None,
@@ -253,14 +289,14 @@ fn control_thread(
     });
     while let Ok(choices) = requests.recv() {
         let result = match &client {
-            Err(e) => Err(format!("no control client: {e}")),
+            Err(e) => Err(NoAnswer::NoClient(e.clone())),
             Ok((_, _, c)) => {
                 let pairs: Vec<(&str, &str)> = choices
                     .iter()
                     .map(|(s, v)| (s.as_str(), v.as_str()))
                     .collect();
                 match ControlRequest::select_variants(&pairs) {
-                    Err(e) => Err(format!("cannot encode the request: {e}")),
+                    Err(e) => Err(NoAnswer::Encode(e)),
                     Ok(req) => ipc::control_request(c, &req, CONTROL_TIMEOUT)
                         .map(|r| {
                             let status =
@@ -268,7 +304,7 @@ fn control_thread(
                             let msg = decode_str(&r.message).unwrap_or("(undecodable)");
                             (status, msg.to_owned())
                         })
-                        .map_err(|e| e.to_string()),
+                        .map_err(NoAnswer::Request),
                 }
             }
         };

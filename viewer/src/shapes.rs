@@ -5,6 +5,7 @@
 //! scene uploads them.
 
 use nalgebra::Vector3;
+use sim_physics::contact::GeometryError;
 use sim_physics::model::Shape;
 
 /// An indexed triangle mesh with one normal per vertex.
@@ -209,8 +210,35 @@ pub fn from_triangles(vertices: &[Vector3<f64>], triangles: &[[u32; 3]]) -> TriM
     m
 }
 
+/// Why a model shape cannot be drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShapeError {
+    /// The mesh file could not be read.
+    Mesh(GeometryError),
+    /// A shape kind the viewer has no drawing for (its `Debug` text).
+    Unsupported(String),
+}
+
+impl std::fmt::Display for ShapeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ShapeError::Mesh(e) => write!(f, "{e}"),
+            ShapeError::Unsupported(shape) => write!(f, "no drawing for shape {shape}"),
+        }
+    }
+}
+
+impl std::error::Error for ShapeError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ShapeError::Mesh(e) => Some(e),
+            ShapeError::Unsupported(_) => None,
+        }
+    }
+}
+
 /// The mesh of a model shape, or why it cannot be drawn (an unreadable mesh file).
-pub fn of_shape(shape: &Shape) -> Result<TriMesh, String> {
+pub fn of_shape(shape: &Shape) -> Result<TriMesh, ShapeError> {
     #[allow(unreachable_patterns)] // shapes added to sim-core later fall to the last arm
     Ok(match shape {
         Shape::Box { half_extents: h } => cuboid([h.x as f32, h.y as f32, h.z as f32]),
@@ -219,10 +247,10 @@ pub fn of_shape(shape: &Shape) -> Result<TriMesh, String> {
         Shape::Capsule { radius, length } => capsule(*radius as f32, *length as f32),
         Shape::Mesh { file, scale } => {
             let (v, t) =
-                sim_physics::load::mesh::load_mesh(file, scale).map_err(|e| e.to_string())?;
+                sim_physics::load::mesh::load_mesh(file, scale).map_err(ShapeError::Mesh)?;
             from_triangles(&v, &t)
         }
-        other => return Err(format!("no drawing for shape {other:?}")),
+        other => return Err(ShapeError::Unsupported(format!("{other:?}"))),
     })
 }
 
@@ -287,6 +315,11 @@ mod tests {
             file: "/nonexistent/mesh.obj".into(),
             scale: Vector3::repeat(1.0),
         };
-        assert!(of_shape(&missing).unwrap_err().contains("mesh.obj"));
+        assert!(
+            of_shape(&missing)
+                .unwrap_err()
+                .to_string()
+                .contains("mesh.obj")
+        );
     }
 }

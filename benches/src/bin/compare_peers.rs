@@ -348,7 +348,7 @@ fn full_step(root: &Path, out_dir: &Path, mj_script: &Path) -> Result<FullRow, S
     operated::write_f64(&ctrl, &run.targets)?;
 
     // Ours, exactly as step_time measures excavator_full.
-    let mut op = sim_session::operator::Operator::trench(&model)?;
+    let mut op = sim_session::operator::Operator::trench(&model).map_err(|e| e.to_string())?;
     let ours = time_repeats(&model, false, |data| op.command(data.q(), data.time));
     println!(
         "ours (full step: multibody + hydraulics + contact + soil): {:.2} µs/step median of \

@@ -3,6 +3,7 @@
 
 use super::socketcan_port::{CanPort, CandumpPort, PortEvent, SlcanPort, SocketCanPort};
 use super::valve_bridge::{FrameOutcome, ValveBridge, ValveBridgeConfig, ValveCounters};
+use crate::BridgeError;
 use crate::publish::CommandPublisher;
 use crate::status::{Reporter, StateWatch};
 use sim_ipc::signals;
@@ -64,11 +65,10 @@ fn open(t: &Transport) -> std::io::Result<Box<dyn CanPort>> {
 }
 
 /// Runs until a signal, the end of a log, or `seconds`; returns the counters.
-pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, String> {
+pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, BridgeError> {
     signals::install()?;
-    let mut publisher = CommandPublisher::new(&cfg.prefix, "io_bridge_can", CommandSource::Can)
-        .map_err(|e| e.to_string())?;
-    let mut watch = StateWatch::new(&cfg.prefix).map_err(|e| e.to_string())?;
+    let mut publisher = CommandPublisher::new(&cfg.prefix, "io_bridge_can", CommandSource::Can)?;
+    let mut watch = StateWatch::new(&cfg.prefix)?;
     let mut bridge = ValveBridge::new(cfg.valves.clone());
     let mut report = Reporter::new("io-bridge can", cfg.quiet);
     let is_log = matches!(cfg.transport, Transport::Candump { .. });
@@ -97,7 +97,7 @@ pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, String> {
                 }
                 Err(e) => {
                     if is_log {
-                        return Err(format!("cannot read the candump log: {e}"));
+                        return Err(BridgeError::CandumpLog(e));
                     }
                     let msg = format!(
                         "cannot open {:?}: {e}; retrying every second",

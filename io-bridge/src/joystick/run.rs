@@ -5,6 +5,7 @@
 
 use super::events::{self, InputEvent};
 use super::mapping::{Mapper, Mapping, Pattern};
+use crate::BridgeError;
 use crate::publish::{CommandPublisher, CommandSample};
 use crate::status::Reporter;
 use sim_ipc::cli::Args;
@@ -40,14 +41,16 @@ struct Opts {
     quiet: bool,
 }
 
-fn id_path(v: &str, flag: &str) -> Result<(String, PathBuf), String> {
-    let (id, p) = v
-        .split_once('=')
-        .ok_or_else(|| format!("{flag}: '{v}' is not ID=PATH"))?;
+fn id_path(v: &str, flag: &str) -> Result<(String, PathBuf), BridgeError> {
+    let (id, p) = v.split_once('=').ok_or_else(|| BridgeError::BadValue {
+        flag: flag.to_owned(),
+        value: v.to_owned(),
+        expected: "ID=PATH",
+    })?;
     Ok((id.to_owned(), PathBuf::from(p)))
 }
 
-pub fn main(mut a: Args) -> Result<(), String> {
+pub fn main(mut a: Args) -> Result<(), BridgeError> {
     let mut o = Opts {
         mapping: None,
         pattern: None,
@@ -72,7 +75,13 @@ pub fn main(mut a: Args) -> Result<(), String> {
                 o.pattern = Some(match a.value(&flag)?.as_str() {
                     "iso" | "ISO" => Pattern::Iso,
                     "sae" | "SAE" => Pattern::Sae,
-                    v => return Err(format!("--pattern: '{v}' is not iso or sae")),
+                    v => {
+                        return Err(BridgeError::BadValue {
+                            flag: flag.clone(),
+                            value: v.to_owned(),
+                            expected: "iso or sae",
+                        });
+                    }
                 })
             }
             "--recorded" => o.recorded.push(id_path(&a.value(&flag)?, &flag)?),
@@ -84,20 +93,24 @@ pub fn main(mut a: Args) -> Result<(), String> {
             "--seconds" => o.seconds = Some(a.number(&flag, 0.0, 1e9)?),
             "--quiet" => o.quiet = true,
             other => {
-                return Err(format!(
-                    "io-bridge joystick: unknown flag '{other}'\n{HELP}"
-                ));
+                return Err(BridgeError::UnknownFlag {
+                    command: "io-bridge joystick",
+                    flag: other.to_owned(),
+                    help: HELP,
+                });
             }
         }
     }
-    let path = o
-        .mapping
-        .clone()
-        .ok_or_else(|| format!("io-bridge joystick: --mapping is required\n{HELP}"))?;
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let mapping =
-        Mapping::parse(&text, &path.display().to_string(), o.pattern).map_err(|e| e.to_string())?;
+    let path = o.mapping.clone().ok_or(BridgeError::Missing {
+        command: "io-bridge joystick",
+        what: "--mapping is required",
+        help: HELP,
+    })?;
+    let text = std::fs::read_to_string(&path).map_err(|error| BridgeError::Read {
+        path: path.clone(),
+        error,
+    })?;
+    let mapping = Mapping::parse(&text, &path.display().to_string(), o.pattern)?;
     signals::install()?;
     if o.recorded.is_empty() {
         run_live(&o, mapping)
@@ -106,7 +119,7 @@ pub fn main(mut a: Args) -> Result<(), String> {
     }
 }
 
-fn list() -> Result<(), String> {
+fn list() -> Result<(), BridgeError> {
     let mut n = 0;
     for (path, dev) in evdev::enumerate() {
         n += 1;
@@ -120,20 +133,23 @@ fn list() -> Result<(), String> {
     Ok(())
 }
 
-fn device_index(mapping: &Mapping, id: &str) -> Result<usize, String> {
+fn device_index(mapping: &Mapping, id: &str) -> Result<usize, BridgeError> {
     mapping
         .devices
         .iter()
         .position(|d| d.id == id)
-        .ok_or_else(|| format!("device '{id}' is not in the mapping"))
+        .ok_or_else(|| BridgeError::UnknownDevice { id: id.to_owned() })
 }
 
 /// Replays recorded streams merged in time order.
-fn run_recorded(o: &Opts, mapping: Mapping) -> Result<(), String> {
+fn run_recorded(o: &Opts, mapping: Mapping) -> Result<(), BridgeError> {
     let mut all: Vec<(usize, InputEvent)> = Vec::new();
     for (id, path) in &o.recorded {
         let dev = device_index(&mapping, id)?;
-        let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let bytes = std::fs::read(path).map_err(|error| BridgeError::File {
+            path: path.clone(),
+            error,
+        })?;
         let (evs, tail) = events::parse_stream(&bytes);
         if tail != 0 && !o.quiet {
             eprintln!(
@@ -146,15 +162,14 @@ fn run_recorded(o: &Opts, mapping: Mapping) -> Result<(), String> {
     all.sort_by_key(|(_, e)| e.time_us);
     for a in &mapping.axes {
         if a.range.is_none() {
-            return Err(format!(
-                "axis {} of device '{}': a recorded stream carries no axis range; give min and max in the mapping",
-                a.code_name, mapping.devices[a.device].id
-            ));
+            return Err(BridgeError::NoAxisRange {
+                axis: a.code_name.clone(),
+                device: mapping.devices[a.device].id.clone(),
+            });
         }
     }
     let mut publisher =
-        CommandPublisher::new(&o.prefix, "io_bridge_joystick", CommandSource::Replay)
-            .map_err(|e| e.to_string())?;
+        CommandPublisher::new(&o.prefix, "io_bridge_joystick", CommandSource::Replay)?;
     let mut mapper = Mapper::new(mapping);
     let t0 = all.first().map_or(0, |(_, e)| e.time_us);
     let start = Instant::now();
@@ -219,12 +234,15 @@ struct Live {
 fn find_device(
     spec: &super::mapping::DeviceSpec,
     forced: Option<&Path>,
-) -> Result<(PathBuf, evdev::Device), String> {
+) -> Result<(PathBuf, evdev::Device), BridgeError> {
     if let Some(p) = forced
         .map(Path::to_path_buf)
         .or_else(|| spec.path.as_ref().map(PathBuf::from))
     {
-        let d = evdev::Device::open(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let d = evdev::Device::open(&p).map_err(|error| BridgeError::File {
+            path: p.clone(),
+            error,
+        })?;
         return Ok((p, d));
     }
     let name = spec.name.as_deref().unwrap_or("");
@@ -234,18 +252,18 @@ fn find_device(
     found.sort_by(|a, b| a.0.cmp(&b.0));
     let n = found.len();
     if spec.index >= n {
-        return Err(format!(
-            "no evdev device named \"{name}\" (index {}; {n} found)",
-            spec.index
-        ));
+        return Err(BridgeError::NoDevice {
+            name: name.to_owned(),
+            index: spec.index,
+            found: n,
+        });
     }
     Ok(found.swap_remove(spec.index))
 }
 
-fn run_live(o: &Opts, mut mapping: Mapping) -> Result<(), String> {
+fn run_live(o: &Opts, mut mapping: Mapping) -> Result<(), BridgeError> {
     let mut publisher =
-        CommandPublisher::new(&o.prefix, "io_bridge_joystick", CommandSource::Joystick)
-            .map_err(|e| e.to_string())?;
+        CommandPublisher::new(&o.prefix, "io_bridge_joystick", CommandSource::Joystick)?;
     let mut report = Reporter::new("io-bridge joystick", o.quiet);
     let n = mapping.devices.len();
     let mut live: Vec<Live> = (0..n)
@@ -303,11 +321,10 @@ fn run_live(o: &Opts, mut mapping: Mapping) -> Result<(), String> {
                             .map(|a| a.code_name.as_str())
                             .collect();
                         if !missing.is_empty() {
-                            return Err(format!(
-                                "{}: the device has no axis {} that the mapping uses",
-                                p.display(),
-                                missing.join(", ")
-                            ));
+                            return Err(BridgeError::MissingAxes {
+                                path: p,
+                                axes: missing.iter().map(|a| a.to_string()).collect(),
+                            });
                         }
                         let raw_state = mapper.clone();
                         mapper = Mapper::new(mapping.clone());

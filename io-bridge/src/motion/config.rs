@@ -2,10 +2,133 @@
 //! destinations. Unknown keys are errors; every value is checked.
 
 use super::stewart::StewartGeometry;
-use super::washout::WashoutParams;
+use super::washout::{WashoutError, WashoutParams};
 use serde::Deserialize;
+use std::fmt;
 use std::net::SocketAddr;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// An `[[output.destination]]` the bridge will not send to; `index` counts from 1.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DestinationError {
+    /// Not `IP:PORT` (names are not resolved).
+    NotIpPort {
+        index: usize,
+        address: String,
+    },
+    /// A broadcast address without `output.allow_broadcast`.
+    Broadcast {
+        index: usize,
+        address: SocketAddr,
+    },
+    PortZero {
+        index: usize,
+    },
+}
+
+impl fmt::Display for DestinationError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DestinationError::NotIpPort { index, address } => write!(
+                f,
+                "output.destination {index}: '{address}' is not IP:PORT (names are not resolved)"
+            ),
+            DestinationError::Broadcast { index, address } => write!(
+                f,
+                "output.destination {index}: {address} is a broadcast address; set \
+                 output.allow_broadcast = true to send there"
+            ),
+            DestinationError::PortZero { index } => {
+                write!(f, "output.destination {index}: port 0")
+            }
+        }
+    }
+}
+
+impl std::error::Error for DestinationError {}
+
+/// What is wrong with the text of a motion config.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConfigError {
+    /// Not TOML, or an unknown key or a value of the wrong type.
+    Toml(toml::de::Error),
+    Washout(WashoutError),
+    /// `output.rate_hz` outside 1..2000.
+    Rate(f64),
+    /// `output.stale_ms` or `output.ramp_s` not positive.
+    StaleOrRamp,
+    Destination(DestinationError),
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConfigError::Toml(e) => write!(f, "{}", e.to_string().trim()),
+            ConfigError::Washout(e) => write!(f, "{e}"),
+            ConfigError::Rate(r) => write!(f, "output.rate_hz = {r}: must be in 1..2000"),
+            ConfigError::StaleOrRamp => {
+                write!(f, "output.stale_ms and output.ramp_s must be positive")
+            }
+            ConfigError::Destination(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ConfigError::Toml(e) => Some(e),
+            ConfigError::Washout(e) => Some(e),
+            ConfigError::Destination(e) => Some(e),
+            ConfigError::Rate(_) | ConfigError::StaleOrRamp => None,
+        }
+    }
+}
+
+impl From<WashoutError> for ConfigError {
+    fn from(e: WashoutError) -> Self {
+        ConfigError::Washout(e)
+    }
+}
+
+impl From<DestinationError> for ConfigError {
+    fn from(e: DestinationError) -> Self {
+        ConfigError::Destination(e)
+    }
+}
+
+/// Why a motion config file was not loaded; `Display` starts with the path.
+#[derive(Debug)]
+pub enum ConfigFileError {
+    Read {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    Invalid {
+        path: PathBuf,
+        error: ConfigError,
+    },
+}
+
+impl fmt::Display for ConfigFileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConfigFileError::Read { path, error } => {
+                write!(f, "{}: cannot read: {error}", path.display())
+            }
+            ConfigFileError::Invalid { path, error } => write!(f, "{}: {error}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for ConfigFileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ConfigFileError::Read { error, .. } => Some(error),
+            ConfigFileError::Invalid { error, .. } => Some(error),
+        }
+    }
+}
 
 /// A packet format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -84,53 +207,52 @@ pub struct MotionConfig {
 }
 
 impl MotionConfig {
-    pub fn load(path: &Path) -> Result<MotionConfig, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        MotionConfig::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<MotionConfig, ConfigFileError> {
+        let text = std::fs::read_to_string(path).map_err(|error| ConfigFileError::Read {
+            path: path.to_path_buf(),
+            error,
+        })?;
+        MotionConfig::parse(&text).map_err(|error| ConfigFileError::Invalid {
+            path: path.to_path_buf(),
+            error,
+        })
     }
 
-    pub fn parse(text: &str) -> Result<MotionConfig, String> {
-        let c: MotionConfig = toml::from_str(text).map_err(|e| e.to_string().trim().to_owned())?;
+    pub fn parse(text: &str) -> Result<MotionConfig, ConfigError> {
+        let c: MotionConfig = toml::from_str(text).map_err(ConfigError::Toml)?;
         c.washout.check()?;
         let o = &c.output;
         if !(o.rate_hz.is_finite() && (1.0..=2000.0).contains(&o.rate_hz)) {
-            return Err(format!(
-                "output.rate_hz = {}: must be in 1..2000",
-                o.rate_hz
-            ));
+            return Err(ConfigError::Rate(o.rate_hz));
         }
         let positive = |x: f64| x.is_finite() && x > 0.0;
         if !positive(o.stale_ms) || !positive(o.ramp_s) {
-            return Err("output.stale_ms and output.ramp_s must be positive".into());
+            return Err(ConfigError::StaleOrRamp);
         }
         c.destinations()?;
         Ok(c)
     }
 
     /// The destinations as socket addresses, checked.
-    pub fn destinations(&self) -> Result<Vec<(SocketAddr, Format)>, String> {
+    pub fn destinations(&self) -> Result<Vec<(SocketAddr, Format)>, DestinationError> {
         let mut v = Vec::new();
         for (i, d) in self.output.destination.iter().enumerate() {
-            let a: SocketAddr = d.address.parse().map_err(|_| {
-                format!(
-                    "output.destination {}: '{}' is not IP:PORT (names are not resolved)",
-                    i + 1,
-                    d.address
-                )
+            let a: SocketAddr = d.address.parse().map_err(|_| DestinationError::NotIpPort {
+                index: i + 1,
+                address: d.address.clone(),
             })?;
             let broadcast = match a.ip() {
                 std::net::IpAddr::V4(ip) => ip.is_broadcast() || ip.octets()[3] == 255,
                 std::net::IpAddr::V6(_) => false,
             };
             if broadcast && !self.output.allow_broadcast {
-                return Err(format!(
-                    "output.destination {}: {a} is a broadcast address; set output.allow_broadcast = true to send there",
-                    i + 1
-                ));
+                return Err(DestinationError::Broadcast {
+                    index: i + 1,
+                    address: a,
+                });
             }
             if a.port() == 0 {
-                return Err(format!("output.destination {}: port 0", i + 1));
+                return Err(DestinationError::PortZero { index: i + 1 });
             }
             v.push((a, d.format));
         }
@@ -162,7 +284,12 @@ mod tests {
             ("[output]\nspeed = 3\n", "unknown field"),
         ] {
             let e = MotionConfig::parse(t)
-                .and_then(|c| super::super::stewart::Stewart::new(c.platform.clone()).map(|_| c));
+                .map_err(|e| e.to_string())
+                .and_then(|c| {
+                    super::super::stewart::Stewart::new(c.platform.clone())
+                        .map(|_| c)
+                        .map_err(|e| e.to_string())
+                });
             assert!(e.as_ref().is_err_and(|e| e.contains(why)), "{t}: {e:?}");
         }
     }

@@ -8,6 +8,7 @@ use super::packet::{MotionSample, encode_moog_dof, encode_pose};
 use super::platform::{Platform, PlatformCommand, PlatformState};
 use super::stewart::Stewart;
 use super::washout::Washout;
+use crate::BridgeError;
 use crate::status::Reporter;
 use sim_ipc::cli::Args;
 use sim_ipc::signals;
@@ -26,7 +27,7 @@ const HELP: &str = "io-bridge motion: solver state -> washout -> platform IK -> 
   --quiet
 stdin: engage | disengage | quit";
 
-pub fn main(mut a: Args) -> Result<(), String> {
+pub fn main(mut a: Args) -> Result<(), BridgeError> {
     let mut config = None;
     let mut prefix = ipc::DEFAULT_PREFIX.to_owned();
     let mut engage = false;
@@ -45,10 +46,20 @@ pub fn main(mut a: Args) -> Result<(), String> {
             "--status-s" => status_s = a.number(&flag, 0.0, 3600.0)?,
             "--seconds" => seconds = Some(a.number(&flag, 0.0, 1e9)?),
             "--quiet" => quiet = true,
-            other => return Err(format!("io-bridge motion: unknown flag '{other}'\n{HELP}")),
+            other => {
+                return Err(BridgeError::UnknownFlag {
+                    command: "io-bridge motion",
+                    flag: other.to_owned(),
+                    help: HELP,
+                });
+            }
         }
     }
-    let path = config.ok_or_else(|| format!("io-bridge motion: --config is required\n{HELP}"))?;
+    let path = config.ok_or(BridgeError::Missing {
+        command: "io-bridge motion",
+        what: "--config is required",
+        help: HELP,
+    })?;
     let cfg = MotionConfig::load(&path)?;
     run(&cfg, &prefix, engage, status_s, seconds, quiet)
 }
@@ -74,21 +85,19 @@ pub fn run(
     status_s: f64,
     seconds: Option<f64>,
     quiet: bool,
-) -> Result<(), String> {
+) -> Result<(), BridgeError> {
     signals::install()?;
     let mut stewart = Stewart::new(cfg.platform.clone())?;
     let dests = cfg.destinations()?;
-    let socket = UdpSocket::bind(&cfg.output.bind)
-        .map_err(|e| format!("output.bind {}: {e}", cfg.output.bind))?;
+    let socket = UdpSocket::bind(&cfg.output.bind).map_err(|error| BridgeError::Bind {
+        addr: cfg.output.bind.clone(),
+        error,
+    })?;
     if cfg.output.allow_broadcast {
-        socket.set_broadcast(true).map_err(|e| e.to_string())?;
+        socket.set_broadcast(true).map_err(BridgeError::Socket)?;
     }
-    let node = ipc::node("io_bridge_motion").map_err(|e| e.to_string())?;
-    let states = ipc::subscriber(
-        &ipc::open_state(&node, prefix).map_err(|e| e.to_string())?,
-        None,
-    )
-    .map_err(|e| e.to_string())?;
+    let node = ipc::node("io_bridge_motion")?;
+    let states = ipc::subscriber(&ipc::open_state(&node, prefix)?, None)?;
     let mut washout = Washout::new(cfg.washout);
     let mut platform = Platform::new(stewart.park_pose(), cfg.output.ramp_s);
     if engage {

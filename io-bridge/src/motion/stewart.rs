@@ -90,8 +90,53 @@ fn circle(radius: f64, deg: [f64; 6]) -> [Vector3<f64>; 6] {
     })
 }
 
+/// A platform geometry the inverse kinematics cannot work with; `Display` names the
+/// config entries.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GeometryError {
+    /// `base_joints` or `platform_joints` not 6 finite points.
+    Joints { name: &'static str },
+    /// A radius, height, length or limit not a positive number.
+    NotPositive,
+    /// `length_min >= length_max`.
+    LengthOrder { min: f64, max: f64 },
+    /// A leg at the neutral pose outside the length limits.
+    NeutralLength { length: f64, min: f64, max: f64 },
+    /// The park pose puts a leg outside its limits.
+    Park,
+}
+
+impl std::fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GeometryError::Joints { name } => {
+                write!(f, "platform.{name}: give 6 finite [x, y, z] points")
+            }
+            GeometryError::NotPositive => write!(
+                f,
+                "platform: radii, heights, lengths and limits must be positive numbers"
+            ),
+            GeometryError::LengthOrder { min, max } => write!(
+                f,
+                "platform: length_min {min} must be below length_max {max}"
+            ),
+            GeometryError::NeutralLength { length, min, max } => write!(
+                f,
+                "platform: a leg is {length:.3} m at neutral, outside length_min..length_max \
+                 ({min}..{max})"
+            ),
+            GeometryError::Park => write!(
+                f,
+                "platform: the park pose (park_heave) puts a leg outside its length limits"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for GeometryError {}
+
 impl Stewart {
-    pub fn new(geometry: StewartGeometry) -> Result<Stewart, String> {
+    pub fn new(geometry: StewartGeometry) -> Result<Stewart, GeometryError> {
         let g = &geometry;
         let (ab, ap) = (g.base_half_angle_deg, g.platform_half_angle_deg);
         // Leg order: base joint pairs around 0/120/240°, each leg to the nearer joint of
@@ -113,7 +158,7 @@ impl Stewart {
         ] {
             if let Some(v) = given {
                 if v.len() != 6 || v.iter().flatten().any(|x| !x.is_finite()) {
-                    return Err(format!("platform.{name}: give 6 finite [x, y, z] points"));
+                    return Err(GeometryError::Joints { name });
                 }
                 for (o, p) in out.iter_mut().zip(v) {
                     *o = Vector3::new(p[0], p[1], p[2]);
@@ -130,15 +175,13 @@ impl Stewart {
             g.acceleration_max,
         ];
         if nums.iter().any(|x| !(x.is_finite() && *x > 0.0)) || !g.park_heave.is_finite() {
-            return Err(
-                "platform: radii, heights, lengths and limits must be positive numbers".into(),
-            );
+            return Err(GeometryError::NotPositive);
         }
         if g.length_min >= g.length_max {
-            return Err(format!(
-                "platform: length_min {} must be below length_max {}",
-                g.length_min, g.length_max
-            ));
+            return Err(GeometryError::LengthOrder {
+                min: g.length_min,
+                max: g.length_max,
+            });
         }
         let mut s = Stewart {
             geometry,
@@ -154,19 +197,18 @@ impl Stewart {
             .iter()
             .find(|&&l| l <= s.geometry.length_min || l >= s.geometry.length_max)
         {
-            return Err(format!(
-                "platform: a leg is {l:.3} m at neutral, outside length_min..length_max ({}..{})",
-                s.geometry.length_min, s.geometry.length_max
-            ));
+            return Err(GeometryError::NeutralLength {
+                length: *l,
+                min: s.geometry.length_min,
+                max: s.geometry.length_max,
+            });
         }
         let park = s.lengths_of(&s.park_pose());
         if park
             .iter()
             .any(|&l| l < s.geometry.length_min || l > s.geometry.length_max)
         {
-            return Err(
-                "platform: the park pose (park_heave) puts a leg outside its length limits".into(),
-            );
+            return Err(GeometryError::Park);
         }
         s.pose = s.park_pose();
         s.lengths = park;

@@ -66,9 +66,42 @@ impl Default for WashoutParams {
     }
 }
 
+/// A washout parameter out of its range; `Display` names it as the config file does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WashoutError {
+    /// Must be a positive number.
+    NotPositive { name: &'static str, value: f64 },
+    /// A scale outside 0..2.
+    Scale { name: &'static str, value: f64 },
+    /// `tilt_max_deg` outside 0..45.
+    TiltMax(f64),
+    /// The filters are too fast for the sample rate.
+    FilterFrequencies,
+}
+
+impl std::fmt::Display for WashoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WashoutError::NotPositive { name, value } => {
+                write!(f, "washout.{name} = {value}: must be a positive number")
+            }
+            WashoutError::Scale { name, value } => {
+                write!(f, "washout.{name} = {value}: must be in 0..2")
+            }
+            WashoutError::TiltMax(v) => write!(f, "washout.tilt_max_deg = {v}: must be in 0..45"),
+            WashoutError::FilterFrequencies => write!(
+                f,
+                "washout filter frequencies must lie well below the sample rate"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for WashoutError {}
+
 impl WashoutParams {
     /// Every parameter positive and finite (scales may be 0), the tilt bound below 45°.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), WashoutError> {
         let pos = [
             ("sample_rate_hz", self.sample_rate_hz),
             ("translation_hp_omega", self.translation_hp_omega),
@@ -81,7 +114,7 @@ impl WashoutParams {
         ];
         for (n, v) in pos {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("washout.{n} = {v}: must be a positive number"));
+                return Err(WashoutError::NotPositive { name: n, value: v });
             }
         }
         for (n, v) in [
@@ -89,19 +122,16 @@ impl WashoutParams {
             ("rotation_scale", self.rotation_scale),
         ] {
             if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
-                return Err(format!("washout.{n} = {v}: must be in 0..2"));
+                return Err(WashoutError::Scale { name: n, value: v });
             }
         }
         if !(self.tilt_max_deg.is_finite() && (0.0..45.0).contains(&self.tilt_max_deg)) {
-            return Err(format!(
-                "washout.tilt_max_deg = {}: must be in 0..45",
-                self.tilt_max_deg
-            ));
+            return Err(WashoutError::TiltMax(self.tilt_max_deg));
         }
         if 2.0 * self.translation_hp_omega.max(self.tilt_lp_omega)
             >= std::f64::consts::PI * self.sample_rate_hz
         {
-            return Err("washout filter frequencies must lie well below the sample rate".into());
+            return Err(WashoutError::FilterFrequencies);
         }
         Ok(())
     }

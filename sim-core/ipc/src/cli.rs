@@ -1,6 +1,81 @@
-//! Small argument-parsing helpers: every value is checked, every error names the flag.
+//! Small argument-parsing helpers: every value is checked, every error names the flag
+//! ([`ArgError`], [`ChannelValueError`]).
 
+use std::fmt;
 use std::str::FromStr;
+
+/// Why the value of a flag was refused; `Display` names the flag and the value.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArgError {
+    /// The flag is the last argument.
+    MissingValue { flag: String },
+    /// The value does not parse as what the flag takes.
+    Invalid { flag: String, value: String },
+    /// Not a finite number in `lo..=hi`.
+    OutOfRange {
+        flag: String,
+        value: String,
+        lo: f64,
+        hi: f64,
+    },
+}
+
+impl ArgError {
+    /// The flag whose value was refused.
+    pub fn flag(&self) -> &str {
+        match self {
+            ArgError::MissingValue { flag }
+            | ArgError::Invalid { flag, .. }
+            | ArgError::OutOfRange { flag, .. } => flag,
+        }
+    }
+}
+
+impl fmt::Display for ArgError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ArgError::MissingValue { flag } => write!(f, "{flag} needs a value"),
+            ArgError::Invalid { flag, value } => {
+                write!(f, "{flag}: '{value}' is not a valid value")
+            }
+            ArgError::OutOfRange {
+                flag,
+                value,
+                lo,
+                hi,
+            } => write!(f, "{flag}: '{value}' is not a number in {lo}..={hi}"),
+        }
+    }
+}
+
+impl std::error::Error for ArgError {}
+
+/// Why a `CH=VALUE` argument was refused.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ChannelValueError {
+    /// No `=`.
+    NotChannelValue { arg: String },
+    /// Not a channel index below `channels`.
+    Channel { channel: String, channels: usize },
+    /// The value is not a number.
+    Value { value: String },
+}
+
+impl fmt::Display for ChannelValueError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ChannelValueError::NotChannelValue { arg } => {
+                write!(f, "'{arg}' is not CHANNEL=VALUE")
+            }
+            ChannelValueError::Channel { channel, channels } => {
+                write!(f, "'{channel}' is not a channel 0..{channels}")
+            }
+            ChannelValueError::Value { value } => write!(f, "'{value}' is not a number"),
+        }
+    }
+}
+
+impl std::error::Error for ChannelValueError {}
 
 /// The arguments after the subcommand, consumed flag by flag.
 pub struct Args {
@@ -25,44 +100,65 @@ impl Args {
     }
 
     /// The value after `flag`.
-    pub fn value(&mut self, flag: &str) -> Result<String, String> {
-        self.items
-            .next()
-            .ok_or_else(|| format!("{flag} needs a value"))
+    pub fn value(&mut self, flag: &str) -> Result<String, ArgError> {
+        self.items.next().ok_or_else(|| ArgError::MissingValue {
+            flag: flag.to_owned(),
+        })
     }
 
     /// The value after `flag`, parsed.
-    pub fn parse<T: FromStr>(&mut self, flag: &str) -> Result<T, String> {
+    pub fn parse<T: FromStr>(&mut self, flag: &str) -> Result<T, ArgError> {
         let v = self.value(flag)?;
-        v.parse::<T>()
-            .map_err(|_| format!("{flag}: '{v}' is not a valid value"))
+        match v.parse::<T>() {
+            Ok(x) => Ok(x),
+            Err(_) => Err(ArgError::Invalid {
+                flag: flag.to_owned(),
+                value: v,
+            }),
+        }
     }
 
     /// A finite number in `lo..=hi` after `flag`.
-    pub fn number(&mut self, flag: &str, lo: f64, hi: f64) -> Result<f64, String> {
+    pub fn number(&mut self, flag: &str, lo: f64, hi: f64) -> Result<f64, ArgError> {
         let v = self.value(flag)?;
-        v.parse::<f64>()
+        match v
+            .parse::<f64>()
             .ok()
             .filter(|x| x.is_finite() && *x >= lo && *x <= hi)
-            .ok_or_else(|| format!("{flag}: '{v}' is not a number in {lo}..={hi}"))
+        {
+            Some(x) => Ok(x),
+            None => Err(ArgError::OutOfRange {
+                flag: flag.to_owned(),
+                value: v,
+                lo,
+                hi,
+            }),
+        }
     }
 }
 
 /// `CH=VALUE` with a channel index below `channels` and a finite value.
-pub fn channel_value(arg: &str, channels: usize) -> Result<(usize, f64), String> {
+pub fn channel_value(arg: &str, channels: usize) -> Result<(usize, f64), ChannelValueError> {
     let (c, v) = arg
         .split_once('=')
-        .ok_or_else(|| format!("'{arg}' is not CHANNEL=VALUE"))?;
+        .ok_or_else(|| ChannelValueError::NotChannelValue {
+            arg: arg.to_owned(),
+        })?;
     let ch = c
         .trim()
         .parse::<usize>()
         .ok()
         .filter(|&c| c < channels)
-        .ok_or_else(|| format!("'{c}' is not a channel 0..{channels}"))?;
+        .ok_or_else(|| ChannelValueError::Channel {
+            channel: c.to_owned(),
+            channels,
+        })?;
     let val = v
         .trim()
         .parse::<f64>()
-        .map_err(|_| format!("'{v}' is not a number"))?;
+        .map_err(|_| ChannelValueError::Value {
+            value: v.to_owned(),
+        })?;
     Ok((ch, val))
 }
 
@@ -80,9 +176,19 @@ mod tests {
         assert_eq!(a.next_flag().as_deref(), Some("--rate"));
         assert_eq!(a.number("--rate", 1.0, 10_000.0), Ok(500.0));
         assert_eq!(a.next_flag().as_deref(), Some("--core"));
-        assert!(a.parse::<usize>("--core").unwrap_err().contains("'x'"));
+        assert!(
+            a.parse::<usize>("--core")
+                .unwrap_err()
+                .to_string()
+                .contains("'x'")
+        );
         assert_eq!(a.next_flag().as_deref(), Some("--seconds"));
-        assert!(a.value("--seconds").unwrap_err().contains("needs a value"));
+        assert!(
+            a.value("--seconds")
+                .unwrap_err()
+                .to_string()
+                .contains("needs a value")
+        );
         assert_eq!(channel_value("1=0.5", 16), Ok((1, 0.5)));
         assert!(channel_value("16=0.5", 16).is_err());
         assert!(channel_value("1", 16).is_err());

@@ -1,7 +1,27 @@
 //! SIGINT and SIGTERM set a flag that every loop of the process polls; nothing else happens
 //! in the handler (it only stores two atomics, which is async-signal-safe).
 
+use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+
+/// The handler for `signal` could not be installed.
+#[derive(Debug)]
+pub struct SignalError {
+    pub signal: i32,
+    pub error: std::io::Error,
+}
+
+impl fmt::Display for SignalError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "sigaction({}) failed: {}", self.signal, self.error)
+    }
+}
+
+impl std::error::Error for SignalError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
 
 static STOP: AtomicBool = AtomicBool::new(false);
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
@@ -14,7 +34,7 @@ extern "C" fn on_signal(sig: libc::c_int) {
 /// Installs the handler for SIGINT and SIGTERM. Interrupted sleeps are resumed by their
 /// callers (the timer retries `clock_nanosleep` after `EINTR`), so the loops notice the flag
 /// at their next iteration.
-pub fn install() -> Result<(), String> {
+pub fn install() -> Result<(), SignalError> {
     for sig in [libc::SIGINT, libc::SIGTERM] {
         // SAFETY: a zeroed sigaction with a valid handler and an empty mask is well formed;
         // the handler only touches atomics.
@@ -26,10 +46,10 @@ pub fn install() -> Result<(), String> {
             libc::sigaction(sig, &sa, std::ptr::null_mut())
         };
         if rc != 0 {
-            return Err(format!(
-                "sigaction({sig}) failed: {}",
-                std::io::Error::last_os_error()
-            ));
+            return Err(SignalError {
+                signal: sig,
+                error: std::io::Error::last_os_error(),
+            });
         }
     }
     Ok(())

@@ -307,54 +307,120 @@ pub struct Operator {
     started: bool,
 }
 
+/// Why an [`Operator`] cannot follow a cycle on a model.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OperatorError {
+    /// The cycle has no waypoint.
+    NoWaypoints,
+    /// The cycle steers no joint, or more than [`MAX_JOINTS`].
+    JointCount { cycle: &'static str, joints: usize },
+    /// A waypoint's targets do not match the cycle's joints.
+    TargetCount {
+        cycle: &'static str,
+        waypoint: &'static str,
+        targets: usize,
+        joints: usize,
+    },
+    /// A lever channel past the command's channels.
+    Channel { joint: &'static str, channel: usize },
+    /// The model lacks a joint the cycle drives.
+    MissingJoint {
+        cycle: &'static str,
+        joints: Vec<&'static str>,
+        model: String,
+        joint: &'static str,
+    },
+    /// A steered joint with more than one coordinate.
+    NotOneCoordinate { joint: &'static str },
+}
+
+impl std::fmt::Display for OperatorError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OperatorError::NoWaypoints => write!(f, "the operator needs at least one waypoint"),
+            OperatorError::JointCount { cycle, joints } => write!(
+                f,
+                "cycle '{cycle}' steers {joints} joints; 1 to {MAX_JOINTS} are possible"
+            ),
+            OperatorError::TargetCount {
+                cycle,
+                waypoint,
+                targets,
+                joints,
+            } => write!(
+                f,
+                "cycle '{cycle}': waypoint '{waypoint}' has {targets} targets for {joints} joints"
+            ),
+            OperatorError::Channel { joint, channel } => {
+                write!(f, "joint '{joint}': channel {channel} is out of range")
+            }
+            OperatorError::MissingJoint {
+                cycle,
+                joints,
+                model,
+                joint,
+            } => write!(
+                f,
+                "cycle '{cycle}' drives joints {joints:?}; model '{model}' has no joint '{joint}'"
+            ),
+            OperatorError::NotOneCoordinate { joint } => {
+                write!(f, "joint '{joint}' is not a one-coordinate joint")
+            }
+        }
+    }
+}
+
+impl std::error::Error for OperatorError {}
+
 impl Operator {
     /// The operator for `model` with the trenching waypoints.
-    pub fn trench(model: &Model) -> Result<Operator, String> {
+    pub fn trench(model: &Model) -> Result<Operator, OperatorError> {
         Operator::new(model, Cycle::trench())
     }
 
     /// The operator for `model` with its own cycle ([`Cycle::for_model`]).
-    pub fn for_model(model: &Model) -> Result<Operator, String> {
+    pub fn for_model(model: &Model) -> Result<Operator, OperatorError> {
         Operator::new(model, Cycle::for_model(model))
     }
 
-    pub fn new(model: &Model, cycle: Cycle) -> Result<Operator, String> {
+    pub fn new(model: &Model, cycle: Cycle) -> Result<Operator, OperatorError> {
         if cycle.waypoints.is_empty() {
-            return Err("the operator needs at least one waypoint".into());
+            return Err(OperatorError::NoWaypoints);
         }
         let n = cycle.levers.len();
         if n == 0 || n > MAX_JOINTS {
-            return Err(format!(
-                "cycle '{}' steers {n} joints; 1 to {MAX_JOINTS} are possible",
-                cycle.name
-            ));
+            return Err(OperatorError::JointCount {
+                cycle: cycle.name,
+                joints: n,
+            });
         }
         if let Some(w) = cycle.waypoints.iter().find(|w| w.target.len() != n) {
-            return Err(format!(
-                "cycle '{}': waypoint '{}' has {} targets for {n} joints",
-                cycle.name,
-                w.name,
-                w.target.len()
-            ));
+            return Err(OperatorError::TargetCount {
+                cycle: cycle.name,
+                waypoint: w.name,
+                targets: w.target.len(),
+                joints: n,
+            });
         }
         let mut q_index = Vec::with_capacity(n);
         for l in &cycle.levers {
             if l.channel >= MAX_CHANNELS {
-                return Err(format!(
-                    "joint '{}': channel {} is out of range",
-                    l.joint, l.channel
-                ));
+                return Err(OperatorError::Channel {
+                    joint: l.joint,
+                    channel: l.channel,
+                });
             }
-            let names: Vec<&str> = cycle.levers.iter().map(|l| l.joint).collect();
-            let b = model.joint_body(l.joint).ok_or_else(|| {
-                format!(
-                    "cycle '{}' drives joints {names:?}; model '{}' has no joint '{}'",
-                    cycle.name, model.name, l.joint
-                )
-            })?;
+            let b = model
+                .joint_body(l.joint)
+                .ok_or_else(|| OperatorError::MissingJoint {
+                    cycle: cycle.name,
+                    joints: cycle.levers.iter().map(|l| l.joint).collect(),
+                    model: model.name.clone(),
+                    joint: l.joint,
+                })?;
             let j = &model.bodies[b].joint;
             if j.kind.nq() != 1 {
-                return Err(format!("joint '{}' is not a one-coordinate joint", l.joint));
+                return Err(OperatorError::NotOneCoordinate { joint: l.joint });
             }
             q_index.push(j.q_adr);
         }

@@ -11,8 +11,10 @@
 //! that thread into the system allocator is counted and published.
 
 use sim::app::{launcher, offline, script, solver};
-use sim_ipc::cli::{Args, channel_value};
+use sim::study::cli::StudyArgError;
+use sim_ipc::cli::{ArgError, Args, ChannelValueError, channel_value};
 use sim_ipc::rt::RtAllocator;
+use std::fmt;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -146,6 +148,75 @@ OPTIONS:
     --variant SLOT=NAME   instead of the recorded variants, repeatable
 ";
 
+/// A command line that was refused (exit status 2).
+#[derive(Debug)]
+enum UsageError {
+    Arg(ArgError),
+    Channel(ChannelValueError),
+    Study(StudyArgError),
+    /// `--variant` that is not `SLOT=NAME`.
+    Variant(String),
+    /// `command`: `sim`, `sim solver`, ...
+    Unknown {
+        arg: String,
+        command: &'static str,
+    },
+    ReplayExtraFile(String),
+    ReplayNoFile,
+    UnknownSubcommand(String),
+}
+
+impl fmt::Display for UsageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            UsageError::Arg(e) => write!(f, "{e}"),
+            UsageError::Channel(e) => write!(f, "{e}"),
+            UsageError::Study(e) => write!(f, "{e}"),
+            UsageError::Variant(arg) => write!(f, "--variant: '{arg}' is not SLOT=NAME"),
+            UsageError::Unknown { arg, command } => {
+                write!(f, "unknown argument '{arg}' (see {command} --help)")
+            }
+            UsageError::ReplayExtraFile(extra) => {
+                write!(f, "sim replay takes one FILE, '{extra}' is a second")
+            }
+            UsageError::ReplayNoFile => {
+                write!(
+                    f,
+                    "sim replay needs a recording FILE (see sim replay --help)"
+                )
+            }
+            UsageError::UnknownSubcommand(sub) => {
+                write!(f, "unknown subcommand '{sub}' (see sim --help)")
+            }
+        }
+    }
+}
+
+impl From<ArgError> for UsageError {
+    fn from(e: ArgError) -> Self {
+        UsageError::Arg(e)
+    }
+}
+
+impl From<ChannelValueError> for UsageError {
+    fn from(e: ChannelValueError) -> Self {
+        UsageError::Channel(e)
+    }
+}
+
+impl From<StudyArgError> for UsageError {
+    fn from(e: StudyArgError) -> Self {
+        UsageError::Study(e)
+    }
+}
+
+fn unknown(arg: &str, command: &'static str) -> UsageError {
+    UsageError::Unknown {
+        arg: arg.to_owned(),
+        command,
+    }
+}
+
 enum Job {
     Help(&'static str),
     Run(launcher::LaunchConfig),
@@ -158,16 +229,16 @@ enum Job {
     Refine(Box<sim::study::refine::RefineConfig>),
 }
 
-fn slot_variant(arg: &str) -> Result<(String, String), String> {
+fn slot_variant(arg: &str) -> Result<(String, String), UsageError> {
     match arg.split_once('=') {
         Some((s, v)) if !s.trim().is_empty() && !v.trim().is_empty() => {
             Ok((s.trim().to_owned(), v.trim().to_owned()))
         }
-        _ => Err(format!("--variant: '{arg}' is not SLOT=NAME")),
+        _ => Err(UsageError::Variant(arg.to_owned())),
     }
 }
 
-fn parse_run(mut a: Args) -> Result<Job, String> {
+fn parse_run(mut a: Args) -> Result<Job, UsageError> {
     let mut c = launcher::LaunchConfig::default();
     while let Some(f) = a.next_flag() {
         match f.as_str() {
@@ -189,13 +260,13 @@ fn parse_run(mut a: Args) -> Result<Job, String> {
             "--cycles" => c.cycles = Some(a.parse(&f)?),
             "--forever" => c.cycles = None,
             "--no-viewer" => c.viewer = false,
-            other => return Err(format!("unknown argument '{other}' (see sim --help)")),
+            other => return Err(unknown(other, "sim")),
         }
     }
     Ok(Job::Run(c))
 }
 
-fn parse_solver(mut a: Args) -> Result<Job, String> {
+fn parse_solver(mut a: Args) -> Result<Job, UsageError> {
     let mut c = solver::SolverConfig::default();
     while let Some(f) = a.next_flag() {
         match f.as_str() {
@@ -214,17 +285,13 @@ fn parse_solver(mut a: Args) -> Result<Job, String> {
             "--watchdog-ms" => c.watchdog_ms = a.parse(&f)?,
             "--diagnostics-hz" => c.diagnostics_hz = a.number(&f, 0.01, 1000.0)?,
             "--quiet" => c.quiet = true,
-            other => {
-                return Err(format!(
-                    "unknown argument '{other}' (see sim solver --help)"
-                ));
-            }
+            other => return Err(unknown(other, "sim solver")),
         }
     }
     Ok(Job::Solver(c))
 }
 
-fn parse_script(mut a: Args) -> Result<Job, String> {
+fn parse_script(mut a: Args) -> Result<Job, UsageError> {
     let mut c = script::ScriptConfig::default();
     while let Some(f) = a.next_flag() {
         match f.as_str() {
@@ -242,17 +309,13 @@ fn parse_script(mut a: Args) -> Result<Job, String> {
             "--model" => c.model = Some(a.value(&f)?.into()),
             "--variant" => c.variants.push(a.value(&f)?),
             "--open-loop" => c.model = None,
-            other => {
-                return Err(format!(
-                    "unknown argument '{other}' (see sim script --help)"
-                ));
-            }
+            other => return Err(unknown(other, "sim script")),
         }
     }
     Ok(Job::Script(c))
 }
 
-fn parse_offline(mut a: Args) -> Result<Job, String> {
+fn parse_offline(mut a: Args) -> Result<Job, UsageError> {
     let mut c = offline::OfflineConfig {
         model: sim_physics::load::default_model(),
         variants: Vec::new(),
@@ -270,17 +333,13 @@ fn parse_offline(mut a: Args) -> Result<Job, String> {
             }
             "--seconds" => c.seconds = a.number(&f, 1e-6, 1e9)?,
             "--write-cycle" => c.write_cycle = Some(PathBuf::from(a.value(&f)?)),
-            other => {
-                return Err(format!(
-                    "unknown argument '{other}' (see sim offline --help)"
-                ));
-            }
+            other => return Err(unknown(other, "sim offline")),
         }
     }
     Ok(Job::Offline(c))
 }
 
-fn parse_record(mut a: Args) -> Result<Job, String> {
+fn parse_record(mut a: Args) -> Result<Job, UsageError> {
     let mut c = sim::record::recorder::RecordConfig::default();
     while let Some(f) = a.next_flag() {
         match f.as_str() {
@@ -294,17 +353,13 @@ fn parse_record(mut a: Args) -> Result<Job, String> {
             "--priority" => c.priority = Some(a.parse(&f)?),
             "--poll-us" => c.poll_us = a.parse(&f)?,
             "--quiet" => c.quiet = true,
-            other => {
-                return Err(format!(
-                    "unknown argument '{other}' (see sim record --help)"
-                ));
-            }
+            other => return Err(unknown(other, "sim record")),
         }
     }
     Ok(Job::Record(c))
 }
 
-fn parse_replay(mut a: Args) -> Result<Job, String> {
+fn parse_replay(mut a: Args) -> Result<Job, UsageError> {
     let mut c = sim::record::replay::ReplayConfig::default();
     let mut file = None;
     while let Some(f) = a.next_flag() {
@@ -315,20 +370,16 @@ fn parse_replay(mut a: Args) -> Result<Job, String> {
                 .variants
                 .get_or_insert_with(Vec::new)
                 .push(slot_variant(&a.value(&f)?)?),
-            other if other.starts_with('-') => {
-                return Err(format!(
-                    "unknown argument '{other}' (see sim replay --help)"
-                ));
-            }
+            other if other.starts_with('-') => return Err(unknown(other, "sim replay")),
             path if file.is_none() => file = Some(PathBuf::from(path)),
-            extra => return Err(format!("sim replay takes one FILE, '{extra}' is a second")),
+            extra => return Err(UsageError::ReplayExtraFile(extra.to_owned())),
         }
     }
-    c.file = file.ok_or("sim replay needs a recording FILE (see sim replay --help)")?;
+    c.file = file.ok_or(UsageError::ReplayNoFile)?;
     Ok(Job::Replay(c))
 }
 
-fn parse_study(args: Vec<String>) -> Result<Job, String> {
+fn parse_study(args: Vec<String>) -> Result<Job, UsageError> {
     use sim::study::cli;
     if args.first().map(String::as_str) == Some("refine") {
         return Ok(match cli::parse_refine(args[1..].to_vec())? {
@@ -342,7 +393,7 @@ fn parse_study(args: Vec<String>) -> Result<Job, String> {
     })
 }
 
-fn parse(args: Vec<String>) -> Result<Job, String> {
+fn parse(args: Vec<String>) -> Result<Job, UsageError> {
     let (sub, rest) = match args.split_first() {
         Some((first, rest)) if !first.starts_with('-') => (first.as_str(), rest.to_vec()),
         _ => ("run", args.clone()),
@@ -357,7 +408,7 @@ fn parse(args: Vec<String>) -> Result<Job, String> {
         "replay" => parse_replay(rest),
         "study" => parse_study(rest.into_vec()),
         "help" => Ok(Job::Help(HELP)),
-        other => Err(format!("unknown subcommand '{other}' (see sim --help)")),
+        other => Err(UsageError::UnknownSubcommand(other.to_owned())),
     }
 }
 
@@ -374,26 +425,31 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let result = match job {
+    // Each job's own error type; printed by its `Display`.
+    let result: Result<(), Box<dyn std::error::Error>> = match job {
         Job::Help(text) => {
             print!("{text}");
             Ok(())
         }
-        Job::Run(c) => launcher::run(&c),
-        Job::Solver(c) => solver::run(&c).map(|s| {
-            if !c.quiet {
-                for line in solver::summary_lines(&s) {
-                    println!("{line}");
+        Job::Run(c) => launcher::run(&c).map_err(Into::into),
+        Job::Solver(c) => solver::run(&c)
+            .map(|s| {
+                if !c.quiet {
+                    for line in solver::summary_lines(&s) {
+                        println!("{line}");
+                    }
                 }
-            }
-        }),
-        Job::Script(c) => script::run(&c).map(|_| ()),
-        Job::Offline(c) => offline::run(&c),
-        Job::Record(c) => sim::record::recorder::run(&c).map(|s| {
-            if !c.quiet {
-                println!("{}", sim::record::recorder::summary_line(&c, &s));
-            }
-        }),
+            })
+            .map_err(Into::into),
+        Job::Script(c) => script::run(&c).map(|_| ()).map_err(Into::into),
+        Job::Offline(c) => offline::run(&c).map_err(Into::into),
+        Job::Record(c) => sim::record::recorder::run(&c)
+            .map(|s| {
+                if !c.quiet {
+                    println!("{}", sim::record::recorder::summary_line(&c, &s));
+                }
+            })
+            .map_err(Into::into),
         Job::Replay(c) => match sim::record::replay::run(&c) {
             Ok(r) => {
                 for line in sim::record::replay::report_lines(&r) {
@@ -404,14 +460,16 @@ fn main() -> ExitCode {
                 }
                 Ok(())
             }
-            Err(e) => Err(e),
+            Err(e) => Err(e.into()),
         },
-        Job::Study(c) => sim::study::run(&c).map(|_| ()),
-        Job::Refine(c) => sim::study::refine::run(&c).map(|o| {
-            for line in sim::study::refine::report_lines(&c, &o) {
-                println!("{line}");
-            }
-        }),
+        Job::Study(c) => sim::study::run(&c).map(|_| ()).map_err(Into::into),
+        Job::Refine(c) => sim::study::refine::run(&c)
+            .map(|o| {
+                for line in sim::study::refine::report_lines(&c, &o) {
+                    println!("{line}");
+                }
+            })
+            .map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

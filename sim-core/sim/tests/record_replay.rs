@@ -466,5 +466,9 @@ fn replay_finds_the_command_switch_hidden_in_lost_states() {
     let mut late = rec.clone();
     late.states.retain(|(_, s)| s.seq > 100);
     let e = replay::replay(&late, &model).unwrap_err();
-    assert!(e.contains("start the recorder before the input"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("start the recorder before the input"),
+        "{e}"
+    );
 }

@@ -468,7 +468,7 @@ fn refinement_proposes_three_values_and_writes_variants_that_load() {
         ..cfg
     };
     let e = study::refine::run(&bad).unwrap_err();
-    assert!(e.contains("no row with bucket=tiny"), "{e}");
+    assert!(e.to_string().contains("no row with bucket=tiny"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -53,6 +53,20 @@ pub fn default_model() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/excavator")
 }
 
+/// A [`Loader::variant_arg`] argument that is not `slot=variant`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct VariantArgError {
+    pub arg: String,
+}
+
+impl std::fmt::Display for VariantArgError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "'{}' is not slot=variant", self.arg)
+    }
+}
+
+impl std::error::Error for VariantArgError {}
+
 /// Loads a machine with variant choices.
 #[derive(Debug, Clone)]
 pub struct Loader {
@@ -75,12 +89,14 @@ impl Loader {
     }
 
     /// Parses `slot=variant`.
-    pub fn variant_arg(self, arg: &str) -> Result<Loader, String> {
+    pub fn variant_arg(self, arg: &str) -> Result<Loader, VariantArgError> {
         match arg.split_once('=') {
             Some((s, v)) if !s.trim().is_empty() && !v.trim().is_empty() => {
                 Ok(self.variant(s.trim(), v.trim()))
             }
-            _ => Err(format!("'{arg}' is not slot=variant")),
+            _ => Err(VariantArgError {
+                arg: arg.to_owned(),
+            }),
         }
     }
 

@@ -12,6 +12,7 @@ use sim_ipc::{
     self as ipc, ControlKind, ControlRequest, ControlResponse, ControlStatus, Message, SafetyState,
     decode_str,
 };
+use std::fmt;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -20,11 +21,81 @@ use std::time::{Duration, Instant};
 /// How long a handed-over model may wait for the loop to take it.
 const HANDOVER_TIMEOUT: Duration = Duration::from_secs(5);
 
+/// Why a built model did not reach the loop.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum HandOverError {
+    /// An earlier model is still waiting for the loop.
+    InProgress,
+    /// The loop did not take it within the timeout; it was withdrawn.
+    Timeout(Duration),
+}
+
+impl fmt::Display for HandOverError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            HandOverError::InProgress => write!(f, "another model change is in progress"),
+            HandOverError::Timeout(t) => {
+                write!(f, "the solver loop did not take the new model within {t:?}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for HandOverError {}
+
+/// Why a load-model or select-variants request did not change the model: the model did
+/// not load (answered `Failed`) or the loop did not take it (answered `Busy`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelChangeError {
+    Load(LoadModelError),
+    HandOver(HandOverError),
+}
+
+impl ModelChangeError {
+    /// The status the request is answered with.
+    pub fn status(&self) -> ControlStatus {
+        match self {
+            ModelChangeError::Load(_) => ControlStatus::Failed,
+            ModelChangeError::HandOver(_) => ControlStatus::Busy,
+        }
+    }
+}
+
+impl fmt::Display for ModelChangeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ModelChangeError::Load(e) => write!(f, "{e}"),
+            ModelChangeError::HandOver(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ModelChangeError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ModelChangeError::Load(e) => Some(e),
+            ModelChangeError::HandOver(e) => Some(e),
+        }
+    }
+}
+
+impl From<LoadModelError> for ModelChangeError {
+    fn from(e: LoadModelError) -> Self {
+        ModelChangeError::Load(e)
+    }
+}
+
+impl From<HandOverError> for ModelChangeError {
+    fn from(e: HandOverError) -> Self {
+        ModelChangeError::HandOver(e)
+    }
+}
+
 /// Serves requests until the process stops.
-pub fn serve(prefix: &str, shared: &Shared) -> Result<(), String> {
-    let node = ipc::node("sim_control").map_err(|e| e.to_string())?;
-    let service = ipc::open_control(&node, prefix).map_err(|e| e.to_string())?;
-    let server = ipc::control_server(&service).map_err(|e| e.to_string())?;
+pub fn serve(prefix: &str, shared: &Shared) -> Result<(), ipc::IpcError> {
+    let node = ipc::node("sim_control")?;
+    let service = ipc::open_control(&node, prefix)?;
+    let server = ipc::control_server(&service)?;
     while !shared.stop.load(Ordering::Relaxed) && !sim_ipc::signals::stop_requested() {
         match server.receive() {
             Ok(Some(active)) => {
@@ -119,7 +190,7 @@ pub fn handle(shared: &Shared, req: &ControlRequest) -> ControlResponse {
             let label = model_label(&model);
             match hand_over(shared, model) {
                 Ok(()) => ok(&format!("reset {label}")),
-                Err(e) => ControlResponse::answer(req, ControlStatus::Busy, &e),
+                Err(e) => ControlResponse::answer(req, ControlStatus::Busy, &e.to_string()),
             }
         }
         ControlKind::SelectVariants => {
@@ -176,7 +247,7 @@ fn current(shared: &Shared) -> (u64, Arc<Model>) {
 }
 
 use sim_physics::model::Model;
-use sim_session::load_model;
+use sim_session::{LoadModelError, load_model};
 
 fn loader(shared: &Shared) -> (PathBuf, Vec<(String, String)>) {
     let l = shared.loader.lock().unwrap_or_else(|p| p.into_inner());
@@ -189,29 +260,35 @@ fn load_and_hand_over(
     path: PathBuf,
     choices: Vec<(String, String)>,
 ) -> ControlResponse {
-    let model = match load_model(&path, &choices) {
-        Ok(m) => Arc::new(m),
-        Err(e) => return ControlResponse::answer(req, ControlStatus::Failed, &e.to_string()),
-    };
-    let label = model_label(&model);
-    match hand_over(shared, model) {
-        Ok(()) => {
-            let mut l = shared.loader.lock().unwrap_or_else(|p| p.into_inner());
-            l.path = path;
-            l.choices = choices;
-            ControlResponse::answer(req, ControlStatus::Ok, &format!("loaded {label}"))
-        }
-        Err(e) => ControlResponse::answer(req, ControlStatus::Busy, &e),
+    match change_model(shared, path, choices) {
+        Ok(label) => ControlResponse::answer(req, ControlStatus::Ok, &format!("loaded {label}")),
+        Err(e) => ControlResponse::answer(req, e.status(), &e.to_string()),
     }
 }
 
+/// Loads `path` with `choices`, hands it to the loop and remembers what was loaded; the
+/// new model's label.
+pub fn change_model(
+    shared: &Shared,
+    path: PathBuf,
+    choices: Vec<(String, String)>,
+) -> Result<String, ModelChangeError> {
+    let model = Arc::new(load_model(&path, &choices)?);
+    let label = model_label(&model);
+    hand_over(shared, model)?;
+    let mut l = shared.loader.lock().unwrap_or_else(|p| p.into_inner());
+    l.path = path;
+    l.choices = choices;
+    Ok(label)
+}
+
 /// Builds fresh data for `model`, hands it to the loop and drops the old instance here.
-fn hand_over(shared: &Shared, model: Arc<Model>) -> Result<(), String> {
+fn hand_over(shared: &Shared, model: Arc<Model>) -> Result<(), HandOverError> {
     drop(shared.exchange.collect());
     let generation = shared.next_generation.fetch_add(1, Ordering::Relaxed);
     let inst = Box::new(Instance::new(Arc::clone(&model), generation));
     if shared.exchange.offer(inst).is_err() {
-        return Err("another model change is in progress".to_owned());
+        return Err(HandOverError::InProgress);
     }
     let start = Instant::now();
     loop {
@@ -226,9 +303,7 @@ fn hand_over(shared: &Shared, model: Arc<Model>) -> Result<(), String> {
         // A withdraw that finds nothing means the loop took it meanwhile: the old one is
         // about to come back.
         if start.elapsed() > HANDOVER_TIMEOUT && shared.exchange.withdraw().is_some() {
-            return Err(format!(
-                "the solver loop did not take the new model within {HANDOVER_TIMEOUT:?}"
-            ));
+            return Err(HandOverError::Timeout(HANDOVER_TIMEOUT));
         }
         std::thread::sleep(Duration::from_micros(200));
     }

@@ -14,15 +14,97 @@
 //! process can read the same way. On a terminal the status line is redrawn in place; into a
 //! pipe it is printed once a second.
 
-use sim_ipc::signals;
+use sim_ipc::signals::{self, SignalError};
 use sim_ipc::{
-    self as ipc, DiagnosticsMsg, RT_FLAG_FIFO, RT_FLAG_MEMORY_LOCKED, RT_FLAG_PINNED, SafetyState,
-    StateMsg,
+    self as ipc, DiagnosticsMsg, IpcError, RT_FLAG_FIFO, RT_FLAG_MEMORY_LOCKED, RT_FLAG_PINNED,
+    SafetyState, StateMsg,
 };
+use sim_physics::load::{LoadError, VariantArgError};
+use std::fmt;
 use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
+
+/// Why the main job could not run, or how it failed.
+#[derive(Debug)]
+pub enum LaunchError {
+    Signals(SignalError),
+    Variant(VariantArgError),
+    /// The model, read before anything starts: file, line, column, element.
+    Model(LoadError),
+    Ipc(IpcError),
+    /// The path of the running `sim` binary is unknown.
+    CurrentExe(std::io::Error),
+    /// A child process could not be started.
+    Spawn {
+        exe: PathBuf,
+        error: std::io::Error,
+    },
+    /// The solver ended before it published a state.
+    SolverExitedAtStart(ExitStatus),
+    /// The solver published no state within 60 s.
+    NoState,
+    /// The solver ended with a failure status at the end of the job.
+    SolverFailed(ExitStatus),
+}
+
+impl fmt::Display for LaunchError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LaunchError::Signals(e) => write!(f, "{e}"),
+            LaunchError::Variant(e) => write!(f, "{e}"),
+            LaunchError::Model(e) => write!(f, "{e}"),
+            LaunchError::Ipc(e) => write!(f, "{e}"),
+            LaunchError::CurrentExe(e) => write!(f, "cannot find the sim binary: {e}"),
+            LaunchError::Spawn { exe, error } => {
+                write!(f, "cannot start `{}`: {error}", exe.display())
+            }
+            LaunchError::SolverExitedAtStart(s) => {
+                write!(f, "the solver exited at start-up ({s})")
+            }
+            LaunchError::NoState => write!(f, "the solver published no state within 60 s"),
+            LaunchError::SolverFailed(s) => write!(f, "the solver ended with {s}"),
+        }
+    }
+}
+
+impl std::error::Error for LaunchError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LaunchError::Signals(e) => Some(e),
+            LaunchError::Variant(e) => Some(e),
+            LaunchError::Model(e) => Some(e),
+            LaunchError::Ipc(e) => Some(e),
+            LaunchError::CurrentExe(e) | LaunchError::Spawn { error: e, .. } => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<SignalError> for LaunchError {
+    fn from(e: SignalError) -> Self {
+        LaunchError::Signals(e)
+    }
+}
+
+impl From<VariantArgError> for LaunchError {
+    fn from(e: VariantArgError) -> Self {
+        LaunchError::Variant(e)
+    }
+}
+
+impl From<LoadError> for LaunchError {
+    fn from(e: LoadError) -> Self {
+        LaunchError::Model(e)
+    }
+}
+
+impl From<IpcError> for LaunchError {
+    fn from(e: IpcError) -> Self {
+        LaunchError::Ipc(e)
+    }
+}
 
 /// What the main job starts.
 #[derive(Debug, Clone)]
@@ -70,9 +152,8 @@ struct Kid {
 }
 
 impl Kid {
-    fn spawn(name: &'static str, args: &[String]) -> Result<Kid, String> {
-        let exe =
-            std::env::current_exe().map_err(|e| format!("cannot find the sim binary: {e}"))?;
+    fn spawn(name: &'static str, args: &[String]) -> Result<Kid, LaunchError> {
+        let exe = std::env::current_exe().map_err(LaunchError::CurrentExe)?;
         Kid::spawn_exe(name, &exe, args)
     }
 
@@ -80,12 +161,15 @@ impl Kid {
         name: &'static str,
         exe: &std::path::Path,
         args: &[String],
-    ) -> Result<Kid, String> {
+    ) -> Result<Kid, LaunchError> {
         let child = Command::new(exe)
             .args(args)
             .stdin(Stdio::null())
             .spawn()
-            .map_err(|e| format!("cannot start `{}`: {e}", exe.display()))?;
+            .map_err(|error| LaunchError::Spawn {
+                exe: exe.to_path_buf(),
+                error,
+            })?;
         Ok(Kid {
             name,
             child: Some(child),
@@ -393,7 +477,7 @@ fn summary(st: &StateMsg, d: &DiagnosticsMsg, wall_s: f64, why: &str, show: Show
 }
 
 /// Runs the main job.
-pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
+pub fn run(cfg: &LaunchConfig) -> Result<(), LaunchError> {
     signals::install()?;
     // The model, read here too: a load error is said before anything starts, and the
     // status shows the soil figures only for a machine that digs.
@@ -401,22 +485,14 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     for v in &cfg.variants {
         loader = loader.variant_arg(v)?;
     }
-    let model = loader.load().map_err(|e| e.to_string())?;
+    let model = loader.load()?;
     let show = Shown {
         soil: model.contact.soil.is_some(),
     };
     let cycle_name = sim_session::operator::Cycle::for_model(&model).name;
-    let node = ipc::node("sim_launcher").map_err(|e| e.to_string())?;
-    let states = ipc::subscriber(
-        &ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?,
-        None,
-    )
-    .map_err(|e| e.to_string())?;
-    let diags = ipc::subscriber(
-        &ipc::open_diagnostics(&node, &cfg.prefix).map_err(|e| e.to_string())?,
-        None,
-    )
-    .map_err(|e| e.to_string())?;
+    let node = ipc::node("sim_launcher")?;
+    let states = ipc::subscriber(&ipc::open_state(&node, &cfg.prefix)?, None)?;
+    let diags = ipc::subscriber(&ipc::open_diagnostics(&node, &cfg.prefix)?, None)?;
     println!(
         "sim: starting the solver ({}, {} Hz{}) and the scripted {cycle_name} cycle on '{}'",
         cfg.model.display(),
@@ -441,14 +517,14 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     let mut last_state: Option<StateMsg> = None;
     while last_state.is_none() {
         if let Some(s) = solver.exited() {
-            return Err(format!("the solver exited at start-up ({s})"));
+            return Err(LaunchError::SolverExitedAtStart(s));
         }
         if signals::stop_requested() {
             solver.stop(Duration::from_secs(5));
             return Ok(());
         }
         if wait_start.elapsed() > Duration::from_secs(60) {
-            return Err("the solver published no state within 60 s".to_owned());
+            return Err(LaunchError::NoState);
         }
         if let Ok(Some(l)) = ipc::receive_latest(&states) {
             last_state = Some(*l.sample);
@@ -580,7 +656,7 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     }
     match solver_status {
         Some(s) if s.success() => Ok(()),
-        Some(s) => Err(format!("the solver ended with {s}")),
+        Some(s) => Err(LaunchError::SolverFailed(s)),
         None => Ok(()),
     }
 }

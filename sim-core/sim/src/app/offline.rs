@@ -5,15 +5,137 @@
 //! iceoryx2, no real-time requests: the quick look at a model.
 
 use super::solver::model_label;
-use sim_physics::load::Loader;
+use sim_physics::load::{LoadError, Loader, VariantArgError};
 use sim_physics::mbs::constraints::mobility;
 use sim_physics::model::Model;
 use sim_physics::step::{Command, Data, step};
 use sim_session::operator::Operator;
-use sim_session::timeline::{Column, Timeline};
+use sim_session::timeline::{Column, Timeline, TimelineError};
 use sim_session::trench::trench_command;
+use std::fmt;
 use std::path::PathBuf;
 use std::time::Instant;
+
+/// Why `sim offline` failed.
+#[derive(Debug)]
+pub enum OfflineError {
+    Variant(VariantArgError),
+    /// The model: file, line, column, element.
+    Model(LoadError),
+    /// The simulation faulted (the sentence naming the joint).
+    Faulted(String),
+    /// `--write-cycle` could not write the operator's cycle.
+    WriteCycle(WriteCycleError),
+}
+
+impl fmt::Display for OfflineError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            OfflineError::Variant(e) => write!(f, "{e}"),
+            OfflineError::Model(e) => write!(f, "{e}"),
+            OfflineError::Faulted(msg) => write!(f, "the simulation faulted: {msg}"),
+            OfflineError::WriteCycle(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for OfflineError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            OfflineError::Variant(e) => Some(e),
+            OfflineError::Model(e) => Some(e),
+            OfflineError::Faulted(_) => None,
+            OfflineError::WriteCycle(e) => Some(e),
+        }
+    }
+}
+
+impl From<VariantArgError> for OfflineError {
+    fn from(e: VariantArgError) -> Self {
+        OfflineError::Variant(e)
+    }
+}
+
+impl From<LoadError> for OfflineError {
+    fn from(e: LoadError) -> Self {
+        OfflineError::Model(e)
+    }
+}
+
+impl From<WriteCycleError> for OfflineError {
+    fn from(e: WriteCycleError) -> Self {
+        OfflineError::WriteCycle(e)
+    }
+}
+
+/// Why `--write-cycle FILE` wrote nothing; `Display` starts with `--write-cycle`.
+#[derive(Debug)]
+pub enum WriteCycleError {
+    /// The model has no scripted operator cycle (its label).
+    NoOperator { model: String },
+    /// The folder of the file does not exist.
+    NoFolder { path: PathBuf, dir: PathBuf },
+    /// The operator's first cycle did not complete in the simulated time.
+    Incomplete { path: PathBuf, cycle: String },
+    /// The commands cannot be fitted as a timeline.
+    NoFit { path: PathBuf },
+    /// The written text does not read back.
+    ReadBack(TimelineError),
+    /// The timeline read back is further than the tolerance from the commands.
+    Off { path: PathBuf, worst: f64 },
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+}
+
+impl fmt::Display for WriteCycleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            WriteCycleError::NoOperator { model } => write!(
+                f,
+                "--write-cycle: {model} has no scripted operator cycle \
+                 (sim-core/src/app/operator.rs)"
+            ),
+            WriteCycleError::NoFolder { path, dir } => write!(
+                f,
+                "--write-cycle {}: the folder {} does not exist",
+                path.display(),
+                dir.display()
+            ),
+            WriteCycleError::Incomplete { path, cycle } => write!(
+                f,
+                "--write-cycle {}: the {cycle} cycle did not complete in the simulated time \
+                 (give more --seconds)",
+                path.display()
+            ),
+            WriteCycleError::NoFit { path } => write!(
+                f,
+                "--write-cycle {}: the operator's commands do not fit",
+                path.display()
+            ),
+            WriteCycleError::ReadBack(e) => write!(f, "--write-cycle: {e}"),
+            WriteCycleError::Off { path, worst } => write!(
+                f,
+                "--write-cycle {}: the timeline is {worst:.2e} off the operator's commands",
+                path.display()
+            ),
+            WriteCycleError::Io { path, error } => {
+                write!(f, "--write-cycle {}: {error}", path.display())
+            }
+        }
+    }
+}
+
+impl std::error::Error for WriteCycleError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            WriteCycleError::ReadBack(e) => Some(e),
+            WriteCycleError::Io { error, .. } => Some(error),
+            _ => None,
+        }
+    }
+}
 
 /// What `sim offline` runs.
 #[derive(Debug, Clone)]
@@ -66,12 +188,12 @@ fn channel_names(model: &Model) -> String {
 }
 
 /// Runs and prints the summary.
-pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
+pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
     let mut loader = Loader::new(&cfg.model);
     for v in &cfg.variants {
         loader = loader.variant_arg(v)?;
     }
-    let model: Model = loader.load().map_err(|e| e.to_string())?;
+    let model: Model = loader.load()?;
     let mut data = Data::new(&model);
     let dof = mobility(&model, &mut data);
     println!(
@@ -85,10 +207,10 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
     // The scripted operator where the model has its joints, else the lever timeline.
     let mut operator = Operator::for_model(&model).ok();
     if cfg.write_cycle.is_some() && operator.is_none() {
-        return Err(format!(
-            "--write-cycle: {} has no scripted operator cycle (sim-core/src/app/operator.rs)",
-            model_label(&model)
-        ));
+        return Err(WriteCycleError::NoOperator {
+            model: model_label(&model),
+        }
+        .into());
     }
     if let Some(path) = &cfg.write_cycle {
         let dir = match path.parent() {
@@ -96,11 +218,11 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
             _ => std::path::Path::new("."),
         };
         if !dir.is_dir() {
-            return Err(format!(
-                "--write-cycle {}: the folder {} does not exist",
-                path.display(),
-                dir.display()
-            ));
+            return Err(WriteCycleError::NoFolder {
+                path: path.clone(),
+                dir: dir.to_path_buf(),
+            }
+            .into());
         }
     }
     // The operator's commands until its first cycle is complete, for --write-cycle.
@@ -128,7 +250,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
     }
     let wall = start.elapsed().as_secs_f64().max(1e-9);
     if let Some(msg) = data.fault_message(&model) {
-        return Err(format!("the simulation faulted: {msg}"));
+        return Err(OfflineError::Faulted(msg));
     }
     println!(
         "ran {:.2} s simulated in {:.3} s wall: {:.0} steps/s, {:.2} us/step, {:.0}x real time",
@@ -206,17 +328,20 @@ fn write_cycle(
     cycles: u32,
     samples: &[(f64, Command)],
     command: &str,
-) -> Result<(), String> {
+) -> Result<(), WriteCycleError> {
     let what = path.display();
     if cycles == 0 {
-        return Err(format!(
-            "--write-cycle {what}: the {name} cycle did not complete in the simulated time \
-             (give more --seconds)"
-        ));
+        return Err(WriteCycleError::Incomplete {
+            path: path.to_path_buf(),
+            cycle: name.to_owned(),
+        });
     }
     let columns = model_columns(model);
-    let t = Timeline::fit(&columns, samples, CYCLE_FILE_TOLERANCE)
-        .ok_or_else(|| format!("--write-cycle {what}: the operator's commands do not fit"))?;
+    let t = Timeline::fit(&columns, samples, CYCLE_FILE_TOLERANCE).ok_or_else(|| {
+        WriteCycleError::NoFit {
+            path: path.to_path_buf(),
+        }
+    })?;
     let comment = format!(
         "The {name} cycle of {} by the scripted operator (sim-core/src/app/operator.rs),\n\
          its first cycle, {:.3} s, within {CYCLE_FILE_TOLERANCE} of the operator's commands.\n\
@@ -229,7 +354,7 @@ fn write_cycle(
     let text = t.to_csv(&comment);
     // What a reader gets back: every sample within the tolerance (and the 1e-6 of the
     // file's digits).
-    let back = Timeline::parse(path, &text).map_err(|e| format!("--write-cycle: {e}"))?;
+    let back = Timeline::parse(path, &text).map_err(WriteCycleError::ReadBack)?;
     let worst = samples.iter().fold(0.0f64, |w, (ts, c)| {
         let b = back.sample(*ts);
         columns.iter().fold(w, |w, col| {
@@ -241,11 +366,15 @@ fn write_cycle(
         })
     });
     if worst > CYCLE_FILE_TOLERANCE + 2e-6 {
-        return Err(format!(
-            "--write-cycle {what}: the timeline is {worst:.2e} off the operator's commands"
-        ));
+        return Err(WriteCycleError::Off {
+            path: path.to_path_buf(),
+            worst,
+        });
     }
-    std::fs::write(path, text).map_err(|e| format!("--write-cycle {what}: {e}"))?;
+    std::fs::write(path, text).map_err(|error| WriteCycleError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
     println!(
         "wrote {what}: {} keyframes over {:.3} s",
         t.keyframes().len(),

@@ -10,16 +10,92 @@
 //! The client opens the command service itself, so it may start before the solver and keeps
 //! publishing across a solver restart; the new solver simply hears it.
 
-use sim_ipc::rt::{OverrunPolicy, PeriodicTimer, monotonic_ns};
-use sim_ipc::signals;
+use sim_ipc::rt::{OverrunPolicy, PeriodicTimer, RtError, monotonic_ns};
+use sim_ipc::signals::{self, SignalError};
 use sim_ipc::{
-    self as ipc, COMMAND_FLAG_NEUTRAL, CommandMsg, CommandSource, LAYOUT_VERSION, MAX_CHANNELS,
-    MAX_COORDS, Message, StateMsg,
+    self as ipc, COMMAND_FLAG_NEUTRAL, CommandMsg, CommandSource, IpcError, LAYOUT_VERSION,
+    MAX_CHANNELS, MAX_COORDS, Message, StateMsg,
 };
-use sim_physics::load::Loader;
+use sim_physics::load::{LoadError, Loader, VariantArgError};
 use sim_physics::step::Command;
-use sim_session::operator::Operator;
+use sim_session::operator::{Operator, OperatorError};
 use sim_session::trench::{TRENCH_CYCLE_S, trench_command};
+use std::fmt;
+
+/// Why `sim script` could not publish.
+#[derive(Debug)]
+pub enum ScriptError {
+    Signals(SignalError),
+    Variant(VariantArgError),
+    /// The model the operator steers: file, line, column, element.
+    Model(LoadError),
+    /// The model lacks what the operator's cycle steers.
+    Operator(OperatorError),
+    Ipc(IpcError),
+    Timer(RtError),
+}
+
+impl fmt::Display for ScriptError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ScriptError::Signals(e) => write!(f, "{e}"),
+            ScriptError::Variant(e) => write!(f, "{e}"),
+            ScriptError::Model(e) => write!(f, "{e}"),
+            ScriptError::Operator(e) => write!(f, "{e}"),
+            ScriptError::Ipc(e) => write!(f, "{e}"),
+            ScriptError::Timer(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ScriptError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ScriptError::Signals(e) => Some(e),
+            ScriptError::Variant(e) => Some(e),
+            ScriptError::Model(e) => Some(e),
+            ScriptError::Operator(e) => Some(e),
+            ScriptError::Ipc(e) => Some(e),
+            ScriptError::Timer(e) => Some(e),
+        }
+    }
+}
+
+impl From<SignalError> for ScriptError {
+    fn from(e: SignalError) -> Self {
+        ScriptError::Signals(e)
+    }
+}
+
+impl From<VariantArgError> for ScriptError {
+    fn from(e: VariantArgError) -> Self {
+        ScriptError::Variant(e)
+    }
+}
+
+impl From<LoadError> for ScriptError {
+    fn from(e: LoadError) -> Self {
+        ScriptError::Model(e)
+    }
+}
+
+impl From<OperatorError> for ScriptError {
+    fn from(e: OperatorError) -> Self {
+        ScriptError::Operator(e)
+    }
+}
+
+impl From<IpcError> for ScriptError {
+    fn from(e: IpcError) -> Self {
+        ScriptError::Ipc(e)
+    }
+}
+
+impl From<RtError> for ScriptError {
+    fn from(e: RtError) -> Self {
+        ScriptError::Timer(e)
+    }
+}
 
 /// What `sim script` publishes.
 #[derive(Debug, Clone)]
@@ -61,7 +137,7 @@ impl Default for ScriptConfig {
 
 /// Publishes until the end of the script or a signal; returns the commands sent.
 /// The operator for the configured model, if the cycle is the closed-loop one.
-fn operator(cfg: &ScriptConfig) -> Result<Option<Operator>, String> {
+fn operator(cfg: &ScriptConfig) -> Result<Option<Operator>, ScriptError> {
     if !cfg.set.is_empty() {
         return Ok(None);
     }
@@ -72,26 +148,25 @@ fn operator(cfg: &ScriptConfig) -> Result<Option<Operator>, String> {
     for v in &cfg.variants {
         loader = loader.variant_arg(v)?;
     }
-    let model = loader.load().map_err(|e| e.to_string())?;
-    Operator::for_model(&model).map(Some)
+    let model = loader.load()?;
+    Ok(Some(Operator::for_model(&model)?))
 }
 
-pub fn run(cfg: &ScriptConfig) -> Result<u64, String> {
+pub fn run(cfg: &ScriptConfig) -> Result<u64, ScriptError> {
     signals::install()?;
     let mut operator = operator(cfg)?;
-    let node = ipc::node("sim_script").map_err(|e| e.to_string())?;
-    let service = ipc::open_command(&node, &cfg.prefix).map_err(|e| e.to_string())?;
-    let publisher = ipc::publisher(&service).map_err(|e| e.to_string())?;
+    let node = ipc::node("sim_script")?;
+    let service = ipc::open_command(&node, &cfg.prefix)?;
+    let publisher = ipc::publisher(&service)?;
     // The operator steers by the joint angles in the solver's state.
     let states = match operator {
         Some(_) => {
-            let st = ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?;
-            Some(ipc::subscriber(&st, None).map_err(|e| e.to_string())?)
+            let st = ipc::open_state(&node, &cfg.prefix)?;
+            Some(ipc::subscriber(&st, None)?)
         }
         None => None,
     };
-    let mut timer =
-        PeriodicTimer::with_rate(cfg.rate_hz, 0, OverrunPolicy::Skip).map_err(|e| e.to_string())?;
+    let mut timer = PeriodicTimer::with_rate(cfg.rate_hz, 0, OverrunPolicy::Skip)?;
     let mut end_s = cfg.seconds.unwrap_or(f64::INFINITY);
     if cfg.set.is_empty()
         && operator.is_none()
@@ -121,7 +196,7 @@ pub fn run(cfg: &ScriptConfig) -> Result<u64, String> {
     let mut q = [0.0f64; MAX_COORDS];
     let mut state_time: Option<f64> = None;
     loop {
-        timer.wait().map_err(|e| e.to_string())?;
+        timer.wait()?;
         let t = (monotonic_ns() - start) as f64 * 1e-9;
         if let Some(sub) = &states
             && let Ok(Some(l)) = ipc::receive_latest(sub)
@@ -169,7 +244,7 @@ pub fn run(cfg: &ScriptConfig) -> Result<u64, String> {
         msg.channels = cmd.channels;
         msg.throttle = cmd.throttle;
         msg.send_time_ns = monotonic_ns();
-        ipc::publish(&publisher, &msg).map_err(|e| e.to_string())?;
+        ipc::publish(&publisher, &msg)?;
         if stop {
             break;
         }

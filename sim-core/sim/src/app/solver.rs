@@ -29,7 +29,7 @@ use sim_ipc::rt::exchange::Exchange;
 use sim_ipc::rt::{
     self, HeapStats, OverrunPolicy, PeriodicTimer, RtConfig, RtReport, monotonic_ns,
 };
-use sim_ipc::signals;
+use sim_ipc::signals::{self, SignalError};
 use sim_ipc::{
     self as ipc, DiagnosticsMsg, Message, RT_FLAG_FIFO, RT_FLAG_MEMORY_LOCKED, RT_FLAG_OFFLINE,
     RT_FLAG_PINNED, RT_FLAG_STACK_PREFAULTED, SafetyState,
@@ -37,8 +37,9 @@ use sim_ipc::{
 use sim_physics::model::Model;
 use sim_physics::step::{Data, step};
 use sim_session::command::CommandGate;
-use sim_session::load_model;
 use sim_session::state::{SeatTracker, StateInputs, fault_code, fill_state};
+use sim_session::{LoadModelError, load_model};
+use std::fmt;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -47,6 +48,108 @@ use std::time::Duration;
 
 /// Loop rates the solver accepts, Hz.
 pub const RATE_RANGE: (f64, f64) = (1.0, 10_000.0);
+
+/// Why the solver could not start or stopped with an error.
+#[derive(Debug)]
+pub enum SolverError {
+    Signals(SignalError),
+    /// `--rate` outside [`RATE_RANGE`].
+    Rate(f64),
+    /// `--diagnostics-hz` not a positive number.
+    DiagnosticsRate(f64),
+    /// The model: the loader's error (file, line, column, element) or the state capacity.
+    Model(LoadModelError),
+    /// The solver thread's services and ports.
+    Ipc(ipc::IpcError),
+    /// The solver thread's periodic timer.
+    Timer(rt::RtError),
+    /// A thread could not be started (`what`: "solver", "control").
+    Thread {
+        what: &'static str,
+        error: std::io::Error,
+    },
+    /// The solver thread did not report its set-up in time.
+    StartTimeout,
+    SolverPanicked,
+}
+
+impl fmt::Display for SolverError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SolverError::Signals(e) => write!(f, "{e}"),
+            SolverError::Rate(r) => write!(
+                f,
+                "--rate {r} is outside {}..={} Hz",
+                RATE_RANGE.0, RATE_RANGE.1
+            ),
+            SolverError::DiagnosticsRate(_) => write!(f, "the diagnostics rate must be > 0"),
+            SolverError::Model(e) => write!(f, "{e}"),
+            SolverError::Ipc(e) => write!(f, "{e}"),
+            SolverError::Timer(e) => write!(f, "{e}"),
+            SolverError::Thread { what, error } => {
+                write!(f, "cannot start the {what} thread: {error}")
+            }
+            SolverError::StartTimeout => {
+                write!(f, "the solver thread did not come up within 60 s")
+            }
+            SolverError::SolverPanicked => write!(f, "the solver thread panicked"),
+        }
+    }
+}
+
+impl std::error::Error for SolverError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SolverError::Signals(e) => Some(e),
+            SolverError::Model(e) => Some(e),
+            SolverError::Ipc(e) => Some(e),
+            SolverError::Timer(e) => Some(e),
+            SolverError::Thread { error, .. } => Some(error),
+            _ => None,
+        }
+    }
+}
+
+impl From<SignalError> for SolverError {
+    fn from(e: SignalError) -> Self {
+        SolverError::Signals(e)
+    }
+}
+
+impl From<LoadModelError> for SolverError {
+    fn from(e: LoadModelError) -> Self {
+        SolverError::Model(e)
+    }
+}
+
+impl From<ipc::IpcError> for SolverError {
+    fn from(e: ipc::IpcError) -> Self {
+        SolverError::Ipc(e)
+    }
+}
+
+impl From<rt::RtError> for SolverError {
+    fn from(e: rt::RtError) -> Self {
+        SolverError::Timer(e)
+    }
+}
+
+/// What the real-time thread reports once set up: the real-time report, or why it could
+/// not start (its services, its timer).
+#[derive(Debug, Clone)]
+enum RtSetupError {
+    Ipc(ipc::IpcError),
+    Timer(rt::RtError),
+}
+
+impl From<RtSetupError> for SolverError {
+    fn from(e: RtSetupError) -> Self {
+        match e {
+            RtSetupError::Ipc(e) => SolverError::Ipc(e),
+            RtSetupError::Timer(e) => SolverError::Timer(e),
+        }
+    }
+}
 
 /// What `sim solver` is asked to do.
 #[derive(Debug, Clone)]
@@ -234,8 +337,8 @@ fn rt_main(
     cfg: &SolverConfig,
     shared: &Shared,
     mut inst: Box<Instance>,
-    ready: std::sync::mpsc::Sender<Result<RtReport, String>>,
-) -> Result<RtOutcome, String> {
+    ready: std::sync::mpsc::Sender<Result<RtReport, RtSetupError>>,
+) -> Result<RtOutcome, SolverError> {
     // Marked from here on, so that what iceoryx2 allocates for the ports and their
     // connections comes from the pool too: a connection set up now and torn down while
     // looping (a client leaving) then returns pool blocks instead of calling `free`.
@@ -262,9 +365,8 @@ fn rt_main(
         match setup() {
             Ok(p) => p,
             Err(e) => {
-                let msg = e.to_string();
-                let _ = ready.send(Err(msg.clone()));
-                return Err(msg);
+                let _ = ready.send(Err(RtSetupError::Ipc(e.clone())));
+                return Err(e.into());
             }
         };
     let rt_config = if cfg.offline {
@@ -287,8 +389,8 @@ fn rt_main(
     ) {
         Ok(t) => t,
         Err(e) => {
-            let _ = ready.send(Err(e.to_string()));
-            return Err(e.to_string());
+            let _ = ready.send(Err(RtSetupError::Timer(e)));
+            return Err(e.into());
         }
     };
     let mut diag = DiagnosticsMsg::new();
@@ -332,7 +434,7 @@ fn rt_main(
             match timer.wait() {
                 Ok(t) => (t.woke_ns, Some(t.lateness_ns), t.missed),
                 Err(e) => {
-                    result = Err(e.to_string());
+                    result = Err(SolverError::Timer(e));
                     break;
                 }
             }
@@ -532,16 +634,13 @@ fn rt_warning(report: &RtReport) -> Option<String> {
 }
 
 /// Runs the solver process until SIGINT/SIGTERM or the end of `--seconds`.
-pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
+pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
     signals::install()?;
     if !(cfg.rate_hz >= RATE_RANGE.0 && cfg.rate_hz <= RATE_RANGE.1) {
-        return Err(format!(
-            "--rate {} is outside {}..={} Hz",
-            cfg.rate_hz, RATE_RANGE.0, RATE_RANGE.1
-        ));
+        return Err(SolverError::Rate(cfg.rate_hz));
     }
     if !(cfg.diagnostics_hz.is_finite() && cfg.diagnostics_hz > 0.0) {
-        return Err("the diagnostics rate must be > 0".to_owned());
+        return Err(SolverError::DiagnosticsRate(cfg.diagnostics_hz));
     }
     match ipc::cleanup_dead_nodes() {
         Ok(r) if !r.cleaned.is_empty() && !cfg.quiet => println!(
@@ -552,7 +651,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
         Ok(_) => {}
         Err(e) => eprintln!("sim solver: warning: dead-node cleanup failed: {e}"),
     }
-    let model = Arc::new(load_model(&cfg.model, &cfg.variants).map_err(|e| e.to_string())?);
+    let model = Arc::new(load_model(&cfg.model, &cfg.variants)?);
     let instance = Box::new(Instance::new(Arc::clone(&model), 1));
     let seat = instance.seat.has_seat();
     let period_ns = (1e9 / cfg.rate_hz).round() as u64;
@@ -584,24 +683,27 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
     });
 
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-    let rt_thread: JoinHandle<Result<RtOutcome, String>> = {
+    let rt_thread: JoinHandle<Result<RtOutcome, SolverError>> = {
         let cfg = cfg.clone();
         let shared = Arc::clone(&shared);
         std::thread::Builder::new()
             .name("sim-solver".to_owned())
             .stack_size(8 << 20)
             .spawn(move || rt_main(&cfg, &shared, instance, ready_tx))
-            .map_err(|e| format!("cannot start the solver thread: {e}"))?
+            .map_err(|error| SolverError::Thread {
+                what: "solver",
+                error,
+            })?
     };
     let report = match ready_rx.recv_timeout(Duration::from_secs(60)) {
         Ok(Ok(r)) => r,
         Ok(Err(e)) => {
             let _ = rt_thread.join();
-            return Err(e);
+            return Err(e.into());
         }
         Err(_) => {
             shared.stop.store(true, Ordering::Relaxed);
-            return Err("the solver thread did not come up within 60 s".to_owned());
+            return Err(SolverError::StartTimeout);
         }
     };
     if !cfg.quiet {
@@ -618,7 +720,10 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
         std::thread::Builder::new()
             .name("sim-control".to_owned())
             .spawn(move || super::control::serve(&prefix, &shared))
-            .map_err(|e| format!("cannot start the control thread: {e}"))?
+            .map_err(|error| SolverError::Thread {
+                what: "control",
+                error,
+            })?
     };
 
     let mut fault_seen = 0u64;
@@ -637,9 +742,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
         std::thread::sleep(Duration::from_millis(10));
     }
     shared.stop.store(true, Ordering::Relaxed);
-    let outcome = rt_thread
-        .join()
-        .map_err(|_| "the solver thread panicked".to_owned())?;
+    let outcome = rt_thread.join().map_err(|_| SolverError::SolverPanicked)?;
     match control_thread.join() {
         Ok(Ok(())) => {}
         Ok(Err(e)) => eprintln!("sim solver: control service: {e}"),

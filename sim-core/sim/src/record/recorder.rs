@@ -11,13 +11,84 @@
 //! (gaps in `seq`) and says so; `--core` (the solver's core) and `--priority` (SCHED_FIFO
 //! below the solver's) keep it scheduled on a busy machine, see docs/recording.md.
 
-use super::file::{Writer, format_variants};
+use super::file::{RecordError, Writer, format_variants};
+use sim_ipc::iceoryx2::port::ReceiveError;
 use sim_ipc::rt::{self, RtConfig, monotonic_ns};
-use sim_ipc::signals;
-use sim_ipc::{self as ipc, Message};
+use sim_ipc::signals::{self, SignalError};
+use sim_ipc::{self as ipc, IpcError, Message};
 use std::collections::BTreeMap;
+use std::fmt;
 use std::path::PathBuf;
 use std::time::Duration;
+
+/// Why `sim record` could not record, or stopped.
+#[derive(Debug)]
+pub enum RecorderError {
+    Signals(SignalError),
+    /// `--poll-us` outside 1..=16000.
+    PollPeriod(u64),
+    /// The `--model` path does not resolve.
+    Model {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    Ipc(IpcError),
+    /// Receiving from a service failed (`service`: "command" or "state").
+    Receive {
+        service: &'static str,
+        error: ReceiveError,
+    },
+    /// The recording file.
+    File(RecordError),
+}
+
+impl fmt::Display for RecorderError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RecorderError::Signals(e) => write!(f, "{e}"),
+            RecorderError::PollPeriod(p) => write!(
+                f,
+                "--poll-us {p}: must be 1..=16000 (the state queue holds 16 ms at 1 kHz)"
+            ),
+            RecorderError::Model { path, error } => {
+                write!(f, "--model {}: {error}", path.display())
+            }
+            RecorderError::Ipc(e) => write!(f, "{e}"),
+            RecorderError::Receive { service, error } => write!(f, "{service}: {error:?}"),
+            RecorderError::File(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for RecorderError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RecorderError::Signals(e) => Some(e),
+            RecorderError::Model { error, .. } => Some(error),
+            RecorderError::Ipc(e) => Some(e),
+            RecorderError::File(e) => Some(e),
+            RecorderError::PollPeriod(_) | RecorderError::Receive { .. } => None,
+        }
+    }
+}
+
+impl From<SignalError> for RecorderError {
+    fn from(e: SignalError) -> Self {
+        RecorderError::Signals(e)
+    }
+}
+
+impl From<IpcError> for RecorderError {
+    fn from(e: IpcError) -> Self {
+        RecorderError::Ipc(e)
+    }
+}
+
+impl From<RecordError> for RecorderError {
+    fn from(e: RecordError) -> Self {
+        RecorderError::File(e)
+    }
+}
 
 /// What `sim record` is asked to do.
 #[derive(Debug, Clone)]
@@ -77,21 +148,20 @@ fn realtime_offset_ns() -> i128 {
 }
 
 /// Records until SIGINT/SIGTERM or the end of `seconds`.
-pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
+pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
     signals::install()?;
     if cfg.poll_us == 0 || cfg.poll_us > 16_000 {
-        return Err(format!(
-            "--poll-us {}: must be 1..=16000 (the state queue holds 16 ms at 1 kHz)",
-            cfg.poll_us
-        ));
+        return Err(RecorderError::PollPeriod(cfg.poll_us));
     }
-    let model = std::fs::canonicalize(&cfg.model)
-        .map_err(|e| format!("--model {}: {e}", cfg.model.display()))?;
-    let node = ipc::node("sim_recorder").map_err(|e| e.to_string())?;
-    let command_service = ipc::open_command(&node, &cfg.prefix).map_err(|e| e.to_string())?;
-    let state_service = ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?;
-    let commands = ipc::subscriber(&command_service, None).map_err(|e| e.to_string())?;
-    let states = ipc::subscriber(&state_service, None).map_err(|e| e.to_string())?;
+    let model = std::fs::canonicalize(&cfg.model).map_err(|error| RecorderError::Model {
+        path: cfg.model.clone(),
+        error,
+    })?;
+    let node = ipc::node("sim_recorder")?;
+    let command_service = ipc::open_command(&node, &cfg.prefix)?;
+    let state_service = ipc::open_state(&node, &cfg.prefix)?;
+    let commands = ipc::subscriber(&command_service, None)?;
+    let states = ipc::subscriber(&state_service, None)?;
 
     let offset = realtime_offset_ns();
     let log_time = |stamp: u64| (stamp as i128 + offset).max(0) as u64;
@@ -105,7 +175,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
         "recorder".to_owned(),
         concat!("sim record ", env!("CARGO_PKG_VERSION")).to_owned(),
     );
-    let mut w = Writer::create(&cfg.out, &cfg.prefix, &meta).map_err(|e| e.to_string())?;
+    let mut w = Writer::create(&cfg.out, &cfg.prefix, &meta)?;
 
     let report = rt::setup_current_thread(&RtConfig {
         core: cfg.core,
@@ -131,12 +201,14 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
     let end = cfg
         .seconds
         .map_or(u64::MAX, |s| start.saturating_add((s * 1e9) as u64));
-    let werr = |e: super::file::RecordError| e.to_string();
     loop {
         // Decided before the drain, so the last drain runs after the stop was asked for.
         let stop = signals::stop_requested() || monotonic_ns() >= end;
         let mut wrote = false;
-        while let Some(c) = commands.receive().map_err(|e| format!("command: {e:?}"))? {
+        while let Some(c) = commands.receive().map_err(|error| RecorderError::Receive {
+            service: "command",
+            error,
+        })? {
             let m = *c.payload();
             drop(c);
             if m.layout_matches() {
@@ -148,11 +220,13 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
                 last_command_seq = Some(m.seq);
             }
             let now = monotonic_ns();
-            w.command(&m, log_time(m.send_time_ns.max(1)), log_time(now))
-                .map_err(werr)?;
+            w.command(&m, log_time(m.send_time_ns.max(1)), log_time(now))?;
             wrote = true;
         }
-        while let Some(s) = states.receive().map_err(|e| format!("state: {e:?}"))? {
+        while let Some(s) = states.receive().map_err(|error| RecorderError::Receive {
+            service: "state",
+            error,
+        })? {
             let m = *s.payload();
             drop(s);
             if let Some(p) = last_state_seq
@@ -161,12 +235,11 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
                 sum.states_lost += m.seq - p - 1;
             }
             last_state_seq = Some(m.seq);
-            w.state(&m, log_time(m.stamp_ns.max(1)), log_time(monotonic_ns()))
-                .map_err(werr)?;
+            w.state(&m, log_time(m.stamp_ns.max(1)), log_time(monotonic_ns()))?;
             wrote = true;
         }
         if wrote {
-            w.flush().map_err(werr)?;
+            w.flush()?;
         }
         if stop {
             break;
@@ -185,7 +258,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
     end_meta.insert("states_lost".to_owned(), sum.states_lost.to_string());
     end_meta.insert("commands_lost".to_owned(), sum.commands_lost.to_string());
     end_meta.insert("stopped_by".to_owned(), sum.stopped_by.clone());
-    sum.bytes = w.finish(&end_meta).map_err(|e| e.to_string())?;
+    sum.bytes = w.finish(&end_meta)?;
     drop((commands, states, command_service, state_service, node));
     Ok(sum)
 }

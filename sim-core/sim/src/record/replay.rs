@@ -31,16 +31,151 @@
 //! the watchdog part of `safety_state` (an input). A fault is compared: the replayed `Data`
 //! must fault at the same step.
 
-use super::file::{self, Recording};
+use super::file::{self, RecordError, Recording};
 use super::schema::{self, STATE_FIELDS};
 use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandMsg, Message, SafetyState, StateMsg};
 use sim_physics::model::Model;
 use sim_physics::step::{Command, Data, step};
 use sim_session::command::{CommandGate, sanitize};
-use sim_session::load_model;
 use sim_session::state::{SeatTracker, StateInputs, fill_state};
+use sim_session::{LoadModelError, load_model};
 use std::collections::HashMap;
+use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// A recorded state names a command the recording does not hold (the recorder did not
+/// receive it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnrecordedCommand {
+    /// The state's `seq` and `step_count`.
+    pub state_seq: u64,
+    pub step: u64,
+    /// The command's `seq`.
+    pub command_seq: u64,
+}
+
+impl fmt::Display for UnrecordedCommand {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "state seq {} (step {}) used command seq {}, which the recording does not hold \
+             (the recorder did not receive it)",
+            self.state_seq, self.step, self.command_seq
+        )
+    }
+}
+
+impl std::error::Error for UnrecordedCommand {}
+
+/// Why a recording cannot be replayed (or turned into a command timeline).
+#[derive(Debug)]
+pub enum ReplayError {
+    /// The recording file could not be read.
+    File(RecordError),
+    /// The recording names no model and none was given.
+    NoModel {
+        file: PathBuf,
+    },
+    /// The recorded (or given) model does not load.
+    Model {
+        path: PathBuf,
+        error: LoadModelError,
+    },
+    /// The recording holds no state.
+    NoStates {
+        file: PathBuf,
+    },
+    /// The recorded states do not fit the model: (bodies, coordinates, velocities) recorded
+    /// and of the model, and the model's label.
+    Shape {
+        recorded: (u32, u32, u32),
+        model: String,
+        model_shape: (u32, usize, usize),
+    },
+    /// The recording starts after the solver had taken a command.
+    LateStart {
+        file: PathBuf,
+        state_seq: u64,
+        step: u64,
+        command_seq: u64,
+    },
+    UnrecordedCommand(UnrecordedCommand),
+    /// No state of the recording follows a step.
+    NoSteppedState {
+        file: PathBuf,
+    },
+}
+
+impl fmt::Display for ReplayError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ReplayError::File(e) => write!(f, "{e}"),
+            ReplayError::NoModel { file } => write!(
+                f,
+                "{} names no model (no sim_recording metadata): pass --model",
+                file.display()
+            ),
+            ReplayError::Model { path, error } => write!(f, "model {}: {error}", path.display()),
+            ReplayError::NoStates { file } => write!(
+                f,
+                "{} holds no state messages: nothing to replay",
+                file.display()
+            ),
+            ReplayError::Shape {
+                recorded,
+                model,
+                model_shape,
+            } => write!(
+                f,
+                "the recorded states have {} bodies, {} coordinates and {} velocities, the model \
+                 {model} has {}, {} and {}: replay with the recorded --model and --variant",
+                recorded.0, recorded.1, recorded.2, model_shape.0, model_shape.1, model_shape.2
+            ),
+            ReplayError::LateStart {
+                file,
+                state_seq,
+                step,
+                command_seq,
+            } => write!(
+                f,
+                "{} starts at state seq {state_seq} (step {step}), after the solver had taken \
+                 command seq {command_seq}: the commands before are not recorded, so the \
+                 session cannot be replayed from the model's initial state; start the recorder \
+                 before the input",
+                file.display()
+            ),
+            ReplayError::UnrecordedCommand(e) => write!(f, "{e}"),
+            ReplayError::NoSteppedState { file } => write!(
+                f,
+                "{} holds no stepped state: no command timeline",
+                file.display()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ReplayError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ReplayError::File(e) => Some(e),
+            ReplayError::Model { error, .. } => Some(error),
+            ReplayError::UnrecordedCommand(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<RecordError> for ReplayError {
+    fn from(e: RecordError) -> Self {
+        ReplayError::File(e)
+    }
+}
+
+impl From<UnrecordedCommand> for ReplayError {
+    fn from(e: UnrecordedCommand) -> Self {
+        ReplayError::UnrecordedCommand(e)
+    }
+}
 
 /// Longest run of lost steps a command switch is searched in (the search steps it
 /// `n (n + 1) / 2` times).
@@ -104,7 +239,7 @@ impl CommandIndex {
     }
 
     /// The command the step of `s` used, as the solver loop made it.
-    pub fn effective(&self, s: &StateMsg) -> Result<Command, String> {
+    pub fn effective(&self, s: &StateMsg) -> Result<Command, UnrecordedCommand> {
         if s.safety_state == SafetyState::WatchdogNeutral as u32 || s.last_command_seq == 0 {
             return Ok(Command::default());
         }
@@ -112,11 +247,11 @@ impl CommandIndex {
             .by_key
             .get(&(s.last_command_seq, s.last_command_send_time_ns))
         else {
-            return Err(format!(
-                "state seq {} (step {}) used command seq {}, which the recording does not \
-                 hold (the recorder did not receive it)",
-                s.seq, s.step_count, s.last_command_seq
-            ));
+            return Err(UnrecordedCommand {
+                state_seq: s.seq,
+                step: s.step_count,
+                command_seq: s.last_command_seq,
+            });
         };
         if c.flags & COMMAND_FLAG_NEUTRAL != 0 {
             return Ok(Command::default());
@@ -182,24 +317,23 @@ pub fn recording_model(
     rec: &Recording,
     model: Option<&Path>,
     variants: Option<&[(String, String)]>,
-) -> Result<Model, String> {
+) -> Result<Model, ReplayError> {
     let (rec_model, rec_variants) = rec.model_and_variants();
     let path = match (model, rec_model) {
         (Some(p), _) => p.to_owned(),
         (None, Some(p)) => p,
         (None, None) => {
-            return Err(format!(
-                "{} names no model (no sim_recording metadata): pass --model",
-                rec.path.display()
-            ));
+            return Err(ReplayError::NoModel {
+                file: rec.path.clone(),
+            });
         }
     };
     let variants = variants.map_or(rec_variants, <[_]>::to_vec);
-    load_model(&path, &variants).map_err(|e| format!("model {}: {e}", path.display()))
+    load_model(&path, &variants).map_err(|error| ReplayError::Model { path, error })
 }
 
 /// Replays `rec` on `model`; see the module docs.
-pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, String> {
+pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayError> {
     let t0 = std::time::Instant::now();
     let mut rep = ReplayReport {
         model_label: crate::app::solver::model_label(model),
@@ -209,34 +343,25 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, String> {
         ..ReplayReport::default()
     };
     let Some((_, first)) = rec.states.first() else {
-        return Err(format!(
-            "{} holds no state messages: nothing to replay",
-            rec.path.display()
-        ));
+        return Err(ReplayError::NoStates {
+            file: rec.path.clone(),
+        });
     };
     let nb = model.bodies.len().min(sim_ipc::MAX_BODIES) as u32;
     if (first.body_count, first.nq, first.nv) != (nb, model.nq as u32, model.nv as u32) {
-        return Err(format!(
-            "the recorded states have {} bodies, {} coordinates and {} velocities, the model \
-             {} has {nb}, {} and {}: replay with the recorded --model and --variant",
-            first.body_count,
-            first.nq,
-            first.nv,
-            crate::app::solver::model_label(model),
-            model.nq,
-            model.nv
-        ));
+        return Err(ReplayError::Shape {
+            recorded: (first.body_count, first.nq, first.nv),
+            model: crate::app::solver::model_label(model),
+            model_shape: (nb, model.nq, model.nv),
+        });
     }
     if first.seq > 1 && first.last_command_seq != 0 {
-        return Err(format!(
-            "{} starts at state seq {} (step {}), after the solver had taken command seq {}: \
-             the commands before are not recorded, so the session cannot be replayed from \
-             the model's initial state; start the recorder before the input",
-            rec.path.display(),
-            first.seq,
-            first.step_count,
-            first.last_command_seq
-        ));
+        return Err(ReplayError::LateStart {
+            file: rec.path.clone(),
+            state_seq: first.seq,
+            step: first.step_count,
+            command_seq: first.last_command_seq,
+        });
     }
     let index = CommandIndex::new(rec);
     let gate = CommandGate::new(0);
@@ -340,7 +465,7 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, String> {
 /// The command of every step of a recording, step 1 first: what the study runs a recorded
 /// session with. Hidden command switches (states the recorder lost) are put at the later
 /// recorded state; a reset ends the timeline.
-pub fn command_timeline(rec: &Recording) -> Result<Vec<Command>, String> {
+pub fn command_timeline(rec: &Recording) -> Result<Vec<Command>, ReplayError> {
     let index = CommandIndex::new(rec);
     let mut out = Vec::new();
     let mut prev_step = 0u64;
@@ -363,17 +488,16 @@ pub fn command_timeline(rec: &Recording) -> Result<Vec<Command>, String> {
         prev = *s;
     }
     if out.is_empty() {
-        return Err(format!(
-            "{} holds no stepped state: no command timeline",
-            rec.path.display()
-        ));
+        return Err(ReplayError::NoSteppedState {
+            file: rec.path.clone(),
+        });
     }
     Ok(out)
 }
 
 /// Reads `cfg.file` and replays it.
-pub fn run(cfg: &ReplayConfig) -> Result<ReplayReport, String> {
-    let rec = file::read(&cfg.file).map_err(|e| e.to_string())?;
+pub fn run(cfg: &ReplayConfig) -> Result<ReplayReport, ReplayError> {
+    let rec = file::read(&cfg.file)?;
     let model = recording_model(&rec, cfg.model.as_deref(), cfg.variants.as_deref())?;
     replay(&rec, &model)
 }

@@ -1,10 +1,97 @@
 //! `sim study` and `sim study refine`: arguments into [`StudyConfig`] / [`RefineConfig`].
 
 use super::StudyConfig;
-use super::cycle::CycleSource;
-use super::refine::RefineConfig;
-use sim_ipc::cli::Args;
+use super::cycle::{CycleSource, CycleSourceError};
+use super::refine::{AttrRefError, RefineConfig, ValuesError};
+use super::sweep::SweepArgError;
+use sim_ipc::cli::{ArgError, Args};
+use std::fmt;
 use std::path::PathBuf;
+
+/// An argument of `sim study` or `sim study refine` that was refused.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StudyArgError {
+    Arg(ArgError),
+    Sweep(SweepArgError),
+    /// `--variant` that is not `SLOT=NAME`.
+    Variant {
+        value: String,
+    },
+    Cycle(CycleSourceError),
+    /// `--favour` that is not `max` or `min`.
+    Favour {
+        value: String,
+    },
+    Values(ValuesError),
+    Attr(AttrRefError),
+    /// `command`: `sim study` or `sim study refine`.
+    Unknown {
+        arg: String,
+        command: &'static str,
+    },
+}
+
+impl fmt::Display for StudyArgError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StudyArgError::Arg(e) => write!(f, "{e}"),
+            StudyArgError::Sweep(e) => write!(f, "{e}"),
+            StudyArgError::Variant { value } => write!(f, "--variant: '{value}' is not SLOT=NAME"),
+            StudyArgError::Cycle(e) => write!(f, "{e}"),
+            StudyArgError::Favour { value } => write!(f, "--favour '{value}': max or min"),
+            StudyArgError::Values(e) => write!(f, "{e}"),
+            StudyArgError::Attr(e) => write!(f, "{e}"),
+            StudyArgError::Unknown { arg, command } => {
+                write!(f, "unknown argument '{arg}' (see {command} --help)")
+            }
+        }
+    }
+}
+
+impl std::error::Error for StudyArgError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            StudyArgError::Arg(e) => Some(e),
+            StudyArgError::Sweep(e) => Some(e),
+            StudyArgError::Cycle(e) => Some(e),
+            StudyArgError::Values(e) => Some(e),
+            StudyArgError::Attr(e) => Some(e),
+            StudyArgError::Variant { .. }
+            | StudyArgError::Favour { .. }
+            | StudyArgError::Unknown { .. } => None,
+        }
+    }
+}
+
+impl From<ArgError> for StudyArgError {
+    fn from(e: ArgError) -> Self {
+        StudyArgError::Arg(e)
+    }
+}
+
+impl From<SweepArgError> for StudyArgError {
+    fn from(e: SweepArgError) -> Self {
+        StudyArgError::Sweep(e)
+    }
+}
+
+impl From<CycleSourceError> for StudyArgError {
+    fn from(e: CycleSourceError) -> Self {
+        StudyArgError::Cycle(e)
+    }
+}
+
+impl From<ValuesError> for StudyArgError {
+    fn from(e: ValuesError) -> Self {
+        StudyArgError::Values(e)
+    }
+}
+
+impl From<AttrRefError> for StudyArgError {
+    fn from(e: AttrRefError) -> Self {
+        StudyArgError::Attr(e)
+    }
+}
 
 pub const HELP: &str = "\
 sim study - run every combination of component variants through a work cycle offline, in
@@ -56,7 +143,7 @@ OPTIONS:
 ";
 
 /// `Ok(None)`: help was asked for.
-pub fn parse(args: Vec<String>) -> Result<Option<StudyConfig>, String> {
+pub fn parse(args: Vec<String>) -> Result<Option<StudyConfig>, StudyArgError> {
     let mut c = StudyConfig::default();
     let mut a = Args::new(args);
     while let Some(f) = a.next_flag() {
@@ -70,7 +157,7 @@ pub fn parse(args: Vec<String>) -> Result<Option<StudyConfig>, String> {
                     Some((s, n)) if !s.trim().is_empty() && !n.trim().is_empty() => {
                         c.fixed.push((s.trim().to_owned(), n.trim().to_owned()))
                     }
-                    _ => return Err(format!("--variant: '{v}' is not SLOT=NAME")),
+                    _ => return Err(StudyArgError::Variant { value: v }),
                 }
             }
             "--cycle" => c.cycle = CycleSource::parse(&a.value(&f)?)?,
@@ -82,14 +169,19 @@ pub fn parse(args: Vec<String>) -> Result<Option<StudyConfig>, String> {
             "--series-hz" => c.series_hz = a.number(&f, 1e-3, 1e6)?,
             "--no-plots" => c.plots = false,
             "--quiet" => c.quiet = true,
-            other => return Err(format!("unknown argument '{other}' (see sim study --help)")),
+            other => {
+                return Err(StudyArgError::Unknown {
+                    arg: other.to_owned(),
+                    command: "sim study",
+                });
+            }
         }
     }
     Ok(Some(c))
 }
 
 /// `Ok(None)`: help was asked for.
-pub fn parse_refine(args: Vec<String>) -> Result<Option<RefineConfig>, String> {
+pub fn parse_refine(args: Vec<String>) -> Result<Option<RefineConfig>, StudyArgError> {
     let mut c = RefineConfig::default();
     let mut a = Args::new(args);
     while let Some(f) = a.next_flag() {
@@ -101,7 +193,11 @@ pub fn parse_refine(args: Vec<String>) -> Result<Option<RefineConfig>, String> {
                 c.maximize = match a.value(&f)?.as_str() {
                     "max" => true,
                     "min" => false,
-                    v => return Err(format!("--favour '{v}': max or min")),
+                    v => {
+                        return Err(StudyArgError::Favour {
+                            value: v.to_owned(),
+                        });
+                    }
                 }
             }
             "--slot" => c.slot = a.value(&f)?,
@@ -118,9 +214,10 @@ pub fn parse_refine(args: Vec<String>) -> Result<Option<RefineConfig>, String> {
             "--max" => c.upper = Some(a.number(&f, f64::MIN, f64::MAX)?),
             "--write" => c.write = true,
             other => {
-                return Err(format!(
-                    "unknown argument '{other}' (see sim study refine --help)"
-                ));
+                return Err(StudyArgError::Unknown {
+                    arg: other.to_owned(),
+                    command: "sim study refine",
+                });
             }
         }
     }

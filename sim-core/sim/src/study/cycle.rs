@@ -12,13 +12,78 @@
 //!
 //! Scripted cycles repeat (`cycles`), a recording runs once.
 
-use crate::record;
+use crate::record::{self, RecordError, replay::ReplayError};
 use sim_physics::step::Command;
-use sim_session::operator::Operator;
-use sim_session::timeline::Timeline;
+use sim_session::operator::{Operator, OperatorError};
+use sim_session::timeline::{Timeline, TimelineError};
 use sim_session::trench::{TRENCH_CYCLE_S, trench_command};
 
+use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// A `--cycle` argument that names no cycle.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CycleSourceError {
+    pub arg: String,
+}
+
+impl fmt::Display for CycleSourceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "--cycle '{}': 'operator', 'trench', a timeline FILE.csv or a recording FILE.mcap",
+            self.arg
+        )
+    }
+}
+
+impl std::error::Error for CycleSourceError {}
+
+/// Why a work cycle could not be loaded; `Display` names the file.
+#[derive(Debug)]
+pub enum CycleError {
+    /// `--cycles 0`.
+    NoRepeats,
+    /// `--seconds` not a positive number.
+    Duration(f64),
+    /// The timeline file: file, line and what.
+    Timeline(TimelineError),
+    /// A timeline with fewer than two keyframes.
+    TooFewKeyframes { file: PathBuf, keyframes: usize },
+    /// The recording file.
+    Recording(RecordError),
+    /// The recording holds no command timeline.
+    Replay(ReplayError),
+}
+
+impl fmt::Display for CycleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CycleError::NoRepeats => write!(f, "--cycles 0: nothing to run"),
+            CycleError::Duration(s) => write!(f, "--seconds {s}: must be > 0"),
+            CycleError::Timeline(e) => write!(f, "cycle {e}"),
+            CycleError::TooFewKeyframes { file, keyframes } => write!(
+                f,
+                "cycle {}: a cycle needs at least two keyframes (it ends at the last), it has \
+                 {keyframes}",
+                file.display()
+            ),
+            CycleError::Recording(e) => write!(f, "cycle {e}"),
+            CycleError::Replay(e) => write!(f, "cycle {e}"),
+        }
+    }
+}
+
+impl std::error::Error for CycleError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            CycleError::Timeline(e) => Some(e),
+            CycleError::Recording(e) => Some(e),
+            CycleError::Replay(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// Where the cycle comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,7 +98,7 @@ pub enum CycleSource {
 
 impl CycleSource {
     /// `trench`, or a file by its extension.
-    pub fn parse(arg: &str) -> Result<CycleSource, String> {
+    pub fn parse(arg: &str) -> Result<CycleSource, CycleSourceError> {
         if arg == "trench" {
             return Ok(CycleSource::Trench);
         }
@@ -44,9 +109,9 @@ impl CycleSource {
         match p.extension().and_then(|e| e.to_str()) {
             Some("mcap") => Ok(CycleSource::Recording(p)),
             Some("csv") => Ok(CycleSource::Timeline(p)),
-            _ => Err(format!(
-                "--cycle '{arg}': 'operator', 'trench', a timeline FILE.csv or a recording FILE.mcap"
-            )),
+            _ => Err(CycleSourceError {
+                arg: arg.to_owned(),
+            }),
         }
     }
 }
@@ -75,9 +140,9 @@ pub struct Cycle {
 
 impl Cycle {
     /// Loads the cycle; `repeats` applies to scripted cycles.
-    pub fn load(source: &CycleSource, repeats: u32) -> Result<Cycle, String> {
+    pub fn load(source: &CycleSource, repeats: u32) -> Result<Cycle, CycleError> {
         if repeats == 0 {
-            return Err("--cycles 0: nothing to run".to_owned());
+            return Err(CycleError::NoRepeats);
         }
         let file_name = |p: &Path| {
             p.file_name().map_or_else(
@@ -102,14 +167,13 @@ impl Cycle {
                 kind: Kind::Trench,
             }),
             CycleSource::Timeline(p) => {
-                let timeline = Timeline::load(p).map_err(|e| format!("cycle {e}"))?;
+                let timeline = Timeline::load(p).map_err(CycleError::Timeline)?;
                 let n = timeline.keyframes().len();
                 if n < 2 {
-                    return Err(format!(
-                        "cycle {}: a cycle needs at least two keyframes (it ends at the last), \
-                         it has {n}",
-                        p.display()
-                    ));
+                    return Err(CycleError::TooFewKeyframes {
+                        file: p.clone(),
+                        keyframes: n,
+                    });
                 }
                 Ok(Cycle {
                     name: file_name(p),
@@ -120,12 +184,11 @@ impl Cycle {
                 })
             }
             CycleSource::Recording(p) => {
-                let rec = record::read(p).map_err(|e| format!("cycle {e}"))?;
+                let rec = record::read(p).map_err(CycleError::Recording)?;
                 if let Some(t) = &rec.truncated {
                     eprintln!("sim study: cycle {}: truncated recording: {t}", p.display());
                 }
-                let steps =
-                    record::replay::command_timeline(&rec).map_err(|e| format!("cycle {e}"))?;
+                let steps = record::replay::command_timeline(&rec).map_err(CycleError::Replay)?;
                 Ok(Cycle {
                     name: file_name(p),
                     // Converted with the model's step when run; a recording's is 1 ms.
@@ -139,9 +202,9 @@ impl Cycle {
     }
 
     /// Runs `seconds` instead of whole repeats (scripted cycles repeat as needed).
-    pub fn set_duration(&mut self, seconds: f64) -> Result<(), String> {
+    pub fn set_duration(&mut self, seconds: f64) -> Result<(), CycleError> {
         if !(seconds.is_finite() && seconds > 0.0) {
-            return Err(format!("--seconds {seconds}: must be > 0"));
+            return Err(CycleError::Duration(seconds));
         }
         self.duration_s = Some(seconds);
         Ok(())
@@ -168,7 +231,7 @@ impl Cycle {
 
     /// What drives a run of this cycle on `model`: the cycle itself, or an operator that
     /// steers by the state.
-    pub fn driver(&self, model: &sim_physics::model::Model) -> Result<Driver<'_>, String> {
+    pub fn driver(&self, model: &sim_physics::model::Model) -> Result<Driver<'_>, OperatorError> {
         Ok(match self.kind {
             Kind::Operator => Driver::Operator(Box::new(Operator::for_model(model)?)),
             _ => Driver::Cycle(self),
@@ -240,18 +303,24 @@ mod tests {
     #[test]
     fn bad_timeline_cycles_are_named_with_file_and_line() {
         let p = write("bad.csv", "t,arm\n0,0\n1,x\n");
-        let e = Cycle::load(&CycleSource::Timeline(p), 1).unwrap_err();
+        let e = Cycle::load(&CycleSource::Timeline(p), 1)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("bad.csv:3: column 2 'arm': 'x' is not a number"),
             "{e}"
         );
         let p = write("one.csv", "t,arm\n0,1\n");
-        let e = Cycle::load(&CycleSource::Timeline(p), 1).unwrap_err();
+        let e = Cycle::load(&CycleSource::Timeline(p), 1)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("one.csv: a cycle needs at least two keyframes"),
             "{e}"
         );
-        let e = Cycle::load(&CycleSource::Timeline("/nonexistent/c.csv".into()), 1).unwrap_err();
+        let e = Cycle::load(&CycleSource::Timeline("/nonexistent/c.csv".into()), 1)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("/nonexistent/c.csv: cannot read"), "{e}");
     }
 }

@@ -81,21 +81,39 @@ pub const SERIES_COLUMNS: [&str; 9] = [
 /// One row of [`SERIES_COLUMNS`].
 pub type SeriesRow = [f64; 9];
 
+/// `--arm-cylinder NAME` names no cylinder of the model.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ArmCylinderError {
+    pub name: String,
+    /// The model's cylinders.
+    pub cylinders: Vec<String>,
+}
+
+impl std::fmt::Display for ArmCylinderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "--arm-cylinder '{}': the model has no such cylinder (it has: {})",
+            self.name,
+            if self.cylinders.is_empty() {
+                "none".to_owned()
+            } else {
+                self.cylinders.join(", ")
+            }
+        )
+    }
+}
+
+impl std::error::Error for ArmCylinderError {}
+
 /// The arm cylinder: `name` if given, else `arm_cyl`, else the first cylinder whose name
 /// starts with `arm`.
-pub fn arm_cylinder(model: &Model, name: Option<&str>) -> Result<Option<usize>, String> {
+pub fn arm_cylinder(model: &Model, name: Option<&str>) -> Result<Option<usize>, ArmCylinderError> {
     let c = &model.hydraulics;
     if let Some(n) = name {
-        return c.cylinder(n).map(Some).ok_or_else(|| {
-            let names: Vec<&str> = c.cylinders.iter().map(|c| c.name.as_str()).collect();
-            format!(
-                "--arm-cylinder '{n}': the model has no such cylinder (it has: {})",
-                if names.is_empty() {
-                    "none".to_owned()
-                } else {
-                    names.join(", ")
-                }
-            )
+        return c.cylinder(n).map(Some).ok_or_else(|| ArmCylinderError {
+            name: n.to_owned(),
+            cylinders: c.cylinders.iter().map(|c| c.name.clone()).collect(),
         });
     }
     Ok(c.cylinder("arm_cyl")

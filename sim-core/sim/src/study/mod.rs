@@ -28,13 +28,114 @@ pub mod refine;
 pub mod report;
 pub mod sweep;
 
-use cycle::{Cycle, CycleSource};
-use metrics::{Metrics, SeriesRow};
-use sim_physics::load::Loader;
+use cycle::{Cycle, CycleError, CycleSource};
+use metrics::{ArmCylinderError, Metrics, SeriesRow};
+use sim_physics::load::{LoadError, Loader};
 use sim_physics::model::Model;
+use std::fmt;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use sweep::SweepError;
+
+/// A file or folder of a study that could not be read or written.
+#[derive(Debug)]
+pub struct FileError {
+    pub path: PathBuf,
+    pub error: std::io::Error,
+}
+
+impl fmt::Display for FileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.error)
+    }
+}
+
+impl std::error::Error for FileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
+/// Why a study did not run or wrote no results.
+#[derive(Debug)]
+pub enum StudyError {
+    /// `--series-hz` not a positive number.
+    SeriesRate(f64),
+    /// The machine (default or `--variant` choices) does not load: file, line, column,
+    /// element.
+    Load(LoadError),
+    /// One combination of variants does not load (`choices`: `slot=variant, ...`).
+    Variant {
+        choices: String,
+        error: LoadError,
+    },
+    /// The `--sweep` and `--variant` slots against the ones the machine declares.
+    Sweep(SweepError),
+    Cycle(CycleError),
+    ArmCylinder(ArmCylinderError),
+    File(FileError),
+    /// A worker thread panicked: its results are missing.
+    WorkerPanicked,
+}
+
+impl fmt::Display for StudyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StudyError::SeriesRate(hz) => write!(f, "--series-hz {hz}: must be > 0"),
+            StudyError::Load(e) => write!(f, "{e}"),
+            StudyError::Variant { choices, error } => write!(f, "{choices}: {error}"),
+            StudyError::Sweep(e) => write!(f, "{e}"),
+            StudyError::Cycle(e) => write!(f, "{e}"),
+            StudyError::ArmCylinder(e) => write!(f, "{e}"),
+            StudyError::File(e) => write!(f, "{e}"),
+            StudyError::WorkerPanicked => write!(f, "a study worker panicked"),
+        }
+    }
+}
+
+impl std::error::Error for StudyError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            StudyError::Load(e) | StudyError::Variant { error: e, .. } => Some(e),
+            StudyError::Sweep(e) => Some(e),
+            StudyError::Cycle(e) => Some(e),
+            StudyError::ArmCylinder(e) => Some(e),
+            StudyError::File(e) => Some(e),
+            StudyError::SeriesRate(_) | StudyError::WorkerPanicked => None,
+        }
+    }
+}
+
+impl From<LoadError> for StudyError {
+    fn from(e: LoadError) -> Self {
+        StudyError::Load(e)
+    }
+}
+
+impl From<SweepError> for StudyError {
+    fn from(e: SweepError) -> Self {
+        StudyError::Sweep(e)
+    }
+}
+
+impl From<CycleError> for StudyError {
+    fn from(e: CycleError) -> Self {
+        StudyError::Cycle(e)
+    }
+}
+
+impl From<ArmCylinderError> for StudyError {
+    fn from(e: ArmCylinderError) -> Self {
+        StudyError::ArmCylinder(e)
+    }
+}
+
+impl From<FileError> for StudyError {
+    fn from(e: FileError) -> Self {
+        StudyError::File(e)
+    }
+}
 
 /// What `sim study` is asked to do.
 #[derive(Debug, Clone)]
@@ -110,16 +211,16 @@ impl StudyResult {
     }
 }
 
-fn load(path: &std::path::Path, choices: &[(String, String)]) -> Result<Model, String> {
+fn load(path: &std::path::Path, choices: &[(String, String)]) -> Result<Model, LoadError> {
     let mut l = Loader::new(path);
     for (s, v) in choices {
         l = l.variant(s, v);
     }
-    l.load().map_err(|e| e.to_string())
+    l.load()
 }
 
 /// The cycle, cut to `seconds` if given.
-fn the_cycle(cfg: &StudyConfig) -> Result<Cycle, String> {
+fn the_cycle(cfg: &StudyConfig) -> Result<Cycle, CycleError> {
     let mut c = Cycle::load(&cfg.cycle, cfg.cycles)?;
     if let Some(s) = cfg.seconds {
         c.set_duration(s)?;
@@ -128,9 +229,9 @@ fn the_cycle(cfg: &StudyConfig) -> Result<Cycle, String> {
 }
 
 /// Runs the study and writes its files.
-pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
+pub fn run(cfg: &StudyConfig) -> Result<StudyResult, StudyError> {
     if !(cfg.series_hz.is_finite() && cfg.series_hz > 0.0) {
-        return Err(format!("--series-hz {}: must be > 0", cfg.series_hz));
+        return Err(StudyError::SeriesRate(cfg.series_hz));
     }
     // The slots checked on the defaults first, so that a bad name gets the sweep's message.
     let slots = sweep::resolve(&load(&cfg.model, &[])?, &cfg.sweep, &cfg.fixed)?;
@@ -167,12 +268,16 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
         let mut choices = cfg.fixed.clone();
         choices.extend(c.iter().cloned());
         models.push(
-            load(&cfg.model, &choices)
-                .map_err(|e| format!("{}: {e}", crate::record::file::format_variants(c)))?,
+            load(&cfg.model, &choices).map_err(|error| StudyError::Variant {
+                choices: crate::record::file::format_variants(c),
+                error,
+            })?,
         );
     }
-    std::fs::create_dir_all(cfg.out.join("series"))
-        .map_err(|e| format!("{}: {e}", cfg.out.display()))?;
+    std::fs::create_dir_all(cfg.out.join("series")).map_err(|error| FileError {
+        path: cfg.out.clone(),
+        error,
+    })?;
 
     let bar = if cfg.quiet {
         indicatif::ProgressBar::hidden()
@@ -210,10 +315,10 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
     let wall_s = t0.elapsed().as_secs_f64();
     let runs: Vec<VariantRun> = results
         .into_inner()
-        .map_err(|_| "a study worker panicked".to_owned())?
+        .map_err(|_| StudyError::WorkerPanicked)?
         .into_iter()
         .collect::<Option<Vec<_>>>()
-        .ok_or("a study worker panicked")?;
+        .ok_or(StudyError::WorkerPanicked)?;
 
     let mut res = StudyResult {
         slots: slot_names,
@@ -260,10 +365,10 @@ fn write_outputs(
     base: &Model,
     cycle: &Cycle,
     res: &mut StudyResult,
-) -> Result<(), String> {
+) -> Result<(), FileError> {
     let write = |name: &str, text: &str| {
-        let p = cfg.out.join(name);
-        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))
+        let path = cfg.out.join(name);
+        std::fs::write(&path, text).map_err(|error| FileError { path, error })
     };
     let rows: Vec<Metrics> = res.runs.iter().map(|r| r.metrics.clone()).collect();
     write("metrics.csv", &report::metrics_csv(&res.slots, &rows))?;

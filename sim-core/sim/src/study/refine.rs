@@ -13,7 +13,404 @@
 //!
 //! Values are then held within `--min`/`--max`.
 
+use super::FileError;
+use sim_physics::load::LoadError;
+use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// A `--set`/`--scale` argument that is not `TAG.ATTR[INDEX]`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum AttrRefError {
+    /// `[...]` that is not `[N]`.
+    Index {
+        arg: String,
+    },
+    NotTagAttr {
+        arg: String,
+    },
+}
+
+impl fmt::Display for AttrRefError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            AttrRefError::Index { arg } => write!(f, "'{arg}': the index must be [N]"),
+            AttrRefError::NotTagAttr { arg } => write!(f, "'{arg}' is not TAG.ATTR[INDEX]"),
+        }
+    }
+}
+
+impl std::error::Error for AttrRefError {}
+
+/// A `--values` argument that is not three `VARIANT=VALUE`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ValuesError {
+    NotVariantValue {
+        part: String,
+    },
+    NotANumber {
+        value: String,
+    },
+    /// Not three values (how many).
+    Count(usize),
+}
+
+impl fmt::Display for ValuesError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ValuesError::NotVariantValue { part } => {
+                write!(f, "--values: '{part}' is not VARIANT=VALUE")
+            }
+            ValuesError::NotANumber { value } => write!(f, "--values: '{value}' is not a number"),
+            ValuesError::Count(n) => write!(
+                f,
+                "--values needs the three variants (min, mid, max), got {n}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ValuesError {}
+
+/// Why no next round could be proposed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ProposeError {
+    /// Two of the three values are equal (sorted).
+    Equal([f64; 3]),
+    /// The bounds clamp the proposal to fewer than three values.
+    NoRoom {
+        lo: f64,
+        hi: f64,
+        reason: String,
+        values: [f64; 3],
+    },
+}
+
+impl fmt::Display for ProposeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ProposeError::Equal([x0, x1, x2]) => {
+                write!(f, "the three values must differ: {x0}, {x1}, {x2}")
+            }
+            ProposeError::NoRoom {
+                lo,
+                hi,
+                reason,
+                values,
+            } => write!(
+                f,
+                "the bounds {lo}..{hi} leave no room for three values ({reason}: {values:?})"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ProposeError {}
+
+/// What is wrong with a metrics.csv for [`metric_by_variant`]; each names the file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MetricsCsvError {
+    Empty {
+        file: PathBuf,
+    },
+    NoColumn {
+        file: PathBuf,
+        name: String,
+        columns: Vec<String>,
+    },
+    /// `line` counts from 1 (the header).
+    TooFewCells {
+        file: PathBuf,
+        line: usize,
+    },
+    NotANumber {
+        file: PathBuf,
+        line: usize,
+        metric: String,
+        value: String,
+    },
+    /// No row has `slot=variant` (`seen`: the variants it has).
+    NoRow {
+        file: PathBuf,
+        slot: String,
+        variant: String,
+        seen: Vec<String>,
+    },
+    /// No combination of the other slots ran all `variants` without a fault.
+    NoCompleteCombination {
+        file: PathBuf,
+        variants: Vec<String>,
+    },
+}
+
+impl fmt::Display for MetricsCsvError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MetricsCsvError::Empty { file } => write!(f, "{}: empty", file.display()),
+            MetricsCsvError::NoColumn {
+                file,
+                name,
+                columns,
+            } => write!(
+                f,
+                "{}: no column '{name}' (columns: {})",
+                file.display(),
+                columns.join(", ")
+            ),
+            MetricsCsvError::TooFewCells { file, line } => {
+                write!(f, "{} line {line}: too few cells", file.display())
+            }
+            MetricsCsvError::NotANumber {
+                file,
+                line,
+                metric,
+                value,
+            } => write!(
+                f,
+                "{} line {line}: {metric} '{value}' is not a number",
+                file.display()
+            ),
+            MetricsCsvError::NoRow {
+                file,
+                slot,
+                variant,
+                seen,
+            } => write!(
+                f,
+                "{} has no row with {slot}={variant} (it has: {})",
+                file.display(),
+                seen.join(", ")
+            ),
+            MetricsCsvError::NoCompleteCombination { file, variants } => write!(
+                f,
+                "{}: no combination of the other slots ran without a fault for all of {}",
+                file.display(),
+                variants.join(", ")
+            ),
+        }
+    }
+}
+
+impl std::error::Error for MetricsCsvError {}
+
+/// Why [`edit_component`] could not set or scale a number.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum EditError {
+    /// The attribute (`value`) has fewer numbers than `index + 1`.
+    NoNumber {
+        tag: String,
+        attr: String,
+        value: String,
+        index: usize,
+    },
+    /// A number to scale is not one.
+    NotANumber {
+        tag: String,
+        attr: String,
+        value: String,
+    },
+    /// No such element with that attribute in the template.
+    NotFound { tag: String, attr: String },
+}
+
+impl fmt::Display for EditError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EditError::NoNumber {
+                tag,
+                attr,
+                value,
+                index,
+            } => write!(f, "<{tag} {attr}=\"{value}\"> has no number [{index}]"),
+            EditError::NotANumber { tag, attr, value } => {
+                write!(f, "<{tag} {attr}>: '{value}' is not a number to scale")
+            }
+            EditError::NotFound { tag, attr } => {
+                write!(f, "no <{tag} {attr}=\"...\"> in the template component")
+            }
+        }
+    }
+}
+
+impl std::error::Error for EditError {}
+
+/// Why `sim study refine` proposed or wrote nothing.
+#[derive(Debug)]
+pub enum RefineError {
+    /// `--values` does not give three variants.
+    ValuesCount,
+    /// `--metric` or `--slot` missing.
+    MetricOrSlotMissing,
+    /// The `--metrics` file could not be read.
+    MetricsFile {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    Csv(MetricsCsvError),
+    Propose(ProposeError),
+    /// `--write` without `--model`.
+    WriteNeedsModel,
+    /// `--write` without `--set`.
+    WriteNeedsSet,
+    /// The machine does not load: file, line, column, element.
+    Spec(LoadError),
+    /// The machine declares no slot of that name.
+    NoSlot {
+        machine: PathBuf,
+        slot: String,
+    },
+    /// The slot has no variant named as the template.
+    NoTemplate {
+        slot: String,
+        template: String,
+    },
+    /// `--values` gives no value for the template variant.
+    NoTemplateValue {
+        template: String,
+    },
+    File(FileError),
+    /// A template file could not be copied.
+    Copy {
+        from: PathBuf,
+        to: PathBuf,
+        error: std::io::Error,
+    },
+    /// The slot is not declared in the machine file itself.
+    SlotNotInFile {
+        slot: String,
+        machine: PathBuf,
+    },
+    /// No `<variant>` line of the template in the slot (`line`: its start).
+    NoTemplateLine {
+        machine: PathBuf,
+        line: String,
+        slot: String,
+    },
+    /// The slot has a variant of the proposed name already.
+    VariantExists {
+        slot: String,
+        name: String,
+    },
+    /// The new variant's folder exists.
+    Exists {
+        path: PathBuf,
+    },
+    Edit(EditError),
+    /// The slot has no `</slot>`.
+    NoSlotEnd {
+        machine: PathBuf,
+        slot: String,
+    },
+    /// A written variant does not load.
+    Generated {
+        name: String,
+        error: LoadError,
+    },
+}
+
+impl fmt::Display for RefineError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RefineError::ValuesCount => {
+                write!(f, "--values needs the three variants (min, mid, max)")
+            }
+            RefineError::MetricOrSlotMissing => write!(
+                f,
+                "--metric and --slot are required (see sim study refine --help)"
+            ),
+            RefineError::MetricsFile { path, error } => {
+                write!(f, "--metrics {}: {error}", path.display())
+            }
+            RefineError::Csv(e) => write!(f, "{e}"),
+            RefineError::Propose(e) => write!(f, "{e}"),
+            RefineError::WriteNeedsModel => write!(f, "--write needs --model"),
+            RefineError::WriteNeedsSet => write!(
+                f,
+                "--write needs at least one --set TAG.ATTR[I] to put the value in"
+            ),
+            RefineError::Spec(e) => write!(f, "{e}"),
+            RefineError::NoSlot { machine, slot } => {
+                write!(f, "{} declares no slot '{slot}'", machine.display())
+            }
+            RefineError::NoTemplate { slot, template } => {
+                write!(f, "slot '{slot}' has no variant '{template}'")
+            }
+            RefineError::NoTemplateValue { template } => {
+                write!(f, "--values gives no value for the template '{template}'")
+            }
+            RefineError::File(e) => write!(f, "{e}"),
+            RefineError::Copy { from, to, error } => {
+                write!(f, "{} -> {}: {error}", from.display(), to.display())
+            }
+            RefineError::SlotNotInFile { slot, machine } => write!(
+                f,
+                "slot '{slot}' is not declared in {}: add the variants by hand",
+                machine.display()
+            ),
+            RefineError::NoTemplateLine {
+                machine,
+                line,
+                slot,
+            } => write!(f, "{}: no {line}...\"> in slot '{slot}'", machine.display()),
+            RefineError::VariantExists { slot, name } => {
+                write!(f, "slot '{slot}' already has a variant '{name}'")
+            }
+            RefineError::Exists { path } => write!(f, "{} exists already", path.display()),
+            RefineError::Edit(e) => write!(f, "{e}"),
+            RefineError::NoSlotEnd { machine, slot } => {
+                write!(f, "{}: slot '{slot}' has no </slot>", machine.display())
+            }
+            RefineError::Generated { name, error } => {
+                write!(f, "the generated variant '{name}' does not load: {error}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for RefineError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            RefineError::MetricsFile { error, .. } | RefineError::Copy { error, .. } => Some(error),
+            RefineError::Csv(e) => Some(e),
+            RefineError::Propose(e) => Some(e),
+            RefineError::Spec(e) | RefineError::Generated { error: e, .. } => Some(e),
+            RefineError::File(e) => Some(e),
+            RefineError::Edit(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<MetricsCsvError> for RefineError {
+    fn from(e: MetricsCsvError) -> Self {
+        RefineError::Csv(e)
+    }
+}
+
+impl From<ProposeError> for RefineError {
+    fn from(e: ProposeError) -> Self {
+        RefineError::Propose(e)
+    }
+}
+
+impl From<FileError> for RefineError {
+    fn from(e: FileError) -> Self {
+        RefineError::File(e)
+    }
+}
+
+impl From<EditError> for RefineError {
+    fn from(e: EditError) -> Self {
+        RefineError::Edit(e)
+    }
+}
+
+/// `path: error` for a file operation.
+fn file_error(path: &Path) -> impl FnOnce(std::io::Error) -> FileError + '_ {
+    move |error| FileError {
+        path: path.to_path_buf(),
+        error,
+    }
+}
 
 /// What `sim study refine` is asked to do.
 #[derive(Debug, Clone, Default)]
@@ -42,13 +439,13 @@ pub struct AttrRef {
 }
 
 impl AttrRef {
-    pub fn parse(s: &str, needs_index: bool) -> Result<AttrRef, String> {
+    pub fn parse(s: &str, needs_index: bool) -> Result<AttrRef, AttrRefError> {
         let (path, index) = match s.split_once('[') {
             Some((p, rest)) => {
                 let i = rest
                     .strip_suffix(']')
                     .and_then(|n| n.parse::<usize>().ok())
-                    .ok_or_else(|| format!("'{s}': the index must be [N]"))?;
+                    .ok_or_else(|| AttrRefError::Index { arg: s.to_owned() })?;
                 (p, Some(i))
             }
             None => (s, None),
@@ -56,7 +453,7 @@ impl AttrRef {
         let (tag, attr) = path
             .split_once('.')
             .filter(|(t, a)| !t.is_empty() && !a.is_empty())
-            .ok_or_else(|| format!("'{s}' is not TAG.ATTR[INDEX]"))?;
+            .ok_or_else(|| AttrRefError::NotTagAttr { arg: s.to_owned() })?;
         if needs_index && index.is_none() {
             // A scalar attribute: its only number.
             return Ok(AttrRef {
@@ -74,25 +471,26 @@ impl AttrRef {
 }
 
 /// `small=0.7,medium=0.9,large=1.1`.
-pub fn parse_values(s: &str) -> Result<Vec<(String, f64)>, String> {
+pub fn parse_values(s: &str) -> Result<Vec<(String, f64)>, ValuesError> {
     let mut v = Vec::new();
     for part in s.split(',') {
         let (n, x) = part
             .split_once('=')
-            .ok_or_else(|| format!("--values: '{part}' is not VARIANT=VALUE"))?;
+            .ok_or_else(|| ValuesError::NotVariantValue {
+                part: part.to_owned(),
+            })?;
         let x: f64 = x
             .trim()
             .parse()
             .ok()
             .filter(|x: &f64| x.is_finite())
-            .ok_or_else(|| format!("--values: '{}' is not a number", x.trim()))?;
+            .ok_or_else(|| ValuesError::NotANumber {
+                value: x.trim().to_owned(),
+            })?;
         v.push((n.trim().to_owned(), x));
     }
     if v.len() != 3 {
-        return Err(format!(
-            "--values needs the three variants (min, mid, max), got {}",
-            v.len()
-        ));
+        return Err(ValuesError::Count(v.len()));
     }
     Ok(v)
 }
@@ -110,12 +508,12 @@ pub fn propose(
     maximize: bool,
     lower: Option<f64>,
     upper: Option<f64>,
-) -> Result<Proposal, String> {
+) -> Result<Proposal, ProposeError> {
     let mut p = *points;
     p.sort_by(|a, b| a.0.total_cmp(&b.0));
     let [(x0, y0), (x1, y1), (x2, y2)] = p;
     if !(x0 < x1 && x1 < x2) {
-        return Err(format!("the three values must differ: {x0}, {x1}, {x2}"));
+        return Err(ProposeError::Equal([x0, x1, x2]));
     }
     let sign = if maximize { 1.0 } else { -1.0 };
     let s = [sign * y0, sign * y1, sign * y2];
@@ -158,9 +556,12 @@ pub fn propose(
     let mut v = values.map(|x| ((x * 1e9).round() / 1e9).clamp(lo, hi));
     v.sort_by(f64::total_cmp);
     if v[0] == v[1] || v[1] == v[2] {
-        return Err(format!(
-            "the bounds {lo}..{hi} leave no room for three values ({reason}: {values:?})"
-        ));
+        return Err(ProposeError::NoRoom {
+            lo,
+            hi,
+            reason,
+            values,
+        });
     }
     Ok(Proposal { values: v, reason })
 }
@@ -175,21 +576,24 @@ pub fn metric_by_variant(
     slot: &str,
     metric: &str,
     variants: &[&str],
-) -> Result<Vec<(String, f64, usize)>, String> {
+) -> Result<Vec<(String, f64, usize)>, MetricsCsvError> {
     let mut lines = csv.lines();
     let header: Vec<&str> = lines
         .next()
-        .ok_or_else(|| format!("{}: empty", file.display()))?
+        .ok_or_else(|| MetricsCsvError::Empty {
+            file: file.to_path_buf(),
+        })?
         .split(',')
         .collect();
     let col = |name: &str| {
-        header.iter().position(|h| *h == name).ok_or_else(|| {
-            format!(
-                "{}: no column '{name}' (columns: {})",
-                file.display(),
-                header.join(", ")
-            )
-        })
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| MetricsCsvError::NoColumn {
+                file: file.to_path_buf(),
+                name: name.to_owned(),
+                columns: header.iter().map(|h| h.to_string()).collect(),
+            })
     };
     let (cs, cm) = (col(slot)?, col(metric)?);
     let fault = header.iter().position(|h| *h == "fault");
@@ -205,7 +609,10 @@ pub fn metric_by_variant(
     for (i, line) in lines.enumerate() {
         let cells = split_csv(line);
         let (Some(v), Some(x)) = (cells.get(cs), cells.get(cm)) else {
-            return Err(format!("{} line {}: too few cells", file.display(), i + 2));
+            return Err(MetricsCsvError::TooFewCells {
+                file: file.to_path_buf(),
+                line: i + 2,
+            });
         };
         if !seen.contains(v) {
             seen.push(v.clone());
@@ -216,12 +623,11 @@ pub fn metric_by_variant(
         {
             continue;
         }
-        let x: f64 = x.parse().map_err(|_| {
-            format!(
-                "{} line {}: {metric} '{x}' is not a number",
-                file.display(),
-                i + 2
-            )
+        let x: f64 = x.parse().map_err(|_| MetricsCsvError::NotANumber {
+            file: file.to_path_buf(),
+            line: i + 2,
+            metric: metric.to_owned(),
+            value: x.clone(),
         })?;
         let key = others
             .iter()
@@ -231,11 +637,12 @@ pub fn metric_by_variant(
     }
     for v in variants {
         if !seen.iter().any(|s| s == v) {
-            return Err(format!(
-                "{} has no row with {slot}={v} (it has: {})",
-                file.display(),
-                seen.join(", ")
-            ));
+            return Err(MetricsCsvError::NoRow {
+                file: file.to_path_buf(),
+                slot: slot.to_owned(),
+                variant: v.to_string(),
+                seen,
+            });
         }
     }
     let complete = |key: &Vec<String>| {
@@ -251,11 +658,10 @@ pub fn metric_by_variant(
             .map(|r| r.2)
             .collect();
         if xs.is_empty() {
-            return Err(format!(
-                "{}: no combination of the other slots ran without a fault for all of {}",
-                file.display(),
-                variants.join(", ")
-            ));
+            return Err(MetricsCsvError::NoCompleteCombination {
+                file: file.to_path_buf(),
+                variants: variants.iter().map(|v| v.to_string()).collect(),
+            });
         }
         out.push((
             v.to_string(),
@@ -300,7 +706,7 @@ pub fn edit_component(
     scale: &[AttrRef],
     value: f64,
     ratio: f64,
-) -> Result<String, String> {
+) -> Result<String, EditError> {
     let mut out = text.to_owned();
     for (r, is_set) in set
         .iter()
@@ -328,18 +734,20 @@ pub fn edit_component(
                 if is_set {
                     let i = r.index.unwrap_or(0);
                     if i >= nums.len() {
-                        return Err(format!(
-                            "<{} {}=\"{}\"> has no number [{i}]",
-                            r.tag,
-                            r.attr,
-                            &out[vs..ve]
-                        ));
+                        return Err(EditError::NoNumber {
+                            tag: r.tag.clone(),
+                            attr: r.attr.clone(),
+                            value: out[vs..ve].to_owned(),
+                            index: i,
+                        });
                     }
                     new[i] = format!("{value}");
                 } else {
                     for n in new.iter_mut() {
-                        let x: f64 = n.parse().map_err(|_| {
-                            format!("<{} {}>: '{n}' is not a number to scale", r.tag, r.attr)
+                        let x: f64 = n.parse().map_err(|_| EditError::NotANumber {
+                            tag: r.tag.clone(),
+                            attr: r.attr.clone(),
+                            value: n.clone(),
                         })?;
                         *n = format!("{}", x * ratio);
                     }
@@ -350,27 +758,30 @@ pub fn edit_component(
             at = after;
         }
         if hits == 0 {
-            return Err(format!(
-                "no <{} {}=\"...\"> in the template component",
-                r.tag, r.attr
-            ));
+            return Err(EditError::NotFound {
+                tag: r.tag.clone(),
+                attr: r.attr.clone(),
+            });
         }
     }
     Ok(out)
 }
 
-fn copy_dir(from: &Path, to: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(to).map_err(|e| format!("{}: {e}", to.display()))?;
-    let rd = std::fs::read_dir(from).map_err(|e| format!("{}: {e}", from.display()))?;
+fn copy_dir(from: &Path, to: &Path) -> Result<(), RefineError> {
+    std::fs::create_dir_all(to).map_err(file_error(to))?;
+    let rd = std::fs::read_dir(from).map_err(file_error(from))?;
     for entry in rd {
-        let entry = entry.map_err(|e| format!("{}: {e}", from.display()))?;
+        let entry = entry.map_err(file_error(from))?;
         let p = entry.path();
         let q = to.join(entry.file_name());
         if p.is_dir() {
             copy_dir(&p, &q)?;
         } else {
-            std::fs::copy(&p, &q)
-                .map_err(|e| format!("{} -> {}: {e}", p.display(), q.display()))?;
+            std::fs::copy(&p, &q).map_err(|error| RefineError::Copy {
+                from: p.clone(),
+                to: q.clone(),
+                error,
+            })?;
         }
     }
     Ok(())
@@ -387,31 +798,31 @@ pub struct RefineOutcome {
 }
 
 /// Reads the metrics, proposes, and with `write` generates the variants.
-pub fn run(cfg: &RefineConfig) -> Result<RefineOutcome, String> {
+pub fn run(cfg: &RefineConfig) -> Result<RefineOutcome, RefineError> {
     if cfg.values.len() != 3 {
-        return Err("--values needs the three variants (min, mid, max)".to_owned());
+        return Err(RefineError::ValuesCount);
     }
     if cfg.metric.is_empty() || cfg.slot.is_empty() {
-        return Err("--metric and --slot are required (see sim study refine --help)".to_owned());
+        return Err(RefineError::MetricOrSlotMissing);
     }
-    let csv = std::fs::read_to_string(&cfg.metrics)
-        .map_err(|e| format!("--metrics {}: {e}", cfg.metrics.display()))?;
+    let csv = std::fs::read_to_string(&cfg.metrics).map_err(|error| RefineError::MetricsFile {
+        path: cfg.metrics.clone(),
+        error,
+    })?;
     let names: Vec<&str> = cfg.values.iter().map(|(n, _)| n.as_str()).collect();
     let measured = metric_by_variant(&csv, &cfg.metrics, &cfg.slot, &cfg.metric, &names)?;
     let mut pts = [(0.0, 0.0); 3];
     for (i, (name, x)) in cfg.values.iter().enumerate() {
-        let m = measured.iter().find(|(n, _, _)| n == name).ok_or_else(|| {
-            format!(
-                "{} has no row with {}={name} (it has: {})",
-                cfg.metrics.display(),
-                cfg.slot,
-                measured
-                    .iter()
-                    .map(|m| m.0.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        })?;
+        let m =
+            measured
+                .iter()
+                .find(|(n, _, _)| n == name)
+                .ok_or_else(|| MetricsCsvError::NoRow {
+                    file: cfg.metrics.clone(),
+                    slot: cfg.slot.clone(),
+                    variant: name.clone(),
+                    seen: measured.iter().map(|m| m.0.clone()).collect(),
+                })?;
         pts[i] = (*x, m.1);
     }
     let proposal = propose(&pts, cfg.maximize, cfg.lower, cfg.upper)?;
@@ -452,10 +863,13 @@ pub fn report_lines(cfg: &RefineConfig, o: &RefineOutcome) -> Vec<String> {
     out
 }
 
-fn write_variants(cfg: &RefineConfig, p: &Proposal) -> Result<Vec<(String, f64, PathBuf)>, String> {
-    let model = cfg.model.as_ref().ok_or("--write needs --model")?;
+fn write_variants(
+    cfg: &RefineConfig,
+    p: &Proposal,
+) -> Result<Vec<(String, f64, PathBuf)>, RefineError> {
+    let model = cfg.model.as_ref().ok_or(RefineError::WriteNeedsModel)?;
     if cfg.set.is_empty() {
-        return Err("--write needs at least one --set TAG.ATTR[I] to put the value in".to_owned());
+        return Err(RefineError::WriteNeedsSet);
     }
     let machine = if model.is_dir() {
         model.join("machine.xml")
@@ -467,12 +881,15 @@ fn write_variants(cfg: &RefineConfig, p: &Proposal) -> Result<Vec<(String, f64, 
         .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let spec = sim_physics::load::Loader::new(model)
         .load_spec()
-        .map_err(|e| e.to_string())?;
+        .map_err(RefineError::Spec)?;
     let slot = spec
         .slots
         .iter()
         .find(|s| s.name == cfg.slot)
-        .ok_or_else(|| format!("{} declares no slot '{}'", machine.display(), cfg.slot))?;
+        .ok_or_else(|| RefineError::NoSlot {
+            machine: machine.clone(),
+            slot: cfg.slot.clone(),
+        })?;
     let template = cfg.template.clone().unwrap_or_else(|| {
         let mut v = cfg.values.clone();
         v.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -482,33 +899,34 @@ fn write_variants(cfg: &RefineConfig, p: &Proposal) -> Result<Vec<(String, f64, 
         .variants
         .iter()
         .find(|(n, _)| *n == template)
-        .ok_or_else(|| format!("slot '{}' has no variant '{template}'", cfg.slot))?;
+        .ok_or_else(|| RefineError::NoTemplate {
+            slot: cfg.slot.clone(),
+            template: template.clone(),
+        })?;
     let tvalue = cfg
         .values
         .iter()
         .find(|(n, _)| *n == template)
         .map(|v| v.1)
-        .ok_or_else(|| format!("--values gives no value for the template '{template}'"))?;
-    let mut xml =
-        std::fs::read_to_string(&machine).map_err(|e| format!("{}: {e}", machine.display()))?;
+        .ok_or_else(|| RefineError::NoTemplateValue {
+            template: template.clone(),
+        })?;
+    let mut xml = std::fs::read_to_string(&machine).map_err(file_error(&machine))?;
     let slot_open = format!("<slot name=\"{}\"", cfg.slot);
-    let so = xml.find(&slot_open).ok_or_else(|| {
-        format!(
-            "slot '{}' is not declared in {}: add the variants by hand",
-            cfg.slot,
-            machine.display()
-        )
-    })?;
+    let so = xml
+        .find(&slot_open)
+        .ok_or_else(|| RefineError::SlotNotInFile {
+            slot: cfg.slot.clone(),
+            machine: machine.clone(),
+        })?;
     let tline = format!("<variant name=\"{template}\" path=\"");
     let tl = xml[so..]
         .find(&tline)
         .map(|i| so + i + tline.len())
-        .ok_or_else(|| {
-            format!(
-                "{}: no {tline}...\"> in slot '{}'",
-                machine.display(),
-                cfg.slot
-            )
+        .ok_or_else(|| RefineError::NoTemplateLine {
+            machine: machine.clone(),
+            line: tline.clone(),
+            slot: cfg.slot.clone(),
         })?;
     let trel = xml[tl..].split('"').next().unwrap_or("").to_owned();
     let rel_parent = Path::new(&trel)
@@ -522,28 +940,27 @@ fn write_variants(cfg: &RefineConfig, p: &Proposal) -> Result<Vec<(String, f64, 
         }
         let name = variant_name(x);
         if slot.variants.iter().any(|(n, _)| *n == name) {
-            return Err(format!(
-                "slot '{}' already has a variant '{name}'",
-                cfg.slot
-            ));
+            return Err(RefineError::VariantExists {
+                slot: cfg.slot.clone(),
+                name,
+            });
         }
         let rel = rel_parent.join(&name);
         let dest = root.join(&rel);
         if dest.exists() {
-            return Err(format!("{} exists already", dest.display()));
+            return Err(RefineError::Exists { path: dest });
         }
         let ratio = if tvalue != 0.0 { x / tvalue } else { 1.0 };
         let component = if tpath.is_dir() {
             copy_dir(tpath, &dest)?;
             dest.join("component.xml")
         } else {
-            std::fs::create_dir_all(&dest).map_err(|e| format!("{}: {e}", dest.display()))?;
+            std::fs::create_dir_all(&dest).map_err(file_error(&dest))?;
             let c = dest.join("component.xml");
-            std::fs::copy(tpath, &c).map_err(|e| format!("{}: {e}", c.display()))?;
+            std::fs::copy(tpath, &c).map_err(file_error(&c))?;
             c
         };
-        let text = std::fs::read_to_string(&component)
-            .map_err(|e| format!("{}: {e}", component.display()))?;
+        let text = std::fs::read_to_string(&component).map_err(file_error(&component))?;
         let edited = edit_component(&text, &cfg.set, &cfg.scale, x, ratio)?;
         let note = format!(
             "<!-- Generated by `sim study refine` from variant \"{template}\": {} = {x} ({}). -->\n",
@@ -554,26 +971,32 @@ fn write_variants(cfg: &RefineConfig, p: &Proposal) -> Result<Vec<(String, f64, 
                 .join(", "),
             p.reason
         );
-        std::fs::write(&component, format!("{note}{edited}"))
-            .map_err(|e| format!("{}: {e}", component.display()))?;
+        std::fs::write(&component, format!("{note}{edited}")).map_err(file_error(&component))?;
         lines.push_str(&format!(
             "    <variant name=\"{name}\" path=\"{}\"/>\n",
             rel.display()
         ));
         written.push((name, x, dest));
     }
-    let close = xml[so..]
-        .find("</slot>")
-        .map(|i| so + i)
-        .ok_or_else(|| format!("{}: slot '{}' has no </slot>", machine.display(), cfg.slot))?;
+    let close =
+        xml[so..]
+            .find("</slot>")
+            .map(|i| so + i)
+            .ok_or_else(|| RefineError::NoSlotEnd {
+                machine: machine.clone(),
+                slot: cfg.slot.clone(),
+            })?;
     let line_start = xml[..close].rfind('\n').map_or(close, |i| i + 1);
     xml.insert_str(line_start, &lines);
-    std::fs::write(&machine, xml).map_err(|e| format!("{}: {e}", machine.display()))?;
+    std::fs::write(&machine, xml).map_err(file_error(&machine))?;
     for (name, _, _) in &written {
         sim_physics::load::Loader::new(model)
             .variant(&cfg.slot, name)
             .load()
-            .map_err(|e| format!("the generated variant '{name}' does not load: {e}"))?;
+            .map_err(|error| RefineError::Generated {
+                name: name.clone(),
+                error,
+            })?;
     }
     Ok(written)
 }
@@ -634,7 +1057,7 @@ mod tests {
             &["a", "z", "c"],
         )
         .unwrap_err();
-        assert!(e.contains("no row with bucket=z"), "{e}");
+        assert!(e.to_string().contains("no row with bucket=z"), "{e}");
     }
 
     #[test]

@@ -205,7 +205,7 @@ pub fn series_file_name(m: &Metrics) -> String {
 }
 
 /// Writes one series CSV.
-pub fn write_series(path: &Path, rows: &[SeriesRow]) -> Result<(), String> {
+pub fn write_series(path: &Path, rows: &[SeriesRow]) -> Result<(), super::FileError> {
     let mut s = SERIES_COLUMNS.join(",");
     s.push('\n');
     for r in rows {
@@ -222,5 +222,8 @@ pub fn write_series(path: &Path, rows: &[SeriesRow]) -> Result<(), String> {
         s.push_str(&cells.join(","));
         s.push('\n');
     }
-    std::fs::write(path, s).map_err(|e| format!("{}: {e}", path.display()))
+    std::fs::write(path, s).map_err(|error| super::FileError {
+        path: path.to_path_buf(),
+        error,
+    })
 }

@@ -3,6 +3,94 @@
 //! variants the machine declares before anything runs.
 
 use sim_physics::model::Model;
+use std::fmt;
+
+/// A `--sweep` argument that is not `SLOT` or `SLOT=A,B`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SweepArgError {
+    /// Nothing given.
+    Empty,
+    /// `=A,B` without a slot.
+    NoSlot { arg: String },
+    /// `SLOT=` without a variant.
+    NoVariants { arg: String, slot: String },
+}
+
+impl fmt::Display for SweepArgError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SweepArgError::Empty => write!(f, "--sweep needs SLOT or SLOT=A,B"),
+            SweepArgError::NoSlot { arg } => write!(f, "--sweep '{arg}': no slot name"),
+            SweepArgError::NoVariants { arg, slot } => write!(
+                f,
+                "empty sweep: --sweep '{arg}' lists no variant of slot '{slot}'"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SweepArgError {}
+
+/// The swept and fixed slots do not match the ones the machine declares.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SweepError {
+    /// `declared`: the machine's slots and their variants, for the message.
+    UnknownSlot {
+        slot: String,
+        model: String,
+        declared: String,
+    },
+    UnknownVariant {
+        variant: String,
+        slot: String,
+        known: Vec<String>,
+    },
+    /// `--sweep SLOT` twice.
+    Twice {
+        slot: String,
+    },
+    SweptAndFixed {
+        slot: String,
+    },
+    /// Nothing left to sweep.
+    Empty {
+        model: String,
+        declared: String,
+    },
+}
+
+impl fmt::Display for SweepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SweepError::UnknownSlot {
+                slot,
+                model,
+                declared,
+            } => write!(f, "unknown slot '{slot}': {model} declares {declared}"),
+            SweepError::UnknownVariant {
+                variant,
+                slot,
+                known,
+            } => write!(
+                f,
+                "unknown variant '{variant}' of slot '{slot}' (it has: {})",
+                known.join(", ")
+            ),
+            SweepError::Twice { slot } => write!(f, "--sweep {slot} is given twice"),
+            SweepError::SweptAndFixed { slot } => write!(
+                f,
+                "slot '{slot}' is both swept (--sweep) and fixed (--variant)"
+            ),
+            SweepError::Empty { model, declared } => write!(
+                f,
+                "empty sweep: {model} declares {declared} and every declared slot is fixed or \
+                 none is declared; a study needs a slot with variants"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SweepError {}
 
 /// A swept slot and the variants to try.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -12,10 +100,10 @@ pub struct SweepSlot {
 }
 
 /// `SLOT` (all its variants) or `SLOT=a,b`.
-pub fn parse_sweep_arg(arg: &str) -> Result<(String, Option<Vec<String>>), String> {
+pub fn parse_sweep_arg(arg: &str) -> Result<(String, Option<Vec<String>>), SweepArgError> {
     match arg.split_once('=') {
         None if !arg.trim().is_empty() => Ok((arg.trim().to_owned(), None)),
-        None => Err("--sweep needs SLOT or SLOT=A,B".to_owned()),
+        None => Err(SweepArgError::Empty),
         Some((s, list)) => {
             let v: Vec<String> = list
                 .split(',')
@@ -24,13 +112,15 @@ pub fn parse_sweep_arg(arg: &str) -> Result<(String, Option<Vec<String>>), Strin
                 .map(str::to_owned)
                 .collect();
             if s.trim().is_empty() {
-                return Err(format!("--sweep '{arg}': no slot name"));
+                return Err(SweepArgError::NoSlot {
+                    arg: arg.to_owned(),
+                });
             }
             if v.is_empty() {
-                return Err(format!(
-                    "empty sweep: --sweep '{arg}' lists no variant of slot '{}'",
-                    s.trim()
-                ));
+                return Err(SweepArgError::NoVariants {
+                    arg: arg.to_owned(),
+                    slot: s.trim().to_owned(),
+                });
             }
             Ok((s.trim().to_owned(), Some(v)))
         }
@@ -54,23 +144,26 @@ pub fn resolve(
     model: &Model,
     sweep: &[(String, Option<Vec<String>>)],
     fixed: &[(String, String)],
-) -> Result<Vec<SweepSlot>, String> {
+) -> Result<Vec<SweepSlot>, SweepError> {
     let find = |name: &str| {
-        model.slots.iter().find(|s| s.name == name).ok_or_else(|| {
-            format!(
-                "unknown slot '{name}': {} declares {}",
-                model.name,
-                declared(model)
-            )
-        })
+        model
+            .slots
+            .iter()
+            .find(|s| s.name == name)
+            .ok_or_else(|| SweepError::UnknownSlot {
+                slot: name.to_owned(),
+                model: model.name.clone(),
+                declared: declared(model),
+            })
     };
     for (s, v) in fixed {
         let slot = find(s)?;
         if !slot.variants.contains(v) {
-            return Err(format!(
-                "unknown variant '{v}' of slot '{s}' (it has: {})",
-                slot.variants.join(", ")
-            ));
+            return Err(SweepError::UnknownVariant {
+                variant: v.clone(),
+                slot: s.clone(),
+                known: slot.variants.clone(),
+            });
         }
     }
     let mut out: Vec<SweepSlot> = Vec::new();
@@ -87,22 +180,21 @@ pub fn resolve(
         for (name, list) in sweep {
             let slot = find(name)?;
             if out.iter().any(|o| o.slot == *name) {
-                return Err(format!("--sweep {name} is given twice"));
+                return Err(SweepError::Twice { slot: name.clone() });
             }
             if fixed.iter().any(|(f, _)| f == name) {
-                return Err(format!(
-                    "slot '{name}' is both swept (--sweep) and fixed (--variant)"
-                ));
+                return Err(SweepError::SweptAndFixed { slot: name.clone() });
             }
             let variants = match list {
                 None => slot.variants.clone(),
                 Some(v) => {
                     for x in v {
                         if !slot.variants.contains(x) {
-                            return Err(format!(
-                                "unknown variant '{x}' of slot '{name}' (it has: {})",
-                                slot.variants.join(", ")
-                            ));
+                            return Err(SweepError::UnknownVariant {
+                                variant: x.clone(),
+                                slot: name.clone(),
+                                known: slot.variants.clone(),
+                            });
                         }
                     }
                     v.clone()
@@ -115,12 +207,10 @@ pub fn resolve(
         }
     }
     if out.is_empty() {
-        return Err(format!(
-            "empty sweep: {} declares {} and every declared slot is fixed or none is \
-             declared; a study needs a slot with variants",
-            model.name,
-            declared(model)
-        ));
+        return Err(SweepError::Empty {
+            model: model.name.clone(),
+            declared: declared(model),
+        });
     }
     Ok(out)
 }
@@ -171,6 +261,7 @@ mod tests {
         assert!(
             parse_sweep_arg("bucket=")
                 .unwrap_err()
+                .to_string()
                 .contains("empty sweep")
         );
         assert_eq!(parse_sweep_arg("bucket").unwrap(), ("bucket".into(), None));
