@@ -43,5 +43,6 @@ pub mod scene;
 pub mod shapes;
 pub mod status;
 pub mod ui;
+pub mod viewer;
 
 pub use error::ViewerError;

@@ -2,11 +2,11 @@
 //! plots at the bottom, a waiting notice over the scene while no solver publishes, and a red
 //! frame around the scene while a counted contact pair touches.
 
-use crate::app::Viewer;
 use crate::cli::CameraMode;
 use crate::link::Connection;
 use crate::plots::Plot;
 use crate::status;
+use crate::viewer::Viewer;
 use three_d::Viewport;
 use three_d::egui::{self, Color32, RichText};
 

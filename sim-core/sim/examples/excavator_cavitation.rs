@@ -11,7 +11,7 @@
 //! ```
 //! (arguments: arm cylinder, bucket, seconds)
 
-use sim_physics::model::Loader;
+use sim_physics::load::Loader;
 use sim_physics::sim::{Data, step};
 use sim_session::operator::Operator;
 

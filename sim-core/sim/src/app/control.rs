@@ -7,7 +7,7 @@
 //! services stay up. Every request is answered; a malformed one (unknown kind, bad string,
 //! rate out of range) is `Invalid` and counted in `DiagnosticsMsg::control_rejected`.
 
-use super::solver::{Current, Instance, RATE_RANGE, Shared, fault_sentence, model_label};
+use super::shared::{Current, Instance, RATE_RANGE, Shared, fault_sentence, model_label};
 use sim_ipc::{
     self as ipc, ControlKind, ControlRequest, ControlResponse, ControlStatus, Message, SafetyState,
     decode_str,

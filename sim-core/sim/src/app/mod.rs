@@ -15,6 +15,8 @@
 //! - [`launcher`]: `sim` with no subcommand: solver and script as child processes, a live
 //!   status line from the state and diagnostics services, a summary at the end.
 //! - [`offline`]: the in-process offline run with its summary.
+//! - [`shared`]: what the solver's threads share (the loaded instance, the atomics, the
+//!   fault sentence), below both the solver loop and the control service.
 //!
 //! Below it: the command gate, state filling and the scripted operator are
 //! [`sim_session`]'s; signals, argument parsing, the real-time helpers and the exchange slot
@@ -24,4 +26,5 @@ pub mod control;
 pub mod launcher;
 pub mod offline;
 pub mod script;
+pub mod shared;
 pub mod solver;

@@ -1,0 +1,124 @@
+//! What the solver's threads share: the loaded [`Instance`] the real-time loop owns, the
+//! [`Shared`] atomics and slots between the loop, the control service and the main thread,
+//! and the sentences both report with. The solver ([`super::solver`]) and the control
+//! service ([`super::control`]) both build on this; neither imports the other's internals.
+
+use sim_ipc::rt::exchange::Exchange;
+use sim_ipc::signals;
+use sim_physics::model::Model;
+use sim_physics::step::Data;
+use sim_session::state::SeatTracker;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// Loop rates the solver accepts, Hz.
+pub const RATE_RANGE: (f64, f64) = (1.0, 10_000.0);
+
+/// A loaded machine as the real-time loop owns it: built and dropped off that thread.
+pub struct Instance {
+    pub model: Arc<Model>,
+    pub data: Data,
+    pub seat: SeatTracker,
+    /// Counts loads and resets from 1.
+    pub generation: u64,
+}
+
+impl Instance {
+    /// Fresh data for `model`.
+    pub fn new(model: Arc<Model>, generation: u64) -> Instance {
+        let data = Data::new(&model);
+        let seat = SeatTracker::new(&model);
+        Instance {
+            model,
+            data,
+            seat,
+            generation,
+        }
+    }
+}
+
+/// `excavator (bucket=medium)`.
+pub fn model_label(model: &Model) -> String {
+    let v: Vec<String> = model
+        .slots
+        .iter()
+        .map(|s| format!("{}={}", s.name, s.chosen))
+        .collect();
+    if v.is_empty() {
+        model.name.clone()
+    } else {
+        format!("{} ({})", model.name, v.join(", "))
+    }
+}
+
+/// What the model loader was last asked for (the control thread's view).
+#[derive(Debug, Clone)]
+pub struct LoaderState {
+    pub path: PathBuf,
+    pub choices: Vec<(String, String)>,
+}
+
+/// The current model for the non-real-time threads.
+pub struct Current {
+    pub generation: u64,
+    pub model: Arc<Model>,
+}
+
+/// State shared between the solver's threads. The real-time thread touches only atomics.
+pub struct Shared {
+    pub stop: AtomicBool,
+    pub paused: AtomicBool,
+    pub offline: bool,
+    /// Loop period, ns (control `SetRate`).
+    pub period_ns: AtomicU64,
+    pub exchange: Exchange<Instance>,
+    pub control_rejected: AtomicU64,
+    /// Published by the loop every tick: simulation time (f64 bits), steps, safety state.
+    pub sim_time_bits: AtomicU64,
+    pub steps: AtomicU64,
+    pub safety: AtomicU32,
+    pub generation: AtomicU64,
+    /// Incremented after the loop records a new fault in the fields below.
+    pub fault_seq: AtomicU64,
+    pub fault_code: AtomicU32,
+    pub fault_index: AtomicU32,
+    pub fault_time_bits: AtomicU64,
+    pub fault_generation: AtomicU64,
+    /// Non-real-time threads only.
+    pub current: Mutex<Current>,
+    pub loader: Mutex<LoaderState>,
+    pub next_generation: AtomicU64,
+}
+
+impl Shared {
+    pub(crate) fn stopping(&self) -> bool {
+        self.stop.load(Ordering::Relaxed) || signals::stop_requested()
+    }
+}
+
+/// The sentence for the fault the loop last recorded.
+pub fn fault_sentence(shared: &Shared) -> String {
+    let code = shared.fault_code.load(Ordering::Relaxed);
+    let index = shared.fault_index.load(Ordering::Relaxed);
+    let time = f64::from_bits(shared.fault_time_bits.load(Ordering::Relaxed));
+    let generation = shared.fault_generation.load(Ordering::Relaxed);
+    let current = match shared.current.lock() {
+        Ok(c) => (c.generation, Arc::clone(&c.model)),
+        Err(p) => {
+            let c = p.into_inner();
+            (c.generation, Arc::clone(&c.model))
+        }
+    };
+    match sim_session::state::fault_from_code(code, index, time) {
+        Some(fault) if current.0 == generation => {
+            // `fault_message` reads only `fault`; a scratch Data built here carries it.
+            let mut scratch = Data::new(&current.1);
+            scratch.fault = Some(fault);
+            scratch
+                .fault_message(&current.1)
+                .unwrap_or_else(|| format!("fault code {code} at index {index}, t = {time:.4} s"))
+        }
+        _ => format!("fault code {code} at index {index}, t = {time:.4} s"),
+    }
+}
