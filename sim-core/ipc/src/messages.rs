@@ -441,7 +441,7 @@ pub unsafe trait Message: ZeroCopySend + Copy + std::fmt::Debug + Send + 'static
 
 macro_rules! impl_message {
     ($t:ty, $name:literal) => {
-        // SAFETY: plain numbers only, no implicit padding (tests/ipc_layout.rs), header first.
+        // SAFETY: plain numbers only, no implicit padding (sim-core/sim/tests/ipc/layout.rs), header first.
         unsafe impl Message for $t {
             const TYPE_NAME: &'static str = $name;
             fn init_header(&mut self) {

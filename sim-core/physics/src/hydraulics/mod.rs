@@ -61,7 +61,7 @@
 //! `ω² = Be A² (1/V_A + 1/V_B)/m`. With the excavator-sized masses of
 //! `benches/models/excavator_hydraulic` the oil springs stay at `ω h` ≤ 0.04 (boom), 0.07
 //! (arm), 0.19 (bucket) and 0.03 (slew) at 1 ms over a work cycle
-//! (`tests/hydraulics_excavator.rs` reports them from [`State::actuator_stiffness`] and
+//! (`tests/hydraulics/excavator.rs` reports them from [`State::actuator_stiffness`] and
 //! [`State::actuator_mass`]), and that machine runs with the correction switched off too.
 //! What the explicit coupling cannot take is a light body, a small dead volume at the end
 //! of stroke, an end damper (8.2e7 N/m on 10 kg is `ω h` = 2.9) or the friction near zero

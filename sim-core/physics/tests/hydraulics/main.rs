@@ -1,0 +1,7 @@
+//! Hydraulics tests, one binary: the validation rig, the load errors, the excavator's
+//! circuit and the documented example of docs/model-format.md.
+
+mod doc;
+mod errors;
+mod excavator;
+mod validation;

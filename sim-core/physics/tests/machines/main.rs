@@ -1,0 +1,5 @@
+//! Whole-machine tests, one binary: the excavator's variants and the harvester, driven by
+//! sim-session's operator.
+
+mod excavator_variants;
+mod harvester;

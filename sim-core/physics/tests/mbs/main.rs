@@ -1,0 +1,4 @@
+//! Multibody tests, one binary: the analytic validation cases and the fault handling.
+
+mod faults;
+mod validation;

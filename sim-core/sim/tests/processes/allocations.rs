@@ -1,0 +1,85 @@
+//! The solver thread makes no call into the system allocator once it loops: over 5 s of
+//! running with a client process publishing commands, a late one connecting, state and
+//! diagnostics consumers, and models swapped in through the control service, the count it
+//! publishes (`DiagnosticsMsg::solver_allocations`) stays 0 and its summary says 0 system
+//! allocations and 0 system frees, while the pool served the one allocation iceoryx2 makes
+//! per published sample.
+
+use crate::SIM;
+use sim_ipc::{ControlKind, ControlRequest, ControlStatus};
+use sim_testkit::process::*;
+use std::time::{Duration, Instant};
+
+fn number_before(text: &str, what: &str) -> Option<u64> {
+    let i = text.find(what)?;
+    text[..i].split_whitespace().last()?.parse().ok()
+}
+
+#[test]
+fn the_solver_thread_makes_no_system_allocation_over_5_s_of_running() {
+    let prefix = prefix("alloc");
+    let mut client = Client::new(&prefix);
+    let mut solver = Proc::solver(SIM, &prefix, &[]);
+    client.wait_state("from the solver", || solver.assert_running(), |_| true);
+    let mut script = Proc::script(SIM, &prefix, &["--rate", "200"]);
+
+    let start = Instant::now();
+    let mut step = 0;
+    let requests = [
+        ControlRequest::of(ControlKind::Ping),
+        ControlRequest::of(ControlKind::Pause),
+        ControlRequest::of(ControlKind::Resume),
+        ControlRequest::of(ControlKind::Reset),
+        ControlRequest::select_variants(&[("bucket", "large")]).unwrap(),
+        ControlRequest::set_rate(800.0),
+        ControlRequest::set_rate(1000.0),
+    ];
+    let mut late: Option<Proc> = None;
+    while start.elapsed() < Duration::from_secs(6) {
+        solver.assert_running();
+        script.assert_running();
+        client.send(&[(0, 0.2)], 0.5);
+        client.drain();
+        if start.elapsed() > Duration::from_millis(500 * (step as u64 + 1)) && step < requests.len()
+        {
+            let r = client.control(&requests[step]);
+            assert_eq!(
+                r.status,
+                ControlStatus::Ok as u32,
+                "{:?}",
+                requests[step].kind
+            );
+            step += 1;
+        }
+        if late.is_none() && start.elapsed() > Duration::from_secs(2) {
+            late = Some(Proc::script(
+                SIM,
+                &prefix,
+                &["--set", "1=0.1", "--seconds", "1"],
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(step, requests.len());
+    let d = client.wait_diagnostics(
+        "5 s into the run",
+        || solver.assert_running(),
+        |d| d.stamp_ns.saturating_sub(d.stats_since_ns) >= 5_000_000_000,
+    );
+    assert!(d.steps > 1000, "{}", d.steps);
+    assert_eq!(
+        d.solver_allocations, 0,
+        "system allocator calls on the solver thread"
+    );
+
+    script.terminate();
+    assert!(solver.terminate().success(), "{}", solver.stderr());
+    let out = solver.stdout();
+    assert_eq!(number_before(&out, "system allocations"), Some(0), "{out}");
+    assert_eq!(number_before(&out, "system frees"), Some(0), "{out}");
+    let pooled = number_before(&out, "pool allocations").expect("the heap line");
+    assert!(
+        pooled >= d.steps,
+        "the pool served every published sample: {out}"
+    );
+}

@@ -1,0 +1,150 @@
+//! The control service of a running solver: ping, pause and resume, reset, select variants
+//! and load a model without restarting the process, set the rate, and bad requests.
+
+use crate::SIM;
+use sim_ipc::{self as ipc, ControlKind, ControlRequest, ControlStatus, SafetyState, decode_str};
+use sim_testkit::process::*;
+
+fn answer(client: &Client, req: &ControlRequest) -> (ControlStatus, String) {
+    let r = client.control(req);
+    assert_eq!(r.request_kind, req.kind);
+    let status = ControlStatus::from_u32(r.status).expect("known status");
+    (status, decode_str(&r.message).unwrap_or("?").to_owned())
+}
+
+#[test]
+fn pause_resume_reset_variants_model_and_rate_are_served_without_a_restart() {
+    let prefix = prefix("control");
+    let client = Client::new(&prefix);
+    let mut solver = Proc::solver(SIM, &prefix, &[]);
+    let pid = solver.pid();
+    client.wait_state(
+        "from the solver",
+        || solver.assert_running(),
+        |s| s.step_count > 100,
+    );
+
+    let (st, msg) = answer(&client, &ControlRequest::of(ControlKind::Ping));
+    assert_eq!(st, ControlStatus::Ok);
+    assert!(msg.starts_with("excavator"), "{msg}");
+
+    // Pause: states keep coming, time stands still.
+    assert_eq!(
+        answer(&client, &ControlRequest::of(ControlKind::Pause)).0,
+        ControlStatus::Ok
+    );
+    let p = client.wait_state(
+        "paused",
+        || solver.assert_running(),
+        |s| s.safety_state == SafetyState::Paused as u32,
+    );
+    let q = client.wait_state(
+        "paused, 50 states later",
+        || solver.assert_running(),
+        |s| s.seq > p.seq + 50,
+    );
+    assert_eq!(q.sim_time, p.sim_time);
+    assert_eq!(q.safety_state, SafetyState::Paused as u32);
+    assert_eq!(
+        answer(&client, &ControlRequest::of(ControlKind::Resume)).0,
+        ControlStatus::Ok
+    );
+    let r = client.wait_state(
+        "running again",
+        || solver.assert_running(),
+        |s| s.sim_time > p.sim_time + 0.05,
+    );
+
+    // Reset: back to step 0 of the same model.
+    assert_eq!(
+        answer(&client, &ControlRequest::of(ControlKind::Reset)).0,
+        ControlStatus::Ok
+    );
+    client.wait_state(
+        "reset",
+        || solver.assert_running(),
+        |s| s.step_count < r.step_count / 2,
+    );
+
+    // Another bucket, built off the real-time thread and swapped in.
+    let req = ControlRequest::select_variants(&[("bucket", "large")]).unwrap();
+    let (st, msg) = answer(&client, &req);
+    assert_eq!(st, ControlStatus::Ok, "{msg}");
+    assert!(msg.contains("bucket=large"), "{msg}");
+    let (_, msg) = answer(&client, &ControlRequest::of(ControlKind::Ping));
+    assert!(msg.contains("t="), "{msg}");
+    let req = ControlRequest::select_variants(&[("bucket", "golden")]).unwrap();
+    let (st, msg) = answer(&client, &req);
+    assert_eq!(st, ControlStatus::Failed);
+    assert!(msg.contains("golden"), "{msg}");
+
+    // Another model file.
+    let path = workspace_root().join("models/excavator");
+    let req = ControlRequest::load_model(&path.display().to_string()).unwrap();
+    let (st, msg) = answer(&client, &req);
+    assert_eq!(st, ControlStatus::Ok, "{msg}");
+    assert!(msg.contains("bucket=medium"), "{msg}");
+    let req = ControlRequest::load_model("/nonexistent/machine").unwrap();
+    assert_eq!(answer(&client, &req).0, ControlStatus::Failed);
+
+    // Rate.
+    assert_eq!(
+        answer(&client, &ControlRequest::set_rate(500.0)).0,
+        ControlStatus::Ok
+    );
+    client.wait_diagnostics(
+        "at 500 Hz",
+        || solver.assert_running(),
+        |d| d.period_ns == 2_000_000,
+    );
+    assert_eq!(
+        answer(&client, &ControlRequest::set_rate(1000.0)).0,
+        ControlStatus::Ok
+    );
+
+    // Still the same process, still stepping.
+    assert_eq!(solver.pid(), pid);
+    let last = client.wait_state(
+        "after all that",
+        || solver.assert_running(),
+        |s| s.step_count > 50,
+    );
+    assert_ne!(last.safety_state, SafetyState::Faulted as u32);
+    assert!(solver.terminate().success(), "{}", solver.stderr());
+}
+
+#[test]
+fn malformed_control_requests_are_rejected_and_counted() {
+    let prefix = prefix("badctl");
+    let client = Client::new(&prefix);
+    let mut solver = Proc::solver(SIM, &prefix, &[]);
+    client.wait_state("from the solver", || solver.assert_running(), |_| true);
+    assert_eq!(
+        answer(&client, &ControlRequest::set_rate(f64::NAN)).0,
+        ControlStatus::Invalid
+    );
+    assert_eq!(
+        answer(&client, &ControlRequest::set_rate(1e9)).0,
+        ControlStatus::Invalid
+    );
+    let mut unknown = ControlRequest::of(ControlKind::Ping);
+    unknown.kind = 99;
+    assert_eq!(answer(&client, &unknown).0, ControlStatus::Invalid);
+    let mut empty = ControlRequest::of(ControlKind::SelectVariants);
+    empty.variant_count = 0;
+    assert_eq!(answer(&client, &empty).0, ControlStatus::Invalid);
+    let mut bad_utf8 = ControlRequest::of(ControlKind::LoadModel);
+    bad_utf8.path[0] = 0xff;
+    assert_eq!(answer(&client, &bad_utf8).0, ControlStatus::Invalid);
+    let mut old = ControlRequest::of(ControlKind::Reset);
+    old.layout_version = 0;
+    assert_eq!(answer(&client, &old).0, ControlStatus::VersionMismatch);
+    let d = client.wait_diagnostics(
+        "with the rejections",
+        || solver.assert_running(),
+        |d| d.control_rejected >= 5,
+    );
+    assert_eq!(d.control_rejected, 5);
+    let _ = ipc::DEFAULT_PREFIX;
+    assert!(solver.terminate().success(), "{}", solver.stderr());
+}

@@ -1,0 +1,14 @@
+//! The `sim` binary as real processes, one test binary: the solver, its control service,
+//! reconnecting clients, the main job, the Python client, the solver thread's allocations
+//! and `sim offline`. The harness is sim-testkit's `process`.
+
+mod allocations;
+mod control;
+mod main_job;
+mod offline_cli;
+mod python_client;
+mod reconnect;
+mod solver;
+
+/// The `sim` binary of this package.
+const SIM: &str = env!("CARGO_BIN_EXE_sim");

@@ -1,0 +1,111 @@
+//! `sim offline` as a user runs it: the summary of a model, and `--write-cycle` writing the
+//! operator's first cycle as a command timeline that reads back; bad arguments answered
+//! with a message and a failing exit status.
+
+use sim_session::timeline::{Column, Timeline};
+
+use crate::SIM;
+use sim_testkit::process::output_text as text;
+
+/// `sim ARGS...` run to its end in the workspace root, its output captured.
+fn sim(args: &[&str]) -> std::process::Output {
+    sim_testkit::process::run(SIM, args)
+}
+
+#[test]
+fn write_cycle_writes_the_trenching_cycle_as_a_timeline_that_reads_back() {
+    let dir = std::env::temp_dir().join(format!("offline_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("trench.csv");
+    let f = file.to_string_lossy();
+    let o = sim(&[
+        "offline",
+        "--model",
+        "models/excavator",
+        "--variant",
+        "bucket=large",
+        "--seconds",
+        "25",
+        "--write-cycle",
+        &f,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("operator: 1 trench cycles"), "{}", text(&o));
+    assert!(
+        out.contains("wrote ") && out.contains("keyframes"),
+        "{}",
+        text(&o)
+    );
+    let body = std::fs::read_to_string(&file).expect("the file");
+    // The header comment says what made it and what the channels drive.
+    assert!(body.contains("bucket=large"), "{body}");
+    assert!(
+        body.contains("--variant bucket=large --seconds 25 --write-cycle"),
+        "{body}"
+    );
+    assert!(body.contains("c2 valve_arm"), "{body}");
+    let t = Timeline::load(&file).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        t.columns(),
+        &[
+            Column::Channel(0),
+            Column::Channel(1),
+            Column::Channel(2),
+            Column::Channel(3),
+            Column::Throttle
+        ]
+    );
+    // One cycle: longer than the lowering alone, shorter than the 25 s run.
+    assert!((10.0..25.0).contains(&t.duration()), "{}", t.duration());
+    assert!(t.keyframes().len() > 50);
+    // The operator moves every function in a trenching cycle.
+    for ch in 0..4 {
+        let moved = t
+            .keyframes()
+            .iter()
+            .any(|k| k.command.channels[ch].abs() > 0.3);
+        assert!(moved, "channel {ch} never moved");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn write_cycle_refuses_a_run_too_short_for_a_cycle_and_a_bad_place() {
+    let o = sim(&[
+        "offline",
+        "--model",
+        "models/excavator",
+        "--seconds",
+        "2",
+        "--write-cycle",
+        "/tmp/never_written_offline_cli.csv",
+    ]);
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("did not complete in the simulated time"),
+        "{}",
+        text(&o)
+    );
+    assert!(!std::path::Path::new("/tmp/never_written_offline_cli.csv").exists());
+    let o = sim(&[
+        "offline",
+        "--model",
+        "models/excavator",
+        "--seconds",
+        "25",
+        "--write-cycle",
+        "/nonexistent_dir/x.csv",
+    ]);
+    assert!(!o.status.success(), "{}", text(&o));
+    // Said before the run, not after it.
+    assert!(
+        text(&o).contains("/nonexistent_dir/x.csv: the folder /nonexistent_dir does not exist"),
+        "{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains("ran "), "{}", text(&o));
+    let o = sim(&["offline", "--write-cycle"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("needs a value"), "{}", text(&o));
+}

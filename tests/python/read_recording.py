@@ -1,0 +1,145 @@
+#!/usr/bin/env python3
+"""Reads a `sim record` MCAP file with the PyPI `mcap` package and prints a JSON summary.
+
+Used by sim-core/sim/tests/record_study/record_replay.rs; also a worked example of reading a recording
+without any sim-core code: the field layout comes from the ROS 2 .msg schema stored in the
+file itself (docs/recording.md), each message is a 4-byte CDR header and then the fields
+little-endian, no padding.
+
+    python3 read_recording.py FILE            # the standard (seeking) reader
+    python3 read_recording.py FILE --stream   # the streaming reader (for cut files)
+"""
+
+import json
+import struct
+import sys
+
+from mcap.reader import NonSeekingReader, make_reader
+
+PRIM = {"uint32": "I", "int32": "i", "uint64": "Q", "float64": "d", "uint8": "B"}
+
+
+def layout(schema_text):
+    """[(name, count, struct format)] from the .msg text."""
+    fields = []
+    for line in schema_text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        ty, name = line.split()[:2]
+        count = 1
+        if "[" in ty:
+            ty, n = ty[:-1].split("[")
+            count = int(n)
+        fields.append((name, count, PRIM[ty]))
+    return fields
+
+
+def decoder(schema_text):
+    fields = layout(schema_text)
+    fmt = "<" + "".join(f"{c}{p}" for _, c, p in fields)
+    size = struct.calcsize(fmt)
+
+    def decode(data):
+        if len(data) != size + 4 or data[:4] != b"\x00\x01\x00\x00":
+            raise ValueError(f"{len(data)} bytes, expected CDR_LE header + {size}")
+        values = struct.unpack(fmt, data[4:])
+        out, i = {}, 0
+        for name, count, _ in fields:
+            out[name] = values[i] if count == 1 else list(values[i : i + count])
+            i += count
+        return out
+
+    return decode, size
+
+
+def complete_message_records(path):
+    """Message records (opcode 0x05) wholly inside the file, by plain record framing."""
+    data = open(path, "rb").read()
+    at, n = 8, 0
+    while at + 9 <= len(data):
+        op = data[at]
+        (length,) = struct.unpack_from("<Q", data, at + 1)
+        if at + 9 + length > len(data):
+            break
+        if op == 0x05:
+            n += 1
+        if op == 0x02:  # footer
+            break
+        at += 9 + length
+    return n
+
+
+def ros2_check(path, decoders):
+    """The messages decoded by a ROS 2 .msg + CDR decoder (what Foxglove does), compared
+    field by field with the plain struct decoding; skipped without `mcap-ros2-support`."""
+    try:
+        from mcap_ros2.decoder import DecoderFactory
+    except ImportError as e:
+        return {"ros2_decoder": f"unavailable: {e}"}
+    checked, mismatches = 0, 0
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            plain = decoders[schema.id][0](message.data)
+            for name, value in plain.items():
+                got = getattr(decoded, name)
+                got = list(got) if isinstance(value, list) else got
+                if got != value and not (value != value and got != got):  # NaN == NaN
+                    mismatches += 1
+            checked += 1
+    return {"ros2_decoder": "mcap_ros2", "ros2_checked": checked, "ros2_mismatches": mismatches}
+
+
+def main():
+    path = sys.argv[1]
+    stream = "--stream" in sys.argv
+    out = {"channels": {}, "metadata": {}, "error": None}
+    decoders = {}
+    states = []
+    with open(path, "rb") as f:
+        reader = NonSeekingReader(f) if stream else make_reader(f)
+        try:
+            # File order: sorting by log time would read a cut file to its end first.
+            for schema, channel, message in reader.iter_messages(log_time_order=not stream):
+                c = out["channels"].setdefault(
+                    channel.topic,
+                    {
+                        "schema": schema.name,
+                        "schema_encoding": schema.encoding,
+                        "message_encoding": channel.message_encoding,
+                        "type_name": channel.metadata.get("type_name"),
+                        "count": 0,
+                    },
+                )
+                c["count"] += 1
+                if schema.id not in decoders:
+                    decoders[schema.id] = decoder(schema.data.decode())
+                msg = decoders[schema.id][0](message.data)
+                if channel.topic.endswith("/state"):
+                    states.append((msg["seq"], msg["step_count"], msg["q"][0], msg["sim_time"]))
+        except Exception as e:  # a cut file ends with an error after its last record
+            out["error"] = f"{type(e).__name__}: {e}"
+    if not stream:
+        with open(path, "rb") as f:
+            try:
+                for meta in make_reader(f).iter_metadata():
+                    out["metadata"][meta.name] = dict(meta.metadata)
+            except Exception as e:
+                out["metadata_error"] = f"{type(e).__name__}: {e}"
+    if not stream:
+        out.update(ros2_check(path, decoders))
+    out["messages"] = sum(c["count"] for c in out["channels"].values())
+    out["complete_message_records"] = complete_message_records(path)
+    if states:
+        seqs = [s[0] for s in states]
+        out["state_first_seq"] = seqs[0]
+        out["state_last_seq"] = seqs[-1]
+        out["state_last_step_count"] = states[-1][1]
+        out["state_last_q0_bits"] = struct.unpack("<Q", struct.pack("<d", states[-1][2]))[0]
+        out["state_seq_increasing"] = all(b > a for a, b in zip(seqs, seqs[1:]))
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

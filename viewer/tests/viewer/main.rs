@@ -1,0 +1,10 @@
+//! The viewer's tests, one binary: screenshots checked against the state and an
+//! independent camera projection, the variant configurator reloading the solver, a viewer
+//! restarted next to a running solver, and the main job starting and stopping the viewer.
+//! Each starts its own Xvfb display, or prints why it skips without one.
+
+mod configurator;
+mod main_job;
+mod restart;
+mod screenshot;
+mod support;
