@@ -3,7 +3,7 @@
 //! viewer and with the default (60 fps) viewer, all in one run against the same solver.
 //!
 //! ```sh
-//! cargo build --release -p sim-core -p viewer --examples
+//! cargo build --release -p sim -p viewer --examples
 //! Xvfb :99 -screen 0 1600x1000x24 &
 //! target/release/examples/viewer_bench --display :99 --seconds 20
 //! ```
@@ -132,7 +132,7 @@ fn run() -> Result<(), String> {
     for b in [&sim, &viewer] {
         if !b.is_file() {
             return Err(format!(
-                "{} missing: cargo build --release -p sim-core -p viewer",
+                "{} missing: cargo build --release -p sim -p viewer",
                 b.display()
             ));
         }

@@ -3,7 +3,7 @@
 //!
 //! ```sh
 //! apt-get install -y rt-tests                      # cyclictest
-//! cargo build --release -p sim-core -p sim-benches
+//! cargo build --release -p sim -p sim-benches
 //! target/release/rt_latency [--seconds 60] [--solver-core 1] [--client-core 0]
 //! ```
 //!
@@ -478,7 +478,7 @@ fn sim_round_trip(o: &Opts) -> Result<RoundTrip, String> {
     let sim = exe.with_file_name("sim");
     if !sim.is_file() {
         return Err(format!(
-            "{} not found: cargo build --release -p sim-core",
+            "{} not found: cargo build --release -p sim",
             sim.display()
         ));
     }

@@ -6,8 +6,8 @@
 //! pressure.
 //!
 //! ```sh
-//! cargo run --release -p sim-core --example excavator_cavitation            # all nine, 30 s
-//! cargo run --release -p sim-core --example excavator_cavitation -- small medium 30
+//! cargo run --release -p sim --example excavator_cavitation            # all nine, 30 s
+//! cargo run --release -p sim --example excavator_cavitation -- small medium 30
 //! ```
 //! (arguments: arm cylinder, bucket, seconds)
 
