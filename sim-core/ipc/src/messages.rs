@@ -140,6 +140,8 @@ pub enum FaultCode {
     Runaway = 5,
     /// A hydraulic pressure became non-finite (index into the volumes).
     NonFinitePressure = 6,
+    /// The step panicked (a solver bug, caught by the loop); index 0.
+    StepPanicked = 7,
     /// Another fault; see the diagnostics.
     Other = 255,
 }

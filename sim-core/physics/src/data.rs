@@ -63,6 +63,8 @@ pub enum FaultKind {
     NonFinitePressure(usize),
     /// A hydraulic node pressure beyond [`hydraulics::RUNAWAY_PRESSURE`].
     PressureRunaway(usize),
+    /// The step panicked (a bug, caught by the caller: see [`Data::step_panicked`]).
+    StepPanicked,
 }
 
 /// No machine joint turns or slides this fast (rad/s or m/s); beyond it the state is a
@@ -302,6 +304,10 @@ impl Data {
                 f.time,
                 model.hydraulics.nets[i].name,
                 hydraulics::RUNAWAY_PRESSURE
+            ),
+            FaultKind::StepPanicked => format!(
+                "t = {:.4} s: the step panicked (a solver bug; the panic message is on the solver's stderr)",
+                f.time
             ),
         })
     }

@@ -88,6 +88,7 @@ pub fn fault_code(kind: &FaultKind) -> (FaultCode, u32) {
         FaultKind::NonFiniteAcceleration(i) => (FaultCode::NonFiniteAcceleration, i),
         FaultKind::SingularSystem(i) => (FaultCode::SingularSystem, i),
         FaultKind::Runaway(i) => (FaultCode::Runaway, i),
+        FaultKind::StepPanicked => (FaultCode::StepPanicked, 0),
         _ => (FaultCode::Other, 0),
     };
     (code, i as u32)
@@ -102,6 +103,7 @@ pub fn fault_from_code(code: u32, index: u32, time: f64) -> Option<Fault> {
         c if c == FaultCode::NonFiniteAcceleration as u32 => FaultKind::NonFiniteAcceleration(i),
         c if c == FaultCode::SingularSystem as u32 => FaultKind::SingularSystem(i),
         c if c == FaultCode::Runaway as u32 => FaultKind::Runaway(i),
+        c if c == FaultCode::StepPanicked as u32 => FaultKind::StepPanicked,
         _ => return None,
     };
     Some(Fault { time, kind })
@@ -335,6 +337,7 @@ mod tests {
             FaultKind::NonFiniteAcceleration(5),
             FaultKind::SingularSystem(6),
             FaultKind::Runaway(7),
+            FaultKind::StepPanicked,
         ] {
             let (code, i) = fault_code(&kind);
             let back = fault_from_code(code as u32, i, 1.5).unwrap();

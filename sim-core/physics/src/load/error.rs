@@ -3,6 +3,35 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// Most characters of an attribute value that a message quotes.
+pub const QUOTE_LEN: usize = 40;
+
+/// An attribute value as a message quotes it: at most [`QUOTE_LEN`] characters (then `…`),
+/// control characters as `?`. Only values of files that parsed as XML with this format's
+/// root element are quoted at all; see `docs/limits-and-trust.md`.
+pub fn shown(value: &str) -> String {
+    let mut out: String = value
+        .chars()
+        .take(QUOTE_LEN)
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect();
+    if value.chars().nth(QUOTE_LEN).is_some() {
+        out.push('…');
+    }
+    out
+}
+
+/// A number as messages write it: plainly, or in exponent form when it is very large or
+/// very small (1e300 is not written out in 301 digits).
+fn number(v: f64) -> String {
+    let plain = format!("{v}");
+    if plain.len() <= 24 {
+        plain
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Where in which file.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Location {
@@ -124,12 +153,17 @@ impl fmt::Display for ErrorKind {
             ErrorKind::MissingAttribute(a) => write!(f, "missing attribute '{a}'"),
             ErrorKind::MissingElement(e) => write!(f, "missing element <{e}>"),
             ErrorKind::NotANumber { attribute, value } => {
-                write!(f, "attribute '{attribute}': '{value}' is not a number")
+                write!(
+                    f,
+                    "attribute '{attribute}': '{}' is not a number",
+                    shown(value)
+                )
             }
             ErrorKind::NonFinite { attribute, value } => {
                 write!(
                     f,
-                    "attribute '{attribute}': '{value}' is not a finite number"
+                    "attribute '{attribute}': '{}' is not a finite number",
+                    shown(value)
                 )
             }
             ErrorKind::WrongLength {
@@ -146,7 +180,8 @@ impl fmt::Display for ErrorKind {
                 requirement,
             } => write!(
                 f,
-                "attribute '{attribute}': {value} is out of range ({requirement})"
+                "attribute '{attribute}': {} is out of range ({requirement})",
+                number(*value)
             ),
             ErrorKind::UnknownName { what, name, known } => {
                 write!(f, "unknown {what} '{name}'")?;

@@ -19,6 +19,8 @@
 
 pub mod compile;
 pub mod error;
+pub mod file;
+pub mod limits;
 pub mod mesh;
 pub mod parse;
 pub mod spec;

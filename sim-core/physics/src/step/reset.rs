@@ -94,6 +94,14 @@ impl Data {
         }
     }
 
+    /// After `step` panicked (the caller caught it with `std::panic::catch_unwind`): the
+    /// state is faulted with [`FaultKind::StepPanicked`] and goes back to the positions and
+    /// velocities at the start of that step, the last finite ones; `step` does nothing
+    /// until a reset. The step's other buffers may hold anything.
+    pub fn step_panicked(&mut self, model: &Model) {
+        self.faulted(model, FaultKind::StepPanicked);
+    }
+
     pub(crate) fn faulted(&mut self, model: &Model, kind: FaultKind) {
         self.fault = Some(Fault {
             time: self.time,

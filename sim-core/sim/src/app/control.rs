@@ -29,7 +29,7 @@ pub fn serve(prefix: &str, shared: &Shared) -> Result<(), String> {
         match server.receive() {
             Ok(Some(active)) => {
                 let request = *active.payload();
-                let response = handle(shared, &request);
+                let response = handle_guarded(shared, &request);
                 if let Err(e) = active.send_copy(response) {
                     eprintln!("sim solver: cannot answer a control request: {e:?}");
                 }
@@ -54,6 +54,33 @@ fn reject(
         shared.control_rejected.fetch_add(1, Ordering::Relaxed);
     }
     ControlResponse::answer(req, status, msg)
+}
+
+/// [`handle`], with a panic (a loader bug a file found) answered as a failure: the control
+/// thread stays up and the running model is untouched (issue 18).
+pub fn handle_guarded(shared: &Shared, req: &ControlRequest) -> ControlResponse {
+    guard(req, || handle(shared, req))
+}
+
+fn guard(req: &ControlRequest, f: impl FnOnce() -> ControlResponse) -> ControlResponse {
+    use std::panic::{AssertUnwindSafe, catch_unwind};
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            let what: String = what.chars().take(120).collect();
+            eprintln!("sim solver: a control request panicked: {what}");
+            ControlResponse::answer(
+                req,
+                ControlStatus::Failed,
+                "the request failed: the loader panicked (a bug; the running model is unchanged, see the solver's stderr)",
+            )
+        }
+    }
 }
 
 /// The answer to one request (runs the request).
@@ -176,7 +203,7 @@ fn current(shared: &Shared) -> (u64, Arc<Model>) {
 }
 
 use sim_physics::model::Model;
-use sim_session::load_model;
+use sim_session::{LoadModelError, load_model};
 
 fn loader(shared: &Shared) -> (PathBuf, Vec<(String, String)>) {
     let l = shared.loader.lock().unwrap_or_else(|p| p.into_inner());
@@ -191,7 +218,12 @@ fn load_and_hand_over(
 ) -> ControlResponse {
     let model = match load_model(&path, &choices) {
         Ok(m) => Arc::new(m),
-        Err(e) => return ControlResponse::answer(req, ControlStatus::Failed, &e.to_string()),
+        Err(e) => {
+            // The whole error (with the element path) on stderr; the answer has 128 bytes,
+            // so it says where and why, without the element path.
+            eprintln!("sim solver: cannot load {}: {e}", path.display());
+            return ControlResponse::answer(req, ControlStatus::Failed, &short_error(&e));
+        }
     };
     let label = model_label(&model);
     match hand_over(shared, model) {
@@ -202,6 +234,22 @@ fn load_and_hand_over(
             ControlResponse::answer(req, ControlStatus::Ok, &format!("loaded {label}"))
         }
         Err(e) => ControlResponse::answer(req, ControlStatus::Busy, &e),
+    }
+}
+
+/// A load error as the 128-byte answer carries it: `file:line:column: reason` (the path and
+/// the reason first; never the file's contents, see `docs/limits-and-trust.md`).
+fn short_error(e: &LoadModelError) -> String {
+    match e {
+        LoadModelError::Load(le) => {
+            let l = &le.location;
+            if l.line > 0 {
+                format!("{}:{}:{}: {}", l.file.display(), l.line, l.column, le.kind)
+            } else {
+                format!("{}: {}", l.file.display(), le.kind)
+            }
+        }
+        other => other.to_string(),
     }
 }
 
@@ -247,4 +295,28 @@ fn status_text(shared: &Shared) -> String {
         None => format!("safety state {safety}"),
     };
     format!("{} t={t:.3}s steps={steps} {what}", model.name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A request whose handling panics (issue 18: a loader bug a file finds) is answered as
+    /// a failure instead of ending the control thread.
+    #[test]
+    fn a_panicking_request_is_answered_as_failed() {
+        let req = ControlRequest::load_model("/some/model").unwrap();
+        let r = guard(&req, || panic!("injected by the test"));
+        assert_eq!(r.status, ControlStatus::Failed as u32);
+        assert_eq!(r.request_kind, req.kind);
+        let msg = decode_str(&r.message).unwrap();
+        assert!(
+            msg.contains("panicked") && msg.contains("unchanged"),
+            "{msg}"
+        );
+        let ok = guard(&req, || {
+            ControlResponse::answer(&req, ControlStatus::Ok, "fine")
+        });
+        assert_eq!(ok.status, ControlStatus::Ok as u32);
+    }
 }

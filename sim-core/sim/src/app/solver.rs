@@ -356,7 +356,7 @@ fn rt_main(
         let inst_ref = &mut *inst;
         if !paused {
             let was_faulted = inst_ref.data.fault.is_some();
-            step(&inst_ref.model, &mut inst_ref.data, &cmd);
+            guarded_step(&inst_ref.model, &mut inst_ref.data, &cmd);
             if !was_faulted && inst_ref.data.fault.is_none() {
                 inst_ref.seat.update(&inst_ref.model, &inst_ref.data);
             }
@@ -459,6 +459,30 @@ fn rt_main(
         wall_s,
         commands: gate.counters,
     })
+}
+
+/// `step`, with a panic turned into a fault (the last line of issue 18: whatever a model
+/// does, the process stays up, publishes the fault and waits for a reset). `catch_unwind`
+/// costs nothing while nothing panics: no allocation, no syscall on the normal path (the
+/// allocation tests count the loop's heap calls). After a panic the state goes back to the
+/// start of that step ([`Data::step_panicked`]); should even that panic, the fault is
+/// recorded without it.
+fn guarded_step(model: &Model, data: &mut Data, cmd: &sim_physics::step::Command) {
+    guarded(model, data, |m, d| step(m, d, cmd));
+}
+
+/// Runs `f` (the step) with a panic turned into [`FaultKind::StepPanicked`](sim_physics::step::FaultKind).
+fn guarded(model: &Model, data: &mut Data, f: impl FnOnce(&Model, &mut Data)) {
+    use std::panic::{AssertUnwindSafe, catch_unwind};
+    if catch_unwind(AssertUnwindSafe(|| f(model, data))).is_ok() {
+        return;
+    }
+    if catch_unwind(AssertUnwindSafe(|| data.step_panicked(model))).is_err() {
+        data.fault = Some(sim_physics::step::Fault {
+            time: data.time,
+            kind: sim_physics::step::FaultKind::StepPanicked,
+        });
+    }
 }
 
 fn update_diagnostics(
@@ -732,4 +756,43 @@ pub fn summary_lines(s: &SolverSummary) -> Vec<String> {
         out.push(format!("  FAULTED: {f}"));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_physics::step::{Command, FaultKind};
+
+    /// The loop's last line (issue 18): a panicking step becomes a fault with its sentence,
+    /// the state back at the start of that step, and further steps do nothing until reset.
+    #[test]
+    fn a_panicking_step_is_a_fault_with_the_last_finite_state() {
+        let model = Model::load(sim_physics::load::default_model()).expect("excavator");
+        let mut data = Data::new(&model);
+        let cmd = Command::default();
+        for _ in 0..10 {
+            guarded_step(&model, &mut data, &cmd);
+        }
+        assert!(data.fault.is_none());
+        let q = data.q().to_vec();
+        guarded(&model, &mut data, |m, d| {
+            step(m, d, &cmd);
+            panic!("injected by the test");
+        });
+        let f = data.fault.expect("faulted");
+        assert_eq!(f.kind, FaultKind::StepPanicked);
+        assert_eq!(
+            data.q(),
+            &q[..],
+            "back at the start of the step that panicked"
+        );
+        let msg = data.fault_message(&model).unwrap();
+        assert!(msg.contains("the step panicked"), "{msg}");
+        let (code, _) = fault_code(&f.kind);
+        assert_eq!(code, ipc::FaultCode::StepPanicked);
+        let steps = data.steps;
+        guarded_step(&model, &mut data, &cmd);
+        assert_eq!(data.steps, steps, "a faulted state is not stepped");
+        assert_eq!(data.warnings.steps_while_faulted, 1);
+    }
 }

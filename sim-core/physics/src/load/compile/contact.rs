@@ -7,6 +7,7 @@
 
 use crate::contact::{ContactError, ContactModel, ContactModelBuilder, MeshUse, ShapeDesc};
 use crate::load::error::{ErrorKind, LoadError};
+use crate::load::limits::MAX_CONTACT_PAIRS;
 use crate::load::mesh::shape_desc;
 use crate::load::spec::*;
 use crate::model::Body;
@@ -100,6 +101,7 @@ pub fn compile(spec: &MachineSpec, bodies: &[Body]) -> Result<ContactModel, Load
             .map_err(|e| at(&e, &m.source))?;
     }
     // Pairs: references expanded to geometry indices.
+    let mut expanded = 0usize;
     for p in &cs.pairs {
         let material = cs
             .materials
@@ -152,6 +154,13 @@ pub fn compile(spec: &MachineSpec, bodies: &[Body]) -> Result<ContactModel, Load
         };
         let ga = resolve(&p.a)?;
         let gb = resolve(&p.b)?;
+        // Each pair is tested every step, and adding one checks those before it.
+        expanded = expanded.saturating_add(ga.len().saturating_mul(gb.len()));
+        if expanded > MAX_CONTACT_PAIRS {
+            return Err(p.source.error(ErrorKind::Invalid(format!(
+                "the pairs name more than {MAX_CONTACT_PAIRS} geometry pairs (the loader's MAX_CONTACT_PAIRS)"
+            ))));
+        }
         if ga.len() == 1 && gb.len() == 1 {
             b.pair(&p.name, ga[0], gb[0], material, p.counter.as_deref())
                 .map_err(|e| at(&e, &p.source))?;

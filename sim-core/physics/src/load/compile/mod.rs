@@ -23,6 +23,7 @@ use std::path::Path;
 
 /// Compiles a validated description into a `Model`.
 pub fn compile(spec: &MachineSpec, source: &Path) -> Result<Model, LoadError> {
+    check_sizes(spec)?;
     names::check_names(spec)?;
     let names = names::Names::new(spec);
     let tree = tree::order(spec, &names)?;
@@ -96,4 +97,40 @@ pub fn compile(spec: &MachineSpec, source: &Path) -> Result<Model, LoadError> {
         contact,
     };
     initial::finish(model, spec, &tree.order, source)
+}
+
+/// What `Data` will allocate, checked before anything is: coordinates (`nv × nv`
+/// matrices) and constraint rows (`nc × nv`), counted joint by joint so that the error
+/// names the joint or driver that crosses the limit.
+fn check_sizes(spec: &MachineSpec) -> Result<(), LoadError> {
+    use crate::load::error::ErrorKind;
+    use crate::load::limits::{MAX_CONSTRAINT_ROWS, MAX_COORDINATES};
+    let (mut nq, mut nv, mut nc) = (0usize, 0usize, 0usize);
+    for j in &spec.joints {
+        if j.cut {
+            nc += j.kind.cut_rows();
+        } else {
+            nq += j.kind.nq();
+            nv += j.kind.nv();
+        }
+        if nq > MAX_COORDINATES || nv > MAX_COORDINATES {
+            return Err(j.source.error(ErrorKind::Invalid(format!(
+                "more than {MAX_COORDINATES} joint coordinates (the loader's MAX_COORDINATES)"
+            ))));
+        }
+        if nc > MAX_CONSTRAINT_ROWS {
+            return Err(j.source.error(ErrorKind::Invalid(format!(
+                "more than {MAX_CONSTRAINT_ROWS} constraint rows (the loader's MAX_CONSTRAINT_ROWS)"
+            ))));
+        }
+    }
+    for d in &spec.drivers {
+        nc += 1;
+        if nc > MAX_CONSTRAINT_ROWS {
+            return Err(d.source.error(ErrorKind::Invalid(format!(
+                "more than {MAX_CONSTRAINT_ROWS} constraint rows (the loader's MAX_CONSTRAINT_ROWS)"
+            ))));
+        }
+    }
+    Ok(())
 }

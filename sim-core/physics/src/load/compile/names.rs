@@ -13,13 +13,24 @@ pub(super) struct MarkerRef {
     pub(super) pose: Isometry3<f64>,
 }
 
+/// Bodies and markers indexed by name: every reference resolved in constant time (issue 18:
+/// a linear search per reference made loading quadratic in the markers).
 pub(super) struct Names<'a> {
     spec: &'a MachineSpec,
     body_by_name: HashMap<&'a str, usize>,
+    world_markers: HashMap<&'a str, usize>,
+    body_markers: Vec<HashMap<&'a str, usize>>,
 }
 
 impl<'a> Names<'a> {
     pub(super) fn new(spec: &'a MachineSpec) -> Names<'a> {
+        let index = |markers: &'a [MarkerSpec]| {
+            markers
+                .iter()
+                .enumerate()
+                .map(|(i, m)| (m.name.as_str(), i))
+                .collect::<HashMap<_, _>>()
+        };
         Names {
             spec,
             body_by_name: spec
@@ -28,6 +39,8 @@ impl<'a> Names<'a> {
                 .enumerate()
                 .map(|(i, b)| (b.name.as_str(), i))
                 .collect(),
+            world_markers: index(&spec.world_markers),
+            body_markers: spec.bodies.iter().map(|b| index(&b.markers)).collect(),
         }
     }
 
@@ -48,10 +61,9 @@ impl<'a> Names<'a> {
                     pose: Isometry3::identity(),
                 }),
                 Some(m) => self
-                    .spec
                     .world_markers
-                    .iter()
-                    .find(|x| x.name == m)
+                    .get(m)
+                    .map(|&i| &self.spec.world_markers[i])
                     .map(|x| MarkerRef {
                         body: None,
                         pose: x.pose,
@@ -83,10 +95,9 @@ impl<'a> Names<'a> {
                 body: Some(bi),
                 pose: Isometry3::identity(),
             }),
-            Some(m) => b
-                .markers
-                .iter()
-                .find(|x| x.name == m)
+            Some(m) => self.body_markers[bi]
+                .get(m)
+                .map(|&i| &b.markers[i])
                 .map(|x| MarkerRef {
                     body: Some(bi),
                     pose: x.pose,

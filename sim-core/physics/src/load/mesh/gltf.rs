@@ -40,7 +40,8 @@ fn bad(file: &Path, reason: impl Into<String>) -> GeometryError {
 /// Reads a glTF 2.0 file (`.gltf` or `.glb`): the triangles of its default scene, scaled per
 /// axis. External buffer files are relative to the folder of `file`.
 pub fn load_gltf(file: &Path, scale: &Vector3<f64>) -> Result<MeshData, GeometryError> {
-    let bytes = std::fs::read(file).map_err(|e| bad(file, format!("cannot read the file: {e}")))?;
+    let bytes = crate::load::file::read_bounded(file, crate::load::limits::MAX_MESH_BYTES, "file")
+        .map_err(|e| bad(file, format!("cannot read the file: {}", e.reason)))?;
     parse_gltf(file, &bytes, scale)
 }
 
@@ -486,24 +487,28 @@ impl Buffers<'_> {
                     bad(self.file, format!("buffer {i}: URI '{uri}' is not valid"))
                 })?;
                 let path = self.dir.join(rel);
-                let cannot = |e: std::io::Error| {
-                    bad(
+                use crate::load::limits::MAX_MESH_BYTES;
+                if buffer.length() as u64 > MAX_MESH_BYTES {
+                    return Err(bad(
                         self.file,
                         format!(
-                            "buffer {i}: cannot read the buffer file '{}': {e}",
-                            path.display()
+                            "buffer {i}: byteLength {} is beyond the limit of {MAX_MESH_BYTES} bytes",
+                            buffer.length()
                         ),
-                    )
-                };
-                // At most byteLength bytes: the file may be larger (or endless).
-                let mut bytes = Vec::new();
-                std::fs::File::open(&path)
-                    .and_then(|f| {
-                        use std::io::Read;
-                        f.take(buffer.length() as u64).read_to_end(&mut bytes)
+                    ));
+                }
+                // At most byteLength bytes of a regular file: the file may be larger.
+                crate::load::file::read_prefix(&path, buffer.length() as u64, "buffer file")
+                    .map_err(|e| {
+                        bad(
+                            self.file,
+                            format!(
+                                "buffer {i}: cannot read the buffer file '{}': {}",
+                                path.display(),
+                                e.reason
+                            ),
+                        )
                     })
-                    .map_err(cannot)?;
-                Ok(bytes)
             }
         }
     }

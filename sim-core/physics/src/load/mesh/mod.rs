@@ -6,6 +6,8 @@
 pub mod gltf;
 
 use crate::contact::geometry::{GeometryError, MeshData, MeshUse, ShapeDesc};
+use crate::load::file::read_text_bounded;
+use crate::load::limits::{MAX_LENGTH, MAX_MESH_BYTES};
 use crate::model::Shape;
 use nalgebra::Vector3;
 use std::path::Path;
@@ -42,26 +44,56 @@ pub fn shape_desc(shape: &Shape, mesh_use: MeshUse) -> Result<ShapeDesc, Geometr
 
 /// Reads a mesh file in the format its extension names (case-insensitive): `.obj` with
 /// [`load_obj`], `.gltf` and `.glb` with [`gltf::load_gltf`]; scaled per axis.
+/// The vertices must lie within ±[`MAX_LENGTH`] after scaling.
 pub fn load_mesh(file: &Path, scale: &Vector3<f64>) -> Result<MeshData, GeometryError> {
     let ext = file
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
+    let (vertices, triangles) = match ext.as_deref() {
         Some("obj") => load_obj(file, scale),
         Some("gltf" | "glb") => gltf::load_gltf(file, scale),
         _ => Err(GeometryError::UnsupportedMeshFormat {
             file: file.to_path_buf(),
         }),
+    }?;
+    if let Some(i) = vertices.iter().position(|v| v.amax() > MAX_LENGTH) {
+        return Err(GeometryError::MalformedMesh {
+            file: file.to_path_buf(),
+            line: 0,
+            reason: format!(
+                "vertex {} lies beyond ±1e4 m after scaling (the loader's MAX_LENGTH)",
+                i + 1
+            ),
+        });
+    }
+    Ok((vertices, triangles))
+}
+
+/// A token of a mesh file as a message quotes it: at most 12 ASCII letters, digits, `+`,
+/// `-` and `.` (a mistyped number); anything else is "a value" (the file may be anything;
+/// messages do not echo it).
+fn token(t: &str) -> String {
+    if t.len() <= 12
+        && t.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'))
+    {
+        format!("'{t}'")
+    } else {
+        "a value".to_owned()
     }
 }
 
 /// Reads an OBJ file: all its objects merged, triangulated, scaled per axis.
+/// The file is read through [`crate::load::file::read_text_bounded`]: a regular file of
+/// at most [`MAX_MESH_BYTES`].
 pub fn load_obj(file: &Path, scale: &Vector3<f64>) -> Result<MeshData, GeometryError> {
-    let text = std::fs::read_to_string(file).map_err(|e| GeometryError::MalformedMesh {
-        file: file.to_path_buf(),
-        line: 0,
-        reason: format!("cannot read the file: {e}"),
+    let text = read_text_bounded(file, MAX_MESH_BYTES, "file").map_err(|e| {
+        GeometryError::MalformedMesh {
+            file: file.to_path_buf(),
+            line: 0,
+            reason: format!("cannot read the file: {}", e.reason),
+        }
     })?;
     parse_obj(file, &text, scale)
 }
@@ -89,6 +121,18 @@ pub fn parse_obj(file: &Path, text: &str, scale: &Vector3<f64>) -> Result<MeshDa
             });
         }
     };
+    let nv: usize = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
+    let nt: usize = models.iter().map(|m| m.mesh.indices.len() / 3).sum();
+    if nv > gltf::MAX_VERTICES || nt > gltf::MAX_VERTICES {
+        return Err(GeometryError::MalformedMesh {
+            file: file.to_path_buf(),
+            line: 0,
+            reason: format!(
+                "{nv} vertices and {nt} triangles: more than {} (the loader's limit)",
+                gltf::MAX_VERTICES
+            ),
+        });
+    }
     let mut vertices = Vec::new();
     let mut triangles = Vec::new();
     for m in &models {
@@ -134,17 +178,17 @@ fn diagnose_obj(text: &str) -> Option<(usize, String)> {
             Some("v") => {
                 let nums: Vec<&str> = it.collect();
                 if nums.len() < 3 {
-                    return Some((line, format!("vertex '{l}' needs 3 coordinates")));
+                    return Some((line, "a vertex needs 3 coordinates".to_owned()));
                 }
                 if let Some(bad) = nums.iter().find(|t| t.parse::<f32>().is_err()) {
-                    return Some((line, format!("'{bad}' is not a number in '{l}'")));
+                    return Some((line, format!("{} is not a number", token(bad))));
                 }
                 nv += 1;
             }
             Some("f") => {
                 let refs: Vec<&str> = it.collect();
                 if refs.len() < 3 {
-                    return Some((line, format!("face '{l}' needs at least 3 vertices")));
+                    return Some((line, "a face needs at least 3 vertices".to_owned()));
                 }
                 for r in refs {
                     let idx = r.split('/').next().unwrap_or("");
@@ -160,7 +204,7 @@ fn diagnose_obj(text: &str) -> Option<(usize, String)> {
                             ));
                         }
                         Err(_) => {
-                            return Some((line, format!("'{r}' is not a vertex index")));
+                            return Some((line, format!("{} is not a vertex index", token(r))));
                         }
                     }
                 }

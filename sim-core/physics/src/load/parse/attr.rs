@@ -1,7 +1,8 @@
 //! [`El`], the typed view of one element: its path and location for errors, its child
 //! elements, and its attributes read as names, numbers, vectors, poses and flags.
 
-use crate::load::error::{ErrorKind, LoadError, Location};
+use crate::load::error::{ErrorKind, LoadError, Location, shown};
+use crate::load::limits::{MAX_LENGTH, MAX_LIST_LEN};
 use crate::load::spec::Source;
 use crate::load::xml::{Attr, Document, Element};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -13,12 +14,7 @@ pub(crate) struct El<'a> {
     pub path: String,
 }
 
-fn path_segment(el: &Element) -> String {
-    match el.attrs.iter().find(|a| a.name == "name") {
-        Some(a) => format!("{}[{}]", el.name, a.value),
-        None => el.name.clone(),
-    }
-}
+use crate::load::xml::path_segment;
 
 impl<'a> El<'a> {
     pub fn root(doc: &'a Document) -> El<'a> {
@@ -34,19 +30,18 @@ impl<'a> El<'a> {
     }
 
     pub fn source(&self) -> Source {
-        let (line, column) = self.doc.line_col(self.el.offset);
         Source {
             location: Location {
                 file: self.doc.file.to_path_buf(),
-                line,
-                column,
+                line: self.el.line,
+                column: self.el.column,
             },
             element: self.path.clone(),
         }
     }
 
     pub fn err(&self, kind: ErrorKind) -> LoadError {
-        self.doc.error_at(self.el.offset, &self.path, kind)
+        self.doc.error_at_element(self.el, &self.path, kind)
     }
 
     fn attr_err(&self, a: &Attr, kind: ErrorKind) -> LoadError {
@@ -138,6 +133,7 @@ impl<'a> El<'a> {
             .ok_or_else(|| self.err(ErrorKind::MissingAttribute(name)))?;
         let v = a.value.trim();
         if v.is_empty()
+            || v.len() > crate::load::limits::MAX_NAME_LEN
             || !v
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
@@ -145,8 +141,9 @@ impl<'a> El<'a> {
             return Err(self.attr_err(
                 a,
                 ErrorKind::Invalid(format!(
-                    "attribute '{name}': '{}' is not a valid name (letters, digits, '_' and '-' only)",
-                    a.value
+                    "attribute '{name}': '{}' is not a valid name (letters, digits, '_' and '-' only, at most {} characters)",
+                    shown(&a.value),
+                    crate::load::limits::MAX_NAME_LEN
                 )),
             ));
         }
@@ -156,6 +153,15 @@ impl<'a> El<'a> {
     fn numbers(&self, a: &Attr) -> Result<Vec<f64>, LoadError> {
         let mut out = Vec::new();
         for tok in a.value.split_whitespace() {
+            if out.len() >= MAX_LIST_LEN {
+                return Err(self.attr_err(
+                    a,
+                    ErrorKind::Invalid(format!(
+                        "attribute '{}': more than {MAX_LIST_LEN} numbers (the loader's limit)",
+                        a.name
+                    )),
+                ));
+            }
             let x: f64 = tok.parse().map_err(|_| {
                 self.attr_err(
                     a,
@@ -280,6 +286,33 @@ impl<'a> El<'a> {
         Ok(self.vec3(name)?.unwrap_or(default))
     }
 
+    /// A position, m: each coordinate within ±[`MAX_LENGTH`] (issue 18: far beyond it the
+    /// collision library fails).
+    pub fn position_or(
+        &self,
+        name: &str,
+        default: Vector3<f64>,
+    ) -> Result<Vector3<f64>, LoadError> {
+        let v = self.vec3_or(name, default)?;
+        if let Some(&x) = v.iter().find(|x| x.abs() > MAX_LENGTH) {
+            return Err(self.range_err(
+                name,
+                x,
+                "each coordinate must lie within ±1e4 m (the loader's MAX_LENGTH)",
+            ));
+        }
+        Ok(v)
+    }
+
+    /// A required length, m: > 0 and at most [`MAX_LENGTH`].
+    pub fn positive_length(&self, name: &'static str) -> Result<f64, LoadError> {
+        let v = self.positive(name)?;
+        if v > MAX_LENGTH {
+            return Err(self.range_err(name, v, "must be at most 1e4 m (the loader's MAX_LENGTH)"));
+        }
+        Ok(v)
+    }
+
     /// A unit direction (normalized; zero length rejected).
     pub fn axis_or(&self, name: &str, default: Vector3<f64>) -> Result<Vector3<f64>, LoadError> {
         let v = self.vec3_or(name, default)?;
@@ -306,7 +339,8 @@ impl<'a> El<'a> {
                 other => Err(self.attr_err(
                     a,
                     ErrorKind::Invalid(format!(
-                        "attribute '{name}': '{other}' is not true or false"
+                        "attribute '{name}': '{}' is not true or false",
+                        shown(other)
                     )),
                 )),
             },
@@ -321,7 +355,7 @@ impl<'a> El<'a> {
                     a,
                     ErrorKind::Invalid(format!(
                         "attribute '{name}': '{}' is not a non-negative integer",
-                        a.value
+                        shown(&a.value)
                     )),
                 )
             }),
@@ -331,7 +365,7 @@ impl<'a> El<'a> {
     /// `xyz` plus `rpy` (roll about x, pitch about y, yaw about z, fixed axes, as URDF)
     /// or `quat` (w x y z).
     pub fn pose(&self) -> Result<Isometry3<f64>, LoadError> {
-        let xyz = self.vec3_or("xyz", Vector3::zeros())?;
+        let xyz = self.position_or("xyz", Vector3::zeros())?;
         let rot = match (self.vec3("rpy")?, self.list_of("quat", &[4])?) {
             (Some(_), Some(_)) => {
                 return Err(self.err(ErrorKind::Invalid(

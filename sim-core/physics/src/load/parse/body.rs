@@ -3,26 +3,44 @@
 
 use super::El;
 use crate::load::error::{ErrorKind, LoadError};
+use crate::load::limits::*;
 use crate::load::spec::*;
 use nalgebra::{Matrix3, Vector3};
+use std::collections::HashMap;
 use std::path::Path;
 
-/// Collision geometry names are unique per body (the world included).
+/// Collision geometry names are unique per body (the world included). `seen` indexes the
+/// names of `existing` (the geometry about to be added is entered in it).
 pub(super) fn unique_geometry_name(
     c: &El<'_>,
+    seen: &mut HashMap<String, usize>,
     existing: &[GeometrySpec],
     g: &GeometrySpec,
 ) -> Result<(), LoadError> {
-    if let Some(name) = &g.name
-        && let Some(first) = existing.iter().find(|x| x.name.as_ref() == Some(name))
-    {
-        return Err(c.err(ErrorKind::DuplicateName {
-            what: "collision geometry",
-            name: name.clone(),
-            first: first.source.at(),
-        }));
+    if let Some(name) = &g.name {
+        if let Some(&first) = seen.get(name) {
+            return Err(c.err(ErrorKind::DuplicateName {
+                what: "collision geometry",
+                name: name.clone(),
+                first: existing[first].source.at(),
+            }));
+        }
+        seen.insert(name.clone(), existing.len());
     }
     Ok(())
+}
+
+/// A shape size (box extent, radius, length), m: in `[MIN_SIZE, MAX_LENGTH]`.
+fn size(g: &El<'_>, name: &'static str) -> Result<f64, LoadError> {
+    let v = g.positive(name)?;
+    if !(MIN_SIZE..=MAX_LENGTH).contains(&v) {
+        return Err(g.range_err(
+            name,
+            v,
+            "must lie in [1e-6, 1e4] m (the loader's MIN_SIZE and MAX_LENGTH)",
+        ));
+    }
+    Ok(v)
 }
 
 pub(super) fn read_marker(m: &El<'_>) -> Result<MarkerSpec, LoadError> {
@@ -52,36 +70,63 @@ pub(super) fn read_geometry(g: &El<'_>, visual: bool) -> Result<GeometrySpec, Lo
                     "attribute 'size': every extent must be > 0".into(),
                 )));
             }
+            if let Some(&x) = size
+                .iter()
+                .find(|&&x| !(MIN_SIZE..=MAX_LENGTH).contains(&x))
+            {
+                return Err(g.range_err(
+                    "size",
+                    x,
+                    "every extent must lie in [1e-6, 1e4] m (the loader's MIN_SIZE and MAX_LENGTH)",
+                ));
+            }
             Shape::Box {
                 half_extents: size * 0.5,
             }
         }
         "sphere" => Shape::Sphere {
-            radius: g.positive("radius")?,
+            radius: size(g, "radius")?,
         },
         "cylinder" => Shape::Cylinder {
-            radius: g.positive("radius")?,
-            length: g.positive("length")?,
+            radius: size(g, "radius")?,
+            length: size(g, "length")?,
         },
         "capsule" => Shape::Capsule {
-            radius: g.positive("radius")?,
-            length: g.positive("length")?,
+            radius: size(g, "radius")?,
+            length: size(g, "length")?,
         },
         "mesh" => {
             let rel = g.str("file")?;
             let dir = g.doc.file.parent().unwrap_or(Path::new("."));
             let file = dir.join(rel);
-            if !file.is_file() {
+            if !file.exists() {
                 return Err(g.err(ErrorKind::Invalid(format!(
                     "mesh file '{}' does not exist",
                     file.display()
                 ))));
             }
+            crate::load::file::check_regular(&file, "mesh file").map_err(|e| {
+                g.err(ErrorKind::Invalid(format!(
+                    "mesh file '{}': {}",
+                    file.display(),
+                    e.reason
+                )))
+            })?;
             let scale = g.vec3_or("scale", Vector3::new(1.0, 1.0, 1.0))?;
             if scale.iter().any(|&x| x <= 0.0) {
                 return Err(g.err(ErrorKind::Invalid(
                     "attribute 'scale': every factor must be > 0".into(),
                 )));
+            }
+            if let Some(&x) = scale
+                .iter()
+                .find(|&&x| !(MIN_SCALE..=MAX_SCALE).contains(&x))
+            {
+                return Err(g.range_err(
+                    "scale",
+                    x,
+                    "every factor must lie in [1e-6, 1e6] (the loader's MIN_SCALE and MAX_SCALE)",
+                ));
             }
             Shape::Mesh { file, scale }
         }
@@ -136,7 +181,14 @@ pub(super) fn read_body(b: &El<'_>, component: &str) -> Result<BodySpec, LoadErr
             requirement: "must be > 0",
         }));
     }
-    let com = inertial.vec3_or("com", Vector3::zeros())?;
+    if !(MIN_MASS..=MAX_MASS).contains(&mass) {
+        return Err(inertial.err(ErrorKind::OutOfRange {
+            attribute: "mass".into(),
+            value: mass,
+            requirement: "must lie in [1e-6, 1e8] kg (the loader's MIN_MASS and MAX_MASS)",
+        }));
+    }
+    let com = inertial.position_or("com", Vector3::zeros())?;
     let iv = inertial
         .list_of("inertia", &[6, 3])?
         .ok_or_else(|| inertial.err(ErrorKind::MissingAttribute("inertia")))?;
@@ -152,23 +204,32 @@ pub(super) fn read_body(b: &El<'_>, component: &str) -> Result<BodySpec, LoadErr
     let mut markers: Vec<MarkerSpec> = Vec::new();
     let mut visuals = Vec::new();
     let mut collisions = Vec::new();
+    // Names indexed as they are read: linear in the file (issue 18).
+    let mut marker_names: HashMap<String, usize> = HashMap::new();
+    let mut collision_names = HashMap::new();
     for c in b.children() {
         match c.name() {
             "marker" => {
                 let m = read_marker(&c)?;
-                if let Some(first) = markers.iter().find(|x| x.name == m.name) {
+                if let Some(&first) = marker_names.get(&m.name) {
                     return Err(c.err(ErrorKind::DuplicateName {
                         what: "marker",
                         name: m.name,
-                        first: first.source.at(),
+                        first: markers[first].source.at(),
                     }));
                 }
+                marker_names.insert(m.name.clone(), markers.len());
                 markers.push(m);
             }
             "visual" => visuals.push(read_geometry(&c, true)?),
             "collision" => {
+                if collisions.len() >= MAX_COLLISIONS {
+                    return Err(c.err(ErrorKind::Invalid(format!(
+                        "more than {MAX_COLLISIONS} collision geometries (the loader's limit)"
+                    ))));
+                }
                 let g = read_geometry(&c, false)?;
-                unique_geometry_name(&c, &collisions, &g)?;
+                unique_geometry_name(&c, &mut collision_names, &collisions, &g)?;
                 collisions.push(g);
             }
             _ => {}
@@ -189,10 +250,22 @@ pub(super) fn read_body(b: &El<'_>, component: &str) -> Result<BodySpec, LoadErr
 
 /// Positive definite, and principal moments that a real mass distribution can have.
 fn check_inertia(el: &El<'_>, inertia: &Matrix3<f64>) -> Result<(), LoadError> {
+    // Bounded before the eigen-decomposition: its iteration does not end on overflowing
+    // entries.
+    if let Some(&x) = inertia.iter().find(|x| x.abs() > MAX_INERTIA) {
+        return Err(el.err(ErrorKind::OutOfRange {
+            attribute: "inertia".into(),
+            value: x,
+            requirement: "every entry must be at most 1e10 kg·m² in magnitude (the loader's MAX_INERTIA)",
+        }));
+    }
     let eig = inertia.symmetric_eigen();
     let mut ev = [eig.eigenvalues[0], eig.eigenvalues[1], eig.eigenvalues[2]];
     ev.sort_by(|a, b| a.total_cmp(b));
     if ev[0] <= 0.0 {
+        return Err(el.err(ErrorKind::InertiaNotPositiveDefinite { eigenvalues: ev }));
+    }
+    if !ev.iter().all(|x| x.is_finite()) {
         return Err(el.err(ErrorKind::InertiaNotPositiveDefinite { eigenvalues: ev }));
     }
     let tol = 1e-9 * ev[2];

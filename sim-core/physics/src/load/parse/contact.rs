@@ -5,6 +5,8 @@
 use super::El;
 use crate::contact::{Friction, Material};
 use crate::load::error::{ErrorKind, LoadError};
+use crate::load::file::read_text_bounded;
+use crate::load::limits::*;
 use crate::load::spec::*;
 use crate::terrain::bucket::Hopper;
 use crate::terrain::heightfield::{HeightGrid, HeightGridError};
@@ -51,6 +53,13 @@ pub(super) fn read_contact(el: &El<'_>, spec: &mut MachineSpec) -> Result<(), Lo
         spec.contact.release_gap = Some((gap, el.source()));
     }
     for c in el.children() {
+        if spec.contact.materials.len() >= MAX_CONTACT_ITEMS
+            || spec.contact.pairs.len() >= MAX_CONTACT_ITEMS
+        {
+            return Err(c.err(ErrorKind::Invalid(format!(
+                "more than {MAX_CONTACT_ITEMS} contact materials or pairs (the loader's limit)"
+            ))));
+        }
         match c.name() {
             "material" => {
                 let m = read_material(&c)?;
@@ -227,11 +236,42 @@ fn read_grid(c: &El<'_>) -> Result<HeightGrid, LoadError> {
         Ok(n)
     };
     let (nx, ny) = (count("nx")?, count("ny")?);
+    // Checked before anything is allocated (issue 18: 100 000 × 100 000 aborted the
+    // process, nx = ny = u64::MAX killed the control thread).
+    let cells = match nx.checked_mul(ny) {
+        Some(n) if n <= MAX_GRID_CELLS => n,
+        _ => {
+            return Err(c.err(ErrorKind::Invalid(format!(
+                "a {nx} × {ny} grid has more than {MAX_GRID_CELLS} cells (the loader's MAX_GRID_CELLS)"
+            ))));
+        }
+    };
     let (dx, dy) = (c.positive("dx")?, c.positive("dy")?);
     let origin = match c.list_of("origin", &[2])? {
         Some(v) => [v[0], v[1]],
         None => [0.0, 0.0],
     };
+    if dx < MIN_GRID_SPACING || dy < MIN_GRID_SPACING {
+        let (name, v) = if dx < MIN_GRID_SPACING {
+            ("dx", dx)
+        } else {
+            ("dy", dy)
+        };
+        return Err(c.range_err(
+            name,
+            v,
+            "must be at least 1e-3 m (the loader's MIN_GRID_SPACING)",
+        ));
+    }
+    if origin.iter().any(|x| x.abs() > MAX_LENGTH)
+        || (nx - 1) as f64 * dx > 2.0 * MAX_LENGTH
+        || (ny - 1) as f64 * dy > 2.0 * MAX_LENGTH
+    {
+        return Err(c.err(ErrorKind::Invalid(
+            "the grid must lie within ±1e4 m (origin) and span at most 2e4 m along x and y (the loader's MAX_LENGTH)"
+                .into(),
+        )));
+    }
     let given = ["height", "heights", "file"]
         .iter()
         .filter(|n| c.has(n))
@@ -242,17 +282,17 @@ fn read_grid(c: &El<'_>) -> Result<HeightGrid, LoadError> {
         )));
     }
     let heights = if let Some(z) = c.opt_f64("height")? {
-        vec![z; nx.saturating_mul(ny)]
+        vec![z; cells]
     } else if let Some(v) = c.list("heights")? {
         v
     } else {
         let rel = c.str("file")?;
         let dir = c.doc.file.parent().unwrap_or(Path::new("."));
         let file = dir.join(rel);
-        let text = std::fs::read_to_string(&file).map_err(|e| {
+        let text = read_text_bounded(&file, MAX_HEIGHT_FILE_BYTES, "height file").map_err(|e| {
             c.attr_invalid(
                 "file",
-                format!("cannot read height file '{}': {e}", file.display()),
+                format!("cannot read height file '{}': {}", file.display(), e.reason),
             )
         })?;
         let mut v = Vec::new();
@@ -262,13 +302,24 @@ fn read_grid(c: &El<'_>) -> Result<HeightGrid, LoadError> {
                 if tok.is_empty() {
                     continue;
                 }
+                if v.len() >= cells {
+                    return Err(c.attr_invalid(
+                        "file",
+                        format!(
+                            "height file '{}' line {}: more than the nx × ny = {cells} heights",
+                            file.display(),
+                            k + 1
+                        ),
+                    ));
+                }
                 match tok.parse::<f64>() {
                     Ok(x) if x.is_finite() => v.push(x),
+                    // The value is not quoted: the file may be anything (issue 18).
                     _ => {
                         return Err(c.attr_invalid(
                             "file",
                             format!(
-                                "height file '{}' line {}: '{tok}' is not a finite number",
+                                "height file '{}' line {}: a value that is not a finite number",
                                 file.display(),
                                 k + 1
                             ),
@@ -279,6 +330,13 @@ fn read_grid(c: &El<'_>) -> Result<HeightGrid, LoadError> {
         }
         v
     };
+    if let Some(&z) = heights.iter().find(|z| z.abs() > MAX_LENGTH) {
+        return Err(c.err(ErrorKind::OutOfRange {
+            attribute: "height".into(),
+            value: z,
+            requirement: "every height must lie within ±1e4 m (the loader's MAX_LENGTH)",
+        }));
+    }
     HeightGrid::new(nx, ny, dx, dy, origin, heights).map_err(|e| match e {
         HeightGridError::WrongSampleCount { .. } => c.err(ErrorKind::Invalid(format!(
             "heightfield: {e} (nx × ny samples, row-major by y)"
@@ -358,12 +416,8 @@ pub(super) fn read_soil(c: &El<'_>, spec: &mut MachineSpec) -> Result<(), LoadEr
         None => None,
         Some(h) => {
             h.check(&["min", "max"], &[])?;
-            let min = h
-                .vec3("min")?
-                .ok_or_else(|| h.err(ErrorKind::MissingAttribute("min")))?;
-            let max = h
-                .vec3("max")?
-                .ok_or_else(|| h.err(ErrorKind::MissingAttribute("max")))?;
+            let min = required_vec3(&h, "min")?;
+            let max = required_vec3(&h, "max")?;
             if (0..3).any(|k| max[k] <= min[k]) {
                 return Err(h.err(ErrorKind::Invalid(
                     "the hopper box needs max > min along x, y and z".into(),
@@ -383,9 +437,12 @@ pub(super) fn read_soil(c: &El<'_>, spec: &mut MachineSpec) -> Result<(), LoadEr
     Ok(())
 }
 
+/// A required position, m (within ±`MAX_LENGTH`).
 fn required_vec3(c: &El<'_>, name: &'static str) -> Result<Vector3<f64>, LoadError> {
-    c.vec3(name)?
-        .ok_or_else(|| c.err(ErrorKind::MissingAttribute(name)))
+    if !c.has(name) {
+        return Err(c.err(ErrorKind::MissingAttribute(name)));
+    }
+    c.position_or(name, Vector3::zeros())
 }
 
 /// `<bucket body edge_a edge_b blade mouth heaped_capacity payload_com dump_angle
@@ -429,7 +486,7 @@ pub(super) fn read_bucket(c: &El<'_>, spec: &mut MachineSpec) -> Result<(), Load
         blade: c.axis_or("blade", Vector3::zeros())?,
         mouth: c.axis_or("mouth", Vector3::zeros())?,
         heaped_capacity: c.positive("heaped_capacity")?,
-        payload_com: c.vec3_or("payload_com", (edge_a + edge_b) * 0.5)?,
+        payload_com: c.position_or("payload_com", (edge_a + edge_b) * 0.5)?,
         dump_angle,
         release_time: c.opt_positive("release_time")?.unwrap_or(1.5),
         source: c.source(),
@@ -472,10 +529,10 @@ pub(super) fn read_tire(c: &El<'_>, spec: &mut MachineSpec) -> Result<(), LoadEr
     let tire = TireSpec {
         name,
         body: 0,
-        center: c.vec3_or("center", Vector3::zeros())?,
+        center: c.position_or("center", Vector3::zeros())?,
         axle: c.axis_or("axle", Vector3::y())?,
-        radius: c.positive("radius")?,
-        width: c.positive("width")?,
+        radius: c.positive_length("radius")?,
+        width: c.positive_length("width")?,
         discs: c.usize_or("discs", 3)?,
         radial_stiffness: c.positive("radial_stiffness")?,
         radial_damping: c.nonneg_or("radial_damping", 0.0)?,

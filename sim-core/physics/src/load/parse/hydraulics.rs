@@ -3,6 +3,7 @@
 
 use super::El;
 use crate::load::error::{ErrorKind, LoadError};
+use crate::load::limits::MAX_HYDRAULIC_ELEMENTS;
 use crate::load::spec::*;
 
 const HYDRAULICS_CHILDREN: &[&str] = &[
@@ -19,6 +20,14 @@ pub(super) fn read_hydraulics(el: &El<'_>, spec: &mut MachineSpec) -> Result<(),
         hs.source = Some(el.source());
     }
     for c in el.children() {
+        if hs.elements.len() >= MAX_HYDRAULIC_ELEMENTS
+            || hs.connects.len() >= 4 * MAX_HYDRAULIC_ELEMENTS
+        {
+            return Err(c.err(ErrorKind::Invalid(format!(
+                "more than {MAX_HYDRAULIC_ELEMENTS} hydraulic elements or {} connections (the loader's limits)",
+                4 * MAX_HYDRAULIC_ELEMENTS
+            ))));
+        }
         let kind = match c.name() {
             "connect" => {
                 c.check(&["from", "to"], &[])?;

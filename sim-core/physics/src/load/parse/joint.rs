@@ -2,6 +2,7 @@
 
 use super::El;
 use crate::load::error::{ErrorKind, LoadError};
+use crate::load::limits::MAX_LENGTH;
 use crate::load::spec::*;
 use nalgebra::Vector3;
 
@@ -73,6 +74,22 @@ pub(super) fn read_joint(j: &El<'_>) -> Result<JointSpec, LoadError> {
             }));
         }
     };
+    // Bounded so that the initial configuration is one the step can start from: positions
+    // within the loader's MAX_LENGTH (angles too), speeds below the runaway speed.
+    if let Some(&x) = q0.iter().find(|x| x.abs() > MAX_LENGTH) {
+        return Err(j.range_err(
+            "q0",
+            x,
+            "each coordinate must lie within ±1e4 m or rad (the loader's MAX_LENGTH)",
+        ));
+    }
+    if let Some(&x) = v0.iter().find(|x| x.abs() > crate::data::RUNAWAY_SPEED) {
+        return Err(j.range_err(
+            "v0",
+            x,
+            "each velocity must lie within ±1e4 m/s or rad/s (the loader's bound, the step's runaway speed)",
+        ));
+    }
     let scalar = !cut && kind.scalar_coordinates();
     let ncoord = if scalar { nv } else { 0 };
     let mut limits = vec![None; ncoord];

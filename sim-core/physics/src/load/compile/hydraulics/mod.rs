@@ -7,6 +7,7 @@ mod nets;
 use super::names::check_unique;
 use crate::hydraulics::Circuit;
 use crate::load::error::{ErrorKind, LoadError};
+use crate::load::limits::MAX_HYDRAULIC_NODES;
 use crate::load::spec::*;
 use nalgebra::Vector3;
 
@@ -49,6 +50,16 @@ pub(super) fn compile_hydraulics(
     let graph = nets::Graph::new(&hs.elements);
     let groups = nets::connect(&graph, &hs.connects)?;
     let (net_of_group, nets, free) = nets::oil_nets(&graph, &groups)?;
+    if nets.len() > MAX_HYDRAULIC_NODES {
+        let src = hs
+            .source
+            .clone()
+            .unwrap_or_else(|| hs.elements[0].source.clone());
+        return Err(src.error(ErrorKind::Invalid(format!(
+            "{} hydraulic nodes: more than {MAX_HYDRAULIC_NODES} (the loader's limit)",
+            nets.len()
+        ))));
+    }
     let (signal_of_group, signals) = nets::signal_lines(&graph, &groups)?;
     let mut builder = elements::Builder {
         circuit: Circuit {
