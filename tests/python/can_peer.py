@@ -17,7 +17,7 @@ import time
 import can
 import cantools
 
-DBC = os.path.join(os.path.dirname(__file__), "..", "..", "dbc", "iso11783_aux_valves.dbc")
+DBC = os.path.join(os.path.dirname(__file__), "..", "..", "io-bridge", "dbc", "iso11783_aux_valves.dbc")
 db = cantools.database.load_file(DBC)
 
 

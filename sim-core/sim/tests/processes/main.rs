@@ -1,6 +1,6 @@
 //! The `sim` binary as real processes, one test binary: the solver, its control service,
 //! reconnecting clients, the main job, the Python client, the solver thread's allocations
-//! and `sim offline`. The harness is sim-testkit's `process`.
+//! and `sim offline`; poisonous models sent to a running solver (issue 18). The harness is sim-testkit's `process`.
 
 mod allocations;
 mod control;
@@ -8,6 +8,7 @@ mod main_job;
 mod offline_cli;
 mod python_client;
 mod reconnect;
+mod robust_control;
 mod solver;
 
 /// The `sim` binary of this package.
