@@ -557,9 +557,14 @@ impl Xvfb {
         else {
             return Err("Xvfb is not installed (apt-get install xvfb; .ci/run does)".into());
         };
-        // Displays 50..150, starting from one derived from the pid so parallel tests and
-        // test binaries do not collide.
-        let base = 50 + std::process::id() % 50;
+        // Displays 50..150, starting from one derived from the pid and a per-process count,
+        // one start at a time in this process: two tests of one binary starting together
+        // could otherwise both see the socket of one server appear and both take it, and
+        // the first to finish would stop the other's display under its viewer.
+        static STARTING: std::sync::Mutex<u32> = std::sync::Mutex::new(0);
+        let mut started = STARTING.lock().unwrap_or_else(|p| p.into_inner());
+        *started += 1;
+        let base = 50 + (std::process::id() + 13 * *started) % 50;
         for k in 0..100 {
             let n = base + (k * 7) % 100;
             let lock = PathBuf::from(format!("/tmp/.X{n}-lock"));
@@ -583,7 +588,13 @@ impl Xvfb {
                 .map_err(|e| format!("cannot start {}: {e}", bin.display()))?;
             let end = Instant::now() + Duration::from_secs(15);
             while Instant::now() < end {
-                if sock.exists() {
+                // The socket is there and this server is still running: it is ours (a server
+                // that lost a race for the display exits at once on the lock).
+                if sock.exists() && matches!(child.try_wait(), Ok(None)) {
+                    std::thread::sleep(Duration::from_millis(100));
+                    if !matches!(child.try_wait(), Ok(None)) {
+                        break;
+                    }
                     return Ok(Xvfb {
                         display: format!(":{n}"),
                         child,
