@@ -12,6 +12,7 @@ import argparse
 import ctypes
 import json
 import math
+import os
 import sys
 import time
 
@@ -107,6 +108,8 @@ def main():
     cmd = CommandMsg()
     cmd.layout_version, cmd.msg_size = LAYOUT_VERSION, ctypes.sizeof(CommandMsg)
     cmd.seq, cmd.source, cmd.throttle = 1, SOURCE_TEST, 0.5
+    # seq counts per publisher_id: any number unique among the publishers, e.g. the pid.
+    cmd.publisher_id = os.getpid() & 0xFFFFFFFF
     echoed = None
     while echoed is None:
         if time.monotonic() > end:

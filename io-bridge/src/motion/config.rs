@@ -53,7 +53,10 @@ pub struct Output {
     pub stale_ms: f64,
     /// Engage, disengage and fade ramps, s.
     pub ramp_s: f64,
-    /// Local address to send from (`0.0.0.0:0`: any).
+    /// Local address to send from, `IP:PORT`: the address of the interface that reaches the
+    /// platform (port 0: any free port). Default `127.0.0.1:0` (a platform, or its
+    /// simulator, on this machine). An unspecified address (`0.0.0.0`, `::`) is refused: the
+    /// socket would be reachable on every interface.
     pub bind: String,
     /// Allow broadcast destinations.
     pub allow_broadcast: bool,
@@ -67,7 +70,7 @@ impl Default for Output {
             rate_hz: 60.0,
             stale_ms: 100.0,
             ramp_s: 2.0,
-            bind: "0.0.0.0:0".into(),
+            bind: "127.0.0.1:0".into(),
             allow_broadcast: false,
             destination: Vec::new(),
             moog: MoogWords::default(),
@@ -104,8 +107,37 @@ impl MotionConfig {
         if !positive(o.stale_ms) || !positive(o.ramp_s) {
             return Err("output.stale_ms and output.ramp_s must be positive".into());
         }
-        c.destinations()?;
+        let dests = c.destinations()?;
+        c.bind_address(&dests)?;
         Ok(c)
+    }
+
+    /// `output.bind` as a socket address, checked against the destinations.
+    pub fn bind_address(&self, dests: &[(SocketAddr, Format)]) -> Result<SocketAddr, String> {
+        let b = &self.output.bind;
+        let a: SocketAddr = b
+            .parse()
+            .map_err(|_| format!("output.bind '{b}' is not IP:PORT (names are not resolved)"))?;
+        if a.ip().is_unspecified() {
+            return Err(format!(
+                "output.bind {a} would bind every interface: give the address of the interface \
+                 that reaches the platform (127.0.0.1:0 for one on this machine)"
+            ));
+        }
+        for (d, _) in dests {
+            if d.is_ipv4() != a.is_ipv4() {
+                return Err(format!(
+                    "output.bind {a} and destination {d} are of different IP versions"
+                ));
+            }
+            if a.ip().is_loopback() && !d.ip().is_loopback() {
+                return Err(format!(
+                    "output.bind {a} is a loopback address and cannot reach destination {d}: \
+                     set output.bind to the address of the interface on that network"
+                ));
+            }
+        }
+        Ok(a)
     }
 
     /// The destinations as socket addresses, checked.
@@ -147,6 +179,15 @@ mod tests {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/motion.toml");
         let c = MotionConfig::load(&p).unwrap();
         assert!(!c.output.destination.is_empty());
+        // The shipped config and the default send from loopback only.
+        let loopback = "127.0.0.1:0".parse::<SocketAddr>().unwrap();
+        assert_eq!(c.bind_address(&c.destinations().unwrap()), Ok(loopback));
+        assert_eq!(Output::default().bind, "127.0.0.1:0");
+        let lan = MotionConfig::parse(
+            "[output]\nbind = \"192.168.1.10:0\"\n[[output.destination]]\naddress = \"192.168.1.20:7400\"\nformat = \"pose\"\n",
+        )
+        .unwrap();
+        assert_eq!(lan.output.bind, "192.168.1.10:0");
         for (t, why) in [
             ("[washout]\ntilt_max_deg = 80\n", "tilt_max_deg"),
             ("[platform]\nlength_min = 2.0\n", "length_min"),
@@ -160,6 +201,13 @@ mod tests {
                 "broadcast",
             ),
             ("[output]\nspeed = 3\n", "unknown field"),
+            ("[output]\nbind = \"0.0.0.0:0\"\n", "every interface"),
+            ("[output]\nbind = \"[::]:0\"\n", "every interface"),
+            ("[output]\nbind = \"localhost:0\"\n", "not IP:PORT"),
+            (
+                "[output]\nbind = \"127.0.0.1:0\"\n[[output.destination]]\naddress = \"192.168.1.20:7400\"\nformat = \"pose\"\n",
+                "cannot reach",
+            ),
         ] {
             let e = MotionConfig::parse(t)
                 .and_then(|c| super::super::stewart::Stewart::new(c.platform.clone()).map(|_| c));

@@ -78,8 +78,9 @@ pub fn run(
     signals::install()?;
     let mut stewart = Stewart::new(cfg.platform.clone())?;
     let dests = cfg.destinations()?;
-    let socket = UdpSocket::bind(&cfg.output.bind)
-        .map_err(|e| format!("output.bind {}: {e}", cfg.output.bind))?;
+    // The configured interface only (checked: never every interface).
+    let bind = cfg.bind_address(&dests)?;
+    let socket = UdpSocket::bind(bind).map_err(|e| format!("output.bind {bind}: {e}"))?;
     if cfg.output.allow_broadcast {
         socket.set_broadcast(true).map_err(|e| e.to_string())?;
     }

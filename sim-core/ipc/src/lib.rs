@@ -15,10 +15,17 @@
 //! - opening the services with the settings all processes must agree on ([`open_command`],
 //!   [`open_state`], [`open_diagnostics`], [`open_control`]): safe overflow everywhere, so the
 //!   solver never blocks on a consumer, a consumer that falls behind loses only its own
-//!   history;
+//!   history; exactly the documented settings, whoever creates a service, and a service that
+//!   exists with other settings is an error naming what differs and who is attached
+//!   ([`IpcError::ServiceSettings`]); one publisher on the state ([`check_no_solver`],
+//!   [`IpcError::SolverRunning`]); errors for taken slots name their holders
+//!   ([`publishers_of`], [`describe_holders`]);
 //! - the ports ([`publisher`], [`subscriber`], [`control_server`], [`control_client`]), an
 //!   in-place [`loan`] + [`send`], [`receive_latest`] for "newest command only";
 //! - the iceoryx2 configuration ([`config`]) and dead-node cleanup ([`cleanup_dead_nodes`]);
+//!   the ids of the services as they are on disk ([`current_service_id`]), to notice one
+//!   removed or replaced by another process; connections to peers that failed, counted
+//!   instead of logged ([`degradations`]);
 //! - a blocking control call for tools and tests ([`control_request`]).
 //!
 //! ```no_run

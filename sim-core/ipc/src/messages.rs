@@ -93,8 +93,13 @@ pub struct CommandMsg {
     pub flags: u32,
     /// Raw button bits of the operator devices, bit i = button i.
     pub buttons: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// Who sent it: a number unique among the publishers of one instance, constant for the
+    /// life of a publisher (0 = not named). `seq` counts per `publisher_id`, so the solver
+    /// counts gaps (lost commands) per publisher. [`crate::publish`] and [`crate::loan`]
+    /// fill it in from the iceoryx2 publisher's id when it is 0; other clients set their own
+    /// (e.g. their process id). This was the reserved word of layout 1, so the layout and
+    /// its version did not change: a client that leaves it 0 still works.
+    pub publisher_id: u32,
     /// Valve spool references / joystick functions, normalized -1..1 (0 = neutral).
     pub channels: [f64; MAX_CHANNELS],
     /// Engine throttle, 0..1.

@@ -9,16 +9,23 @@ use iceoryx2::port::client::Client;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::{LoanError, ReceiveError, SendError};
+use iceoryx2::port::{
+    DegradationAction, DegradationCause, DegradationInfo, LoanError, ReceiveError, SendError,
+};
 use iceoryx2::prelude::{
-    BackpressureStrategy, CallbackProgression, FilePath, NodeName, SemanticString, ServiceName,
+    BackpressureStrategy, CallbackProgression, FilePath, MessagingPattern, NodeName,
+    SemanticString, ServiceName,
 };
 use iceoryx2::sample::Sample;
 use iceoryx2::sample_mut::SampleMut;
 use iceoryx2::service::Service as _;
+use iceoryx2::service::port_factory::PortFactory as _;
+use iceoryx2::service::static_config::publish_subscribe::StaticConfig as PubSubConfig;
+use iceoryx2::service::static_config::request_response::StaticConfig as ControlConfig;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 /// The iceoryx2 service flavour every process uses: inter-process, shared memory.
@@ -52,6 +59,21 @@ pub enum IpcError {
     Node { name: String, reason: String },
     /// A service could not be opened or created.
     OpenService { service: String, reason: String },
+    /// The service exists with settings other than the documented ones (someone created it
+    /// differently): which settings differ, and the processes attached to it.
+    ServiceSettings {
+        service: String,
+        /// `max_publishers 1 (documented 4), ...`.
+        differences: String,
+        /// `node "x" (pid 12), ...`.
+        holders: String,
+    },
+    /// Another process already publishes the state of this prefix: a solver runs there.
+    SolverRunning {
+        prefix: String,
+        /// The publishers of `{prefix}/state`: `node "sim_solver" (pid 12)`.
+        holders: String,
+    },
     /// A publisher, subscriber, server or client could not be created.
     CreatePort {
         service: String,
@@ -185,6 +207,24 @@ impl fmt::Display for IpcError {
                 write!(f, "cannot open or create service {service:?}: ")?;
                 with_hint(f, reason)
             }
+            IpcError::ServiceSettings {
+                service,
+                differences,
+                holders,
+            } => write!(
+                f,
+                "service {service:?} exists with settings other than the documented ones \
+                 (docs/ipc-layout.md): {differences}; another process created it differently, \
+                 attached: {holders}. Stop that process (services opened through sim_ipc, or \
+                 with `.open()`, never differ); the service goes when its last process does"
+            ),
+            IpcError::SolverRunning { prefix, holders } => write!(
+                f,
+                "a solver already runs on prefix '{}': {holders} publishes '{}' (it allows \
+                 one publisher); stop it, or start this one with another --prefix",
+                prefix.trim_end_matches('/'),
+                super::service_name(prefix, ServiceKind::State)
+            ),
             IpcError::CreatePort {
                 service,
                 port,
@@ -355,10 +395,11 @@ pub const COMMAND_QOS: PubSubQos = PubSubQos {
     subscriber_max_borrowed_samples: 2,
 };
 
-/// State: the solver (plus one slot for a restarting successor) publishes, many consumers
-/// subscribe; a late subscriber gets the newest state at once.
+/// State: the solver is its only publisher (one solver per prefix: a second one, or a
+/// process publishing fake states, cannot join), many consumers subscribe; a late subscriber
+/// gets the newest state at once.
 pub const STATE_QOS: PubSubQos = PubSubQos {
-    max_publishers: 2,
+    max_publishers: 1,
     max_subscribers: 16,
     max_nodes: 32,
     history_size: 1,
@@ -366,9 +407,9 @@ pub const STATE_QOS: PubSubQos = PubSubQos {
     subscriber_max_borrowed_samples: 2,
 };
 
-/// Diagnostics: low rate, a few consumers.
+/// Diagnostics: the solver publishes (the only publisher), low rate, a few consumers.
 pub const DIAGNOSTICS_QOS: PubSubQos = PubSubQos {
-    max_publishers: 2,
+    max_publishers: 1,
     max_subscribers: 8,
     max_nodes: 16,
     history_size: 1,
@@ -386,9 +427,9 @@ pub struct ControlQos {
     pub max_response_buffer_size: usize,
 }
 
-/// Control: the solver serves (plus one slot for a successor), tools and tests are clients.
+/// Control: the solver is the only server, tools and tests are clients.
 pub const CONTROL_QOS: ControlQos = ControlQos {
-    max_servers: 2,
+    max_servers: 1,
     max_clients: 8,
     max_nodes: 16,
     max_active_requests_per_client: 4,
@@ -420,11 +461,19 @@ pub trait Topic: Message {
     const KIND: ServiceKind;
     /// The settings of its service.
     const QOS: PubSubQos;
+    /// Names the sending publisher in the message, if the message has a place for it and it
+    /// is not named yet ([`CommandMsg::publisher_id`]).
+    fn name_publisher(&mut self, _tag: u32) {}
 }
 
 impl Topic for CommandMsg {
     const KIND: ServiceKind = ServiceKind::Command;
     const QOS: PubSubQos = COMMAND_QOS;
+    fn name_publisher(&mut self, tag: u32) {
+        if self.publisher_id == 0 {
+            self.publisher_id = tag;
+        }
+    }
 }
 impl Topic for StateMsg {
     const KIND: ServiceKind = ServiceKind::State;
@@ -435,12 +484,109 @@ impl Topic for DiagnosticsMsg {
     const QOS: PubSubQos = DIAGNOSTICS_QOS;
 }
 
+/// What differs between an existing publish-subscribe service and the documented settings.
+fn pubsub_differences(c: &PubSubConfig, q: &PubSubQos) -> Vec<String> {
+    let mut d = Vec::new();
+    let mut cmp = |what: &str, is: usize, documented: usize| {
+        if is != documented {
+            d.push(format!("{what} {is} (documented {documented})"));
+        }
+    };
+    cmp("max_publishers", c.max_publishers(), q.max_publishers);
+    cmp("max_subscribers", c.max_subscribers(), q.max_subscribers);
+    cmp("max_nodes", c.max_nodes(), q.max_nodes);
+    cmp("history_size", c.history_size(), q.history_size);
+    cmp(
+        "subscriber_max_buffer_size",
+        c.subscriber_max_buffer_size(),
+        q.subscriber_max_buffer_size,
+    );
+    cmp(
+        "subscriber_max_borrowed_samples",
+        c.subscriber_max_borrowed_samples(),
+        q.subscriber_max_borrowed_samples,
+    );
+    if !c.has_safe_overflow() {
+        d.push("no safe overflow (documented: safe overflow)".to_owned());
+    }
+    d
+}
+
+/// What differs between an existing control service and the documented settings.
+fn control_differences(c: &ControlConfig, q: &ControlQos) -> Vec<String> {
+    let mut d = Vec::new();
+    let mut cmp = |what: &str, is: usize, documented: usize| {
+        if is != documented {
+            d.push(format!("{what} {is} (documented {documented})"));
+        }
+    };
+    cmp("max_servers", c.max_servers(), q.max_servers);
+    cmp("max_clients", c.max_clients(), q.max_clients);
+    cmp("max_nodes", c.max_nodes(), q.max_nodes);
+    cmp(
+        "max_active_requests_per_client",
+        c.max_active_requests_per_client(),
+        q.max_active_requests_per_client,
+    );
+    cmp(
+        "max_response_buffer_size",
+        c.max_response_buffer_size(),
+        q.max_response_buffer_size,
+    );
+    if !c.has_safe_overflow_for_requests() || !c.has_safe_overflow_for_responses() {
+        d.push("no safe overflow (documented: safe overflow for requests and responses)".into());
+    }
+    d
+}
+
+fn pattern(kind: ServiceKind) -> MessagingPattern {
+    match kind {
+        ServiceKind::Control => MessagingPattern::RequestResponse,
+        _ => MessagingPattern::PublishSubscribe,
+    }
+}
+
+/// What differs between the service of `kind` as it exists and the documented settings,
+/// and who is attached to it; `None` when it does not exist (or cannot be read).
+fn existing_differences(sn: &ServiceName, kind: ServiceKind) -> Option<(Vec<String>, String)> {
+    let cfg = config().ok()?;
+    let details = Ipc::details(sn, cfg, pattern(kind)).ok()??;
+    let differences = match pubsub_qos(kind) {
+        Some(q) => pubsub_differences(details.static_details.publish_subscribe(), &q),
+        None => control_differences(details.static_details.request_response(), &CONTROL_QOS),
+    };
+    let holders = details
+        .dynamic_details
+        .map(|d| d.nodes.iter().filter_map(holder_of).collect::<Vec<_>>())
+        .unwrap_or_default();
+    Some((differences, describe_holders(&holders)))
+}
+
+/// The error of a failed open: the settings that differ when the service exists otherwise.
+fn open_error(name: String, sn: &ServiceName, kind: ServiceKind, reason: String) -> IpcError {
+    match existing_differences(sn, kind) {
+        Some((differences, holders)) if !differences.is_empty() => IpcError::ServiceSettings {
+            service: name,
+            differences: differences.join(", "),
+            holders,
+        },
+        _ => IpcError::OpenService {
+            service: name,
+            reason,
+        },
+    }
+}
+
 /// Opens (or creates) the publish-subscribe service for `T` under `prefix`, with the settings
-/// of [`pubsub_qos`]: safe overflow, so a publisher never blocks on a slow subscriber.
+/// of [`pubsub_qos`]: safe overflow, so a publisher never blocks on a slow subscriber. Whoever
+/// creates it, it has exactly these settings: a service that exists with any other setting
+/// (created by some other process) is an [`IpcError::ServiceSettings`] naming what differs
+/// and who is attached, never opened.
 pub fn open_topic<T: Topic>(node: &Node<Ipc>, prefix: &str) -> Result<PubSub<T>, IpcError> {
     let (name, sn) = iox_service_name(prefix, T::KIND)?;
     let q = T::QOS;
-    node.service_builder(&sn)
+    let service = node
+        .service_builder(&sn)
         .publish_subscribe::<T>()
         .enable_safe_overflow(true)
         .history_size(q.history_size)
@@ -450,10 +596,17 @@ pub fn open_topic<T: Topic>(node: &Node<Ipc>, prefix: &str) -> Result<PubSub<T>,
         .max_subscribers(q.max_subscribers)
         .max_nodes(q.max_nodes)
         .open_or_create()
-        .map_err(|e| IpcError::OpenService {
+        .map_err(|e| open_error(name.clone(), &sn, T::KIND, format!("{e:?}")))?;
+    let differences = pubsub_differences(service.static_config(), &q);
+    if !differences.is_empty() {
+        let holders = holders_of_nodes(|cb| service.nodes(cb));
+        return Err(IpcError::ServiceSettings {
             service: name,
-            reason: format!("{e:?}"),
-        })
+            differences: differences.join(", "),
+            holders: describe_holders(&holders),
+        });
+    }
+    Ok(service)
 }
 
 /// `{prefix}/command`.
@@ -474,11 +627,13 @@ pub fn open_diagnostics(
     open_topic(node, prefix)
 }
 
-/// `{prefix}/control`: request-response with safe overflow on both sides.
+/// `{prefix}/control`: request-response with safe overflow on both sides, exactly the
+/// documented settings (see [`open_topic`]).
 pub fn open_control(node: &Node<Ipc>, prefix: &str) -> Result<ControlService, IpcError> {
     let (name, sn) = iox_service_name(prefix, ServiceKind::Control)?;
     let q = CONTROL_QOS;
-    node.service_builder(&sn)
+    let service = node
+        .service_builder(&sn)
         .request_response::<ControlRequest, ControlResponse>()
         .enable_safe_overflow_for_requests(true)
         .enable_safe_overflow_for_responses(true)
@@ -488,10 +643,181 @@ pub fn open_control(node: &Node<Ipc>, prefix: &str) -> Result<ControlService, Ip
         .max_active_requests_per_client(q.max_active_requests_per_client)
         .max_response_buffer_size(q.max_response_buffer_size)
         .open_or_create()
-        .map_err(|e| IpcError::OpenService {
+        .map_err(|e| open_error(name.clone(), &sn, ServiceKind::Control, format!("{e:?}")))?;
+    let differences = control_differences(service.static_config(), &q);
+    if !differences.is_empty() {
+        let holders = holders_of_nodes(|cb| service.nodes(cb));
+        return Err(IpcError::ServiceSettings {
             service: name,
-            reason: format!("{e:?}"),
+            differences: differences.join(", "),
+            holders: describe_holders(&holders),
+        });
+    }
+    Ok(service)
+}
+
+/// A process attached to a service: its node's name and process id.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Holder {
+    /// The iceoryx2 node name (empty when the node has none or its details are unreadable).
+    pub node: String,
+    /// The process id (-1 when unknown).
+    pub pid: i32,
+    /// Whether the process is alive (a dead one holds its slots until a dead-node cleanup).
+    pub alive: bool,
+}
+
+impl fmt::Display for Holder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "node {:?} (pid {}", self.node, self.pid)?;
+        if !self.alive {
+            write!(f, ", dead")?;
+        }
+        write!(f, ")")
+    }
+}
+
+fn holder_of(state: &NodeState<Ipc>) -> Option<Holder> {
+    let (view_id, details, alive) = match state {
+        NodeState::Alive(v) => (*v.id(), v.details().clone(), true),
+        NodeState::Dead(v) => (*v.id(), v.details().clone(), false),
+        NodeState::Inaccessible(id) | NodeState::Undefined(id) => (*id, None, true),
+    };
+    let pid = details
+        .as_ref()
+        .map(|d| d.process_id().value())
+        .or_else(|| view_id.pid::<Ipc>().ok().map(|p| p.value()))
+        .unwrap_or(-1);
+    let node = details
+        .map(|d| d.name().as_str().to_owned())
+        .unwrap_or_default();
+    Some(Holder { node, pid, alive })
+}
+
+/// The holders of the nodes a `list` callback walks.
+fn holders_of_nodes<E>(
+    list: impl FnOnce(&mut dyn FnMut(NodeState<Ipc>) -> CallbackProgression) -> Result<(), E>,
+) -> Vec<Holder> {
+    let mut out = Vec::new();
+    let _ = list(&mut |state| {
+        out.extend(holder_of(&state));
+        CallbackProgression::Continue
+    });
+    out
+}
+
+/// `node "a" (pid 1), node "b" (pid 2)`, counting repeats: `node "a" (pid 1) x4`.
+pub fn describe_holders(holders: &[Holder]) -> String {
+    if holders.is_empty() {
+        return "no process".to_owned();
+    }
+    let mut seen: Vec<(&Holder, usize)> = Vec::new();
+    for h in holders {
+        match seen.iter_mut().find(|(s, _)| *s == h) {
+            Some((_, n)) => *n += 1,
+            None => seen.push((h, 1)),
+        }
+    }
+    seen.iter()
+        .map(|(h, n)| {
+            if *n > 1 {
+                format!("{h} x{n}")
+            } else {
+                h.to_string()
+            }
         })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The processes whose publishers are on `service`, one entry per publisher.
+pub fn publishers_of<T: Topic>(service: &PubSub<T>) -> Vec<Holder> {
+    let mut ids = Vec::new();
+    service.dynamic_config().list_publishers(|p| {
+        ids.push(p.node_id);
+        CallbackProgression::Continue
+    });
+    port_holders(service, &ids)
+}
+
+/// The processes whose subscribers are on `service`, one entry per subscriber.
+pub fn subscribers_of<T: Topic>(service: &PubSub<T>) -> Vec<Holder> {
+    let mut ids = Vec::new();
+    service.dynamic_config().list_subscribers(|p| {
+        ids.push(p.node_id);
+        CallbackProgression::Continue
+    });
+    port_holders(service, &ids)
+}
+
+fn port_holders<T: Topic>(
+    service: &PubSub<T>,
+    ids: &[iceoryx2::identifiers::UniqueNodeId],
+) -> Vec<Holder> {
+    let mut nodes = Vec::new();
+    let _ = service.nodes(|state| {
+        let id = *state.node_id();
+        nodes.extend(holder_of(&state).map(|h| (id, h)));
+        CallbackProgression::Continue
+    });
+    ids.iter()
+        .map(|id| {
+            nodes
+                .iter()
+                .find(|(n, _)| n == id)
+                .map(|(_, h)| h.clone())
+                .unwrap_or_else(|| Holder {
+                    node: String::new(),
+                    pid: id.pid::<Ipc>().map_or(-1, |p| p.value()),
+                    alive: true,
+                })
+        })
+        .collect()
+}
+
+/// Checks that no solver runs on `prefix`: [`IpcError::SolverRunning`] naming the process
+/// that publishes `{prefix}/state` when one does. Opens the state service (never creates it)
+/// with a short-lived node of its own; any other problem is left to the real open.
+pub fn check_no_solver(prefix: &str) -> Result<(), IpcError> {
+    let (_, sn) = iox_service_name(prefix, ServiceKind::State)?;
+    let probe = node("sim_probe")?;
+    let Ok(service) = probe
+        .service_builder(&sn)
+        .publish_subscribe::<StateMsg>()
+        .open()
+    else {
+        return Ok(());
+    };
+    let publishers = publishers_of(&service);
+    if publishers.iter().any(|h| h.alive) {
+        return Err(IpcError::SolverRunning {
+            prefix: prefix.to_owned(),
+            holders: describe_holders(&publishers),
+        });
+    }
+    Ok(())
+}
+
+/// The id iceoryx2 gave the service of `kind` under `prefix` when it was created, as it is
+/// now (`None`: no such service). A service removed and created again has a new id.
+pub fn current_service_id(prefix: &str, kind: ServiceKind) -> Result<Option<u128>, IpcError> {
+    let (_, sn) = iox_service_name(prefix, kind)?;
+    let cfg = config()?;
+    Ipc::details(&sn, cfg, pattern(kind))
+        .map(|d| d.map(|d| d.static_details.unique_service_id().value()))
+        .map_err(|e| IpcError::Nodes {
+            reason: format!("reading {}: {e:?}", sn.as_str()),
+        })
+}
+
+/// The id of an opened publish-subscribe service (compare with [`current_service_id`]).
+pub fn service_id<T: Topic>(service: &PubSub<T>) -> u128 {
+    service.unique_service_id().value()
+}
+
+/// The id of the opened control service (compare with [`current_service_id`]).
+pub fn control_service_id(service: &ControlService) -> u128 {
+    service.unique_service_id().value()
 }
 
 fn port_error(kind: ServiceKind, port: &'static str, e: impl fmt::Debug) -> IpcError {
@@ -502,14 +828,62 @@ fn port_error(kind: ServiceKind, port: &'static str, e: impl fmt::Debug) -> IpcE
     }
 }
 
-/// A publisher that never blocks: a full subscriber queue loses its oldest sample.
+/// A port error that, when every slot is taken, names who holds them.
+fn slots_error(
+    kind: ServiceKind,
+    port: &'static str,
+    e: impl fmt::Debug,
+    max: usize,
+    holders: impl FnOnce() -> Vec<Holder>,
+) -> IpcError {
+    let mut err = port_error(kind, port, e);
+    if let IpcError::CreatePort { reason, .. } = &mut err
+        && reason.contains("ExceedsMax")
+    {
+        reason.push_str(&format!(
+            "; its {max} {port} slot(s) are held by {}",
+            describe_holders(&holders())
+        ));
+    }
+    err
+}
+
+static DEGRADATIONS: AtomicU64 = AtomicU64::new(0);
+
+/// iceoryx2 calls this when a port cannot connect to a new peer (the peer died or is being
+/// removed, or its connection file is damaged). The default handler logs a warning that
+/// formats the whole port (~9 KB, allocating) on the thread that sends or receives; this
+/// one only counts (see [`degradations`]) and carries on without that peer.
+fn count_degradation(_: DegradationCause, _: &DegradationInfo) -> DegradationAction {
+    DEGRADATIONS.fetch_add(1, Ordering::Relaxed);
+    DegradationAction::Ignore
+}
+
+/// Connections to peers that this process's ports could not establish (see
+/// `docs/ipc-layout.md`, "What the hot path can log or allocate").
+pub fn degradations() -> u64 {
+    DEGRADATIONS.load(Ordering::Relaxed)
+}
+
+/// A publisher that never blocks: a full subscriber queue loses its oldest sample. On a
+/// service that allows one publisher ([`STATE_QOS`]) a second one is refused, naming the
+/// first.
 pub fn publisher<T: Topic>(service: &PubSub<T>) -> Result<Publisher<Ipc, T, ()>, IpcError> {
     service
         .publisher_builder()
         .backpressure_strategy(BackpressureStrategy::DiscardData)
         .max_loaned_samples(2)
+        .set_degradation_handler(count_degradation)
         .create()
-        .map_err(|e| port_error(T::KIND, "publisher", e))
+        .map_err(|e| {
+            slots_error(
+                T::KIND,
+                "publisher",
+                e,
+                service.static_config().max_publishers(),
+                || publishers_of(service),
+            )
+        })
 }
 
 /// A subscriber with a queue of `buffer` samples (at most the service's
@@ -518,11 +892,21 @@ pub fn subscriber<T: Topic>(
     service: &PubSub<T>,
     buffer: Option<usize>,
 ) -> Result<Subscriber<Ipc, T, ()>, IpcError> {
-    let mut b = service.subscriber_builder();
+    let mut b = service
+        .subscriber_builder()
+        .set_degradation_handler(count_degradation);
     if let Some(n) = buffer {
         b = b.buffer_size(n);
     }
-    b.create().map_err(|e| port_error(T::KIND, "subscriber", e))
+    b.create().map_err(|e| {
+        slots_error(
+            T::KIND,
+            "subscriber",
+            e,
+            service.static_config().max_subscribers(),
+            || subscribers_of(service),
+        )
+    })
 }
 
 /// The solver's control server; it never blocks on a client that does not collect answers.
@@ -530,8 +914,18 @@ pub fn control_server(service: &ControlService) -> Result<ControlServer, IpcErro
     service
         .server_builder()
         .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .set_request_degradation_handler(count_degradation)
+        .set_response_degradation_handler(count_degradation)
         .create()
-        .map_err(|e| port_error(ServiceKind::Control, "server", e))
+        .map_err(|e| {
+            slots_error(
+                ServiceKind::Control,
+                "server",
+                e,
+                service.static_config().max_servers(),
+                || holders_of_nodes(|cb| service.nodes(cb)),
+            )
+        })
 }
 
 /// A control client.
@@ -539,8 +933,25 @@ pub fn control_client(service: &ControlService) -> Result<ControlClient, IpcErro
     service
         .client_builder()
         .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .set_request_degradation_handler(count_degradation)
+        .set_response_degradation_handler(count_degradation)
         .create()
-        .map_err(|e| port_error(ServiceKind::Control, "client", e))
+        .map_err(|e| {
+            slots_error(
+                ServiceKind::Control,
+                "client",
+                e,
+                service.static_config().max_clients(),
+                || holders_of_nodes(|cb| service.nodes(cb)),
+            )
+        })
+}
+
+/// A publisher's id folded into the `u32` of [`CommandMsg::publisher_id`] (never 0).
+pub fn publisher_tag(id: iceoryx2::identifiers::UniquePublisherId) -> u32 {
+    let v = id.value();
+    let t = (v as u32) ^ ((v >> 32) as u32) ^ ((v >> 64) as u32) ^ ((v >> 96) as u32);
+    if t == 0 { 1 } else { t }
 }
 
 /// Loans a sample in shared memory, zeroed and with its header filled, to be written in
@@ -558,6 +969,8 @@ pub fn loan<T: Topic>(
         s.assume_init()
     };
     s.payload_mut().init_header();
+    s.payload_mut()
+        .name_publisher(publisher_tag(publisher.id()));
     Ok(s)
 }
 
@@ -575,7 +988,10 @@ pub fn publish<T: Topic>(publisher: &Publisher<Ipc, T, ()>, msg: &T) -> Result<u
         service: T::KIND,
         error,
     })?;
-    send(s.write_payload(*msg))
+    let mut s = s.write_payload(*msg);
+    s.payload_mut()
+        .name_publisher(publisher_tag(publisher.id()));
+    send(s)
 }
 
 /// The newest sample waiting, and how many older ones were passed over to reach it.
@@ -586,18 +1002,34 @@ pub struct Latest<T: Topic> {
     pub skipped: u32,
 }
 
-/// Drains the subscriber's queue without blocking and keeps only the newest sample (the
-/// solver's read of the command). `None` when nothing new arrived.
+/// Drains the subscriber's queue without blocking and keeps only the newest sample.
+/// `None` when nothing new arrived.
 pub fn receive_latest<T: Topic>(
     subscriber: &Subscriber<Ipc, T, ()>,
+) -> Result<Option<Latest<T>>, IpcError> {
+    receive_latest_noting(subscriber, |_| {})
+}
+
+/// [`receive_latest`], showing every sample passed over to `skipped` before it is released
+/// (the solver's read of the command: the sequence of every publisher is followed, only the
+/// newest command is taken). No allocation.
+pub fn receive_latest_noting<T: Topic>(
+    subscriber: &Subscriber<Ipc, T, ()>,
+    mut skipped: impl FnMut(&T),
 ) -> Result<Option<Latest<T>>, IpcError> {
     let mut latest: Option<Latest<T>> = None;
     loop {
         match subscriber.receive() {
             Ok(Some(sample)) => {
-                let skipped = latest.as_ref().map_or(0, |l| l.skipped + 1);
+                let n = match latest.take() {
+                    Some(l) => {
+                        skipped(l.sample.payload());
+                        l.skipped + 1
+                    }
+                    None => 0,
+                };
                 // The previous sample is released before the next receive would need it.
-                latest = Some(Latest { sample, skipped });
+                latest = Some(Latest { sample, skipped: n });
             }
             Ok(None) => return Ok(latest),
             Err(error) => {

@@ -7,8 +7,13 @@
 //!   a finite value outside its range (channels -1..1, throttle 0..1) is clamped and counted.
 //!   Each value is counted once, when its message is taken (`sim::step` clamps again and
 //!   would count every step the command is held).
-//! - Gaps in `seq` count as lost; a `seq` that does not increase is a new publisher (a
-//!   restarted client) and starts a new sequence.
+//! - Gaps in `seq` count as lost, per publisher ([`CommandMsg::publisher_id`]): the last
+//!   `seq` of the [`PUBLISHER_SLOTS`] most recently heard publishers is kept in a fixed table
+//!   (the least recently heard one makes room for a new one). A `seq` that does not increase,
+//!   or jumps ahead by more than [`MAX_SEQ_GAP`], is a restart of that publisher and starts a
+//!   new sequence, never a loss. Every counter saturates; nothing here can overflow, whatever
+//!   a peer sends. Commands the solver passed over for a newer one ([`CommandGate::skip`])
+//!   advance their publisher's sequence without being taken.
 //! - Watchdog: with no fresh command for `timeout_ns`, every channel is neutral and the
 //!   throttle idle (0), [`SafetyState::WatchdogNeutral`] is reported and a trip is counted
 //!   (once per silence). Before the first command the state is neutral too, without a trip.
@@ -47,22 +52,39 @@ pub struct Taken {
     pub flags: u32,
 }
 
+/// Publishers whose sequence the gate follows at once (the command service allows 4).
+pub const PUBLISHER_SLOTS: usize = 8;
+
+/// A larger jump ahead in one publisher's `seq` is a restart (or a corrupt number), not loss.
+pub const MAX_SEQ_GAP: u64 = 1 << 32;
+
+/// One publisher's sequence.
+#[derive(Debug, Clone, Copy, Default)]
+struct SeqSlot {
+    publisher: u32,
+    seq: u64,
+    /// Gate-wide count of the message that last used the slot (0: free).
+    heard: u64,
+}
+
 /// Checks, counts and holds the newest command; see the module docs.
 #[derive(Debug, Clone)]
 pub struct CommandGate {
     timeout_ns: u64,
     last: Option<Taken>,
     tripped: bool,
+    slots: [SeqSlot; PUBLISHER_SLOTS],
+    heard: u64,
     pub counters: CommandCounters,
 }
 
 /// `x` clamped into `lo..=hi`, NaN/inf to `neutral`; counts into `(nonfinite, clamped)`.
 fn check(x: f64, lo: f64, hi: f64, neutral: f64, counts: &mut (u64, u64)) -> f64 {
     if !x.is_finite() {
-        counts.0 += 1;
+        counts.0 = counts.0.saturating_add(1);
         neutral
     } else if x < lo || x > hi {
-        counts.1 += 1;
+        counts.1 = counts.1.saturating_add(1);
         x.clamp(lo, hi)
     } else {
         x
@@ -96,7 +118,56 @@ impl CommandGate {
             timeout_ns,
             last: None,
             tripped: false,
+            slots: [SeqSlot::default(); PUBLISHER_SLOTS],
+            heard: 0,
             counters: CommandCounters::default(),
+        }
+    }
+
+    /// Follows `publisher`'s sequence to `seq`: counts the gap since its last message as
+    /// lost, unless it is a restart (see the module docs).
+    fn follow(&mut self, publisher: u32, seq: u64) {
+        self.heard = self.heard.wrapping_add(1).max(1);
+        let slot = match self
+            .slots
+            .iter()
+            .position(|s| s.heard != 0 && s.publisher == publisher)
+        {
+            Some(i) => {
+                let prev = self.slots[i].seq;
+                if seq > prev {
+                    let gap = seq - prev - 1;
+                    if gap <= MAX_SEQ_GAP {
+                        self.counters.lost = self.counters.lost.saturating_add(gap);
+                    }
+                }
+                i
+            }
+            None => {
+                // A publisher not heard before (or forgotten): its first message starts the
+                // sequence. It takes a free slot, else the least recently heard one's.
+                let (i, _) = self
+                    .slots
+                    .iter()
+                    .enumerate()
+                    .min_by_key(|(_, s)| s.heard)
+                    .unwrap_or((0, &self.slots[0]));
+                i
+            }
+        };
+        self.slots[slot] = SeqSlot {
+            publisher,
+            seq,
+            heard: self.heard,
+        };
+    }
+
+    /// A message the solver received but passed over for a newer one: its publisher's
+    /// sequence advances (so the next message of that publisher is no false loss), nothing
+    /// else changes. A message of another layout is ignored here (it is counted when taken).
+    pub fn skip(&mut self, msg: &CommandMsg) {
+        if msg.layout_matches() {
+            self.follow(msg.publisher_id, msg.seq);
         }
     }
 
@@ -108,18 +179,15 @@ impl CommandGate {
     /// Takes a received message at `now_ns`.
     pub fn take(&mut self, msg: &CommandMsg, now_ns: u64) {
         if !msg.layout_matches() {
-            self.counters.rejected += 1;
+            self.counters.rejected = self.counters.rejected.saturating_add(1);
             return;
         }
-        if let Some(prev) = &self.last
-            && msg.seq > prev.seq
-        {
-            self.counters.lost += msg.seq - prev.seq - 1;
-        }
+        self.follow(msg.publisher_id, msg.seq);
         let (command, nonfinite, clamped) = sanitize(msg);
-        self.counters.received += 1;
-        self.counters.nonfinite += nonfinite;
-        self.counters.clamped += clamped;
+        let c = &mut self.counters;
+        c.received = c.received.saturating_add(1);
+        c.nonfinite = c.nonfinite.saturating_add(nonfinite);
+        c.clamped = c.clamped.saturating_add(clamped);
         self.tripped = false;
         self.last = Some(Taken {
             command,
@@ -144,7 +212,7 @@ impl CommandGate {
         if now_ns.saturating_sub(last.recv_ns) > self.timeout_ns {
             if !self.tripped {
                 self.tripped = true;
-                self.counters.watchdog_trips += 1;
+                self.counters.watchdog_trips = self.counters.watchdog_trips.saturating_add(1);
             }
             return (Command::default(), SafetyState::WatchdogNeutral);
         }
@@ -225,5 +293,80 @@ mod tests {
         neutral.flags = COMMAND_FLAG_NEUTRAL;
         g.take(&neutral, 5);
         assert_eq!(g.effective(6), (Command::default(), SafetyState::Ok));
+    }
+
+    fn from(publisher: u32, seq: u64) -> CommandMsg {
+        let mut m = msg(seq, 0.1);
+        m.publisher_id = publisher;
+        m
+    }
+
+    #[test]
+    fn a_seq_of_2_pow_64_minus_1_after_1_is_a_restart_not_a_loss() {
+        let mut g = CommandGate::new(100);
+        g.take(&msg(1, 0.0), 0);
+        g.take(&msg(u64::MAX, 0.0), 1);
+        assert_eq!(g.counters.lost, 0, "a jump of 2^64 - 2 is no loss");
+        // Back to small numbers and up to the top again, many times: no overflow (this is
+        // built with overflow checks), no loss.
+        for i in 0..1000 {
+            g.take(&msg(1, 0.0), 2 + 2 * i);
+            g.take(&msg(u64::MAX, 0.0), 3 + 2 * i);
+        }
+        g.take(&msg(u64::MAX, 0.0), 3000);
+        g.take(&msg(1, 0.0), 3001);
+        g.take(&msg(3, 0.0), 3002);
+        assert_eq!((g.counters.lost, g.counters.received), (1, 2005));
+        // A real gap just under the bound still counts.
+        g.take(&msg(3 + MAX_SEQ_GAP + 1, 0.0), 3003);
+        assert_eq!(g.counters.lost, 1 + MAX_SEQ_GAP);
+    }
+
+    #[test]
+    fn four_interleaved_publishers_each_keep_their_own_sequence() {
+        let mut g = CommandGate::new(100);
+        // Four publishers at very different seq, interleaved message by message.
+        let base = [1u64, 1_000_000, 5, 40_000_000_000];
+        for round in 0..1000u64 {
+            for (p, b) in base.iter().enumerate() {
+                g.take(&from(p as u32 + 1, b + round), round);
+            }
+        }
+        assert_eq!((g.counters.lost, g.counters.received), (0, 4000));
+        // A real gap in one of them is counted, once.
+        g.take(&from(3, base[2] + 1000 + 7), 2000);
+        assert_eq!(g.counters.lost, 7);
+        // Passed-over messages advance their publisher without being taken.
+        g.skip(&from(1, base[0] + 1000));
+        g.take(&from(1, base[0] + 1001), 2001);
+        assert_eq!((g.counters.lost, g.counters.received), (7, 4002));
+    }
+
+    #[test]
+    fn more_publishers_than_slots_forget_the_least_recently_heard() {
+        let mut g = CommandGate::new(100);
+        for p in 0..(PUBLISHER_SLOTS as u32 + 3) {
+            g.take(&from(p + 1, 100), u64::from(p));
+        }
+        // Publisher 1 was forgotten: its next message starts a new sequence.
+        g.take(&from(1, 200), 50);
+        // The newest one is still followed.
+        let newest = PUBLISHER_SLOTS as u32 + 3;
+        g.take(&from(newest, 105), 51);
+        assert_eq!(g.counters.lost, 4);
+    }
+
+    #[test]
+    fn a_seq_going_backwards_is_a_restart_of_that_publisher_only() {
+        let mut g = CommandGate::new(100);
+        g.take(&from(7, 500), 0);
+        g.take(&from(8, 10), 1);
+        g.take(&from(7, 3), 2); // 7 restarted
+        g.take(&from(7, 4), 3);
+        g.take(&from(8, 11), 4);
+        g.take(&from(7, 4), 5); // a duplicate: no loss either
+        assert_eq!((g.counters.lost, g.counters.received), (0, 6));
+        g.take(&from(8, 14), 6);
+        assert_eq!(g.counters.lost, 2);
     }
 }

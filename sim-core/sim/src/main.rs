@@ -364,7 +364,7 @@ fn parse(args: Vec<String>) -> Result<Job, String> {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if matches!(args.first().map(String::as_str), Some("-h" | "--help")) {
-        print!("{HELP}\n{RUN_HELP}");
+        sim::out!("{HELP}\n{RUN_HELP}");
         return ExitCode::SUCCESS;
     }
     let job = match parse(args) {
@@ -376,14 +376,14 @@ fn main() -> ExitCode {
     };
     let result = match job {
         Job::Help(text) => {
-            print!("{text}");
+            sim::out!("{text}");
             Ok(())
         }
         Job::Run(c) => launcher::run(&c),
         Job::Solver(c) => solver::run(&c).map(|s| {
             if !c.quiet {
                 for line in solver::summary_lines(&s) {
-                    println!("{line}");
+                    sim::outln!("{line}");
                 }
             }
         }),
@@ -391,13 +391,13 @@ fn main() -> ExitCode {
         Job::Offline(c) => offline::run(&c),
         Job::Record(c) => sim::record::recorder::run(&c).map(|s| {
             if !c.quiet {
-                println!("{}", sim::record::recorder::summary_line(&c, &s));
+                sim::outln!("{}", sim::record::recorder::summary_line(&c, &s));
             }
         }),
         Job::Replay(c) => match sim::record::replay::run(&c) {
             Ok(r) => {
                 for line in sim::record::replay::report_lines(&r) {
-                    println!("{line}");
+                    sim::outln!("{line}");
                 }
                 if r.first_mismatch.is_some() {
                     return ExitCode::FAILURE;
@@ -409,7 +409,7 @@ fn main() -> ExitCode {
         Job::Study(c) => sim::study::run(&c).map(|_| ()),
         Job::Refine(c) => sim::study::refine::run(&c).map(|o| {
             for line in sim::study::refine::report_lines(&c, &o) {
-                println!("{line}");
+                sim::outln!("{line}");
             }
         }),
     };

@@ -55,7 +55,7 @@ fn messages() -> Vec<(&'static str, usize, usize, Vec<Field>)> {
             size_of::<CommandMsg>(),
             align_of::<CommandMsg>(),
             layout!(CommandMsg; layout_version, msg_size, seq, send_time_ns, source, flags,
-                buttons, reserved, channels, throttle),
+                buttons, publisher_id, channels, throttle),
         ),
         (
             StateMsg::TYPE_NAME,

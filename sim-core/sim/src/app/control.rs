@@ -20,13 +20,76 @@ use std::time::{Duration, Instant};
 /// How long a handed-over model may wait for the loop to take it.
 const HANDOVER_TIMEOUT: Duration = Duration::from_secs(5);
 
-/// Serves requests until the process stops.
+/// The control service's node, service and server.
+struct ControlPorts {
+    server: ipc::ControlServer,
+    service: ipc::ControlService,
+    _node: ipc::iceoryx2::node::Node<ipc::Ipc>,
+    id: u128,
+}
+
+impl ControlPorts {
+    fn open(prefix: &str) -> Result<ControlPorts, String> {
+        let node = ipc::node("sim_control").map_err(|e| e.to_string())?;
+        let service = ipc::open_control(&node, prefix).map_err(|e| e.to_string())?;
+        let server = ipc::control_server(&service).map_err(|e| e.to_string())?;
+        let id = ipc::control_service_id(&service);
+        Ok(ControlPorts {
+            server,
+            service,
+            _node: node,
+            id,
+        })
+    }
+
+    /// Whether the control service on disk is no longer this one (removed or replaced by
+    /// another process); a service that cannot be read counts as unchanged.
+    fn stale(&self, prefix: &str) -> bool {
+        ipc::current_service_id(prefix, ipc::ServiceKind::Control)
+            .is_ok_and(|now| now != Some(self.id))
+    }
+
+    /// Opens it again with a new node; the stale service is forgotten, never dropped (its
+    /// last handle would remove the files of the replacement, which have the same names).
+    fn reopen(self, prefix: &str) -> Result<ControlPorts, String> {
+        let ControlPorts {
+            server,
+            service,
+            _node,
+            ..
+        } = self;
+        drop(server);
+        std::mem::forget(service);
+        drop(_node);
+        ControlPorts::open(prefix)
+    }
+}
+
+/// Serves requests until the process stops. Four times a second it checks that the control
+/// service is still its own; when another process removed or replaced it, it opens it again
+/// (see [`super::solver`]).
 pub fn serve(prefix: &str, shared: &Shared) -> Result<(), String> {
-    let node = ipc::node("sim_control").map_err(|e| e.to_string())?;
-    let service = ipc::open_control(&node, prefix).map_err(|e| e.to_string())?;
-    let server = ipc::control_server(&service).map_err(|e| e.to_string())?;
+    let mut ports = ControlPorts::open(prefix)?;
+    let mut next_check = Instant::now();
+    let mut seen_stale = false;
     while !shared.stop.load(Ordering::Relaxed) && !sim_ipc::signals::stop_requested() {
-        match server.receive() {
+        if Instant::now() >= next_check {
+            next_check = Instant::now() + super::solver::SERVICE_CHECK_INTERVAL;
+            let stale = ports.stale(prefix);
+            if stale && seen_stale {
+                eprintln!(
+                    "sim solver: warning: '{}' was removed or replaced by another process while \
+                     the solver ran; opening it again",
+                    ipc::service_name(prefix, ipc::ServiceKind::Control)
+                );
+                ports = ports.reopen(prefix)?;
+                shared.reopened.fetch_add(1, Ordering::Relaxed);
+                seen_stale = false;
+            } else {
+                seen_stale = stale;
+            }
+        }
+        match ports.server.receive() {
             Ok(Some(active)) => {
                 let request = *active.payload();
                 let response = handle(shared, &request);
@@ -41,6 +104,7 @@ pub fn serve(prefix: &str, shared: &Shared) -> Result<(), String> {
             }
         }
     }
+    drop(ports.service);
     Ok(())
 }
 

@@ -92,6 +92,10 @@ impl Kid {
         })
     }
 
+    fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
     fn exited(&mut self) -> Option<std::process::ExitStatus> {
         self.child
             .as_mut()
@@ -221,7 +225,7 @@ fn find_or_build_viewer() -> Result<PathBuf, String> {
         "viewer".to_owned(),
     ];
     args.extend(profile);
-    println!(
+    crate::outln!(
         "sim: building the viewer once (cargo {}); --no-viewer skips it",
         args.join(" ")
     );
@@ -406,18 +410,18 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         soil: model.contact.soil.is_some(),
     };
     let cycle_name = sim_session::operator::Cycle::for_model(&model).name;
+    // A solver already on this prefix would be the one whose figures this job shows: say so
+    // and start nothing.
+    ipc::check_no_solver(&cfg.prefix).map_err(|e| e.to_string())?;
     let node = ipc::node("sim_launcher").map_err(|e| e.to_string())?;
-    let states = ipc::subscriber(
-        &ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?,
-        None,
-    )
-    .map_err(|e| e.to_string())?;
+    let state_service = ipc::open_state(&node, &cfg.prefix).map_err(|e| e.to_string())?;
+    let states = ipc::subscriber(&state_service, None).map_err(|e| e.to_string())?;
     let diags = ipc::subscriber(
         &ipc::open_diagnostics(&node, &cfg.prefix).map_err(|e| e.to_string())?,
         None,
     )
     .map_err(|e| e.to_string())?;
-    println!(
+    crate::outln!(
         "sim: starting the solver ({}, {} Hz{}) and the scripted {cycle_name} cycle on '{}'",
         cfg.model.display(),
         cfg.rate_hz,
@@ -451,7 +455,16 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
             return Err("the solver published no state within 60 s".to_owned());
         }
         if let Ok(Some(l)) = ipc::receive_latest(&states) {
-            last_state = Some(*l.sample);
+            // Only the states of our own child: anything else (a solver started on the
+            // prefix since the check) is not this job's.
+            let ours = solver.pid().is_some_and(|pid| {
+                ipc::publishers_of(&state_service)
+                    .iter()
+                    .any(|h| h.pid == pid as i32)
+            });
+            if ours {
+                last_state = Some(*l.sample);
+            }
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -477,16 +490,16 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     let mut viewer = match viewer_exe {
         Ok(exe) => match Kid::spawn_exe("viewer", &exe, &viewer_args(cfg)) {
             Ok(k) => {
-                println!("sim: viewer: started ({})", exe.display());
+                crate::outln!("sim: viewer: started ({})", exe.display());
                 Some(k)
             }
             Err(e) => {
-                println!("sim: viewer: none started ({e})");
+                crate::outln!("sim: viewer: none started ({e})");
                 None
             }
         },
         Err(why) => {
-            println!("sim: viewer: none started ({why})");
+            crate::outln!("sim: viewer: none started ({why})");
             None
         }
     };
@@ -517,10 +530,10 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
                 last_print = Instant::now();
                 let line = status_line(st, &diag, rtf_now, show);
                 if tty {
-                    print!("\r\x1b[2K{line}");
+                    crate::out!("\r\x1b[2K{line}");
                     let _ = std::io::stdout().flush();
                 } else {
-                    println!("{line}");
+                    crate::outln!("{line}");
                 }
             }
         }
@@ -535,7 +548,7 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         }
         if let Some(s) = viewer.as_mut().and_then(Kid::exited) {
             // Closing the window ends only the viewer; the run goes on.
-            println!("\nsim: the viewer ended ({s}); the run goes on");
+            crate::outln!("\nsim: the viewer ended ({s}); the run goes on");
             viewer = None;
         }
         if script_done_at.is_none()
@@ -558,7 +571,7 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
         std::thread::sleep(Duration::from_millis(20));
     };
     if tty {
-        println!();
+        crate::outln!();
     }
     let wall_s = start.elapsed().as_secs_f64();
     script.stop(Duration::from_secs(2));
@@ -575,7 +588,7 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), String> {
     }
     if let Some(st) = &last_state {
         for line in summary(st, &diag, wall_s, &why, show) {
-            println!("{line}");
+            crate::outln!("{line}");
         }
     }
     match solver_status {

@@ -23,5 +23,6 @@
 pub mod control;
 pub mod launcher;
 pub mod offline;
+pub mod out;
 pub mod script;
 pub mod solver;

@@ -74,7 +74,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
     let model: Model = loader.load().map_err(|e| e.to_string())?;
     let mut data = Data::new(&model);
     let dof = mobility(&model, &mut data);
-    println!(
+    crate::outln!(
         "{}: {} bodies, {} joint coordinates, {} loop-closure equations, {} degrees of freedom",
         model_label(&model),
         model.body_count(),
@@ -130,7 +130,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
     if let Some(msg) = data.fault_message(&model) {
         return Err(format!("the simulation faulted: {msg}"));
     }
-    println!(
+    crate::outln!(
         "ran {:.2} s simulated in {:.3} s wall: {:.0} steps/s, {:.2} us/step, {:.0}x real time",
         data.time,
         wall,
@@ -138,7 +138,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
         1e6 * wall / steps.max(1) as f64,
         data.time / wall
     );
-    println!(
+    crate::outln!(
         "energy: start {:.1} J, end {:.1} J (kinetic {:.1} J); loop closure worst {:.2e} m",
         e0,
         data.energy(),
@@ -146,14 +146,19 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
         worst_loop
     );
     let w = data.warnings;
-    println!(
+    crate::outln!(
         "warnings: {} non-finite and {} clamped command values, {} projections not converged",
-        w.command_nonfinite, w.command_clamped, w.projection_not_converged
+        w.command_nonfinite,
+        w.command_clamped,
+        w.projection_not_converged
     );
     if let Some(soil) = &data.contact.soil {
-        println!(
+        crate::outln!(
             "soil: dug {:.0} kg, delivered {:.0} kg, spilled {:.0} kg, in the bucket {:.0} kg",
-            soil.removed_mass, soil.delivered_mass, soil.spilled_mass, soil.payload_mass
+            soil.removed_mass,
+            soil.delivered_mass,
+            soil.spilled_mass,
+            soil.payload_mass
         );
     }
     if !model.contact.counters.is_empty() {
@@ -164,11 +169,11 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
             .zip(&data.contact.counts)
             .map(|(n, c)| format!("{n} {c}"))
             .collect();
-        println!("collisions: {}", counts.join(", "));
+        crate::outln!("collisions: {}", counts.join(", "));
     }
     if !model.hydraulics.is_empty() {
         let hw = data.hydraulics.warnings;
-        println!(
+        crate::outln!(
             "hydraulics: {} cavitating steps, {} active sets not converged; fuel {:.3} kg ({:.3} L)",
             hw.cavitating_steps,
             hw.active_set_not_converged,
@@ -177,7 +182,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), String> {
         );
     }
     if let Some(op) = &operator {
-        println!(
+        crate::outln!(
             "operator: {} {} cycles, {} phases ended by their time limit",
             op.cycles,
             op.cycle().name,
@@ -246,7 +251,7 @@ fn write_cycle(
         ));
     }
     std::fs::write(path, text).map_err(|e| format!("--write-cycle {what}: {e}"))?;
-    println!(
+    crate::outln!(
         "wrote {what}: {} keyframes over {:.3} s",
         t.keyframes().len(),
         t.duration()

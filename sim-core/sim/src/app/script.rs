@@ -107,7 +107,7 @@ pub fn run(cfg: &ScriptConfig) -> Result<u64, String> {
         } else {
             format!("the trenching lever timeline ({TRENCH_CYCLE_S} s)")
         };
-        println!(
+        crate::outln!(
             "sim script: publishing {what} on '{}/command' at {} Hz",
             cfg.prefix.trim_end_matches('/'),
             cfg.rate_hz

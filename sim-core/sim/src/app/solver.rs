@@ -24,6 +24,21 @@
 //!
 //! At start, the resources of crashed predecessors (nodes whose process is gone) are removed
 //! (iceoryx2 dead-node cleanup), so a solver killed with SIGKILL can simply be started again.
+//!
+//! # One solver per prefix, its services its own
+//!
+//! - A solver that finds another process publishing `{prefix}/state` refuses to start, with a
+//!   sentence naming the prefix and that process (node name, pid); the state service allows
+//!   one publisher, so a second solver, or a process publishing fake states, cannot join.
+//! - Every service is opened with exactly the documented settings; one that exists with
+//!   other settings is refused with the settings that differ and who is attached.
+//! - The main thread checks four times a second that the services on disk are still the
+//!   ones the solver opened (iceoryx2 gives every created service a new id). When another
+//!   process removed one (`force_remove_service`) or removed and created it again, the
+//!   solver says so and opens its services again with a new node, so that new clients (a new
+//!   `sim script`) reach it. The old service handles are never dropped (forgotten): dropping
+//!   the last handle of a removed service would remove the files of its replacement, which
+//!   have the same names. Clients still attached to a removed service must reconnect.
 
 use sim_ipc::rt::exchange::Exchange;
 use sim_ipc::rt::{
@@ -47,6 +62,9 @@ use std::time::Duration;
 
 /// Loop rates the solver accepts, Hz.
 pub const RATE_RANGE: (f64, f64) = (1.0, 10_000.0);
+
+/// How often the main thread checks that the services are still the solver's.
+pub const SERVICE_CHECK_INTERVAL: Duration = Duration::from_millis(250);
 
 /// What `sim solver` is asked to do.
 #[derive(Debug, Clone)]
@@ -173,7 +191,22 @@ pub struct Shared {
     pub current: Mutex<Current>,
     pub loader: Mutex<LoaderState>,
     pub next_generation: AtomicU64,
+    /// The ids of the command, state and diagnostics services the loop has open (written by
+    /// the loop when it opens them, read by the main thread's check).
+    pub service_ids: Mutex<[u128; 3]>,
+    /// Set by the main thread (bit i: service `LOOP_SERVICES[i]` was removed or replaced);
+    /// the loop opens its services again and clears it.
+    pub reopen: AtomicU32,
+    /// Times the loop opened its services again.
+    pub reopened: AtomicU64,
 }
+
+/// The services the real-time loop opens, in the order of [`Shared::service_ids`].
+pub const LOOP_SERVICES: [ipc::ServiceKind; 3] = [
+    ipc::ServiceKind::Command,
+    ipc::ServiceKind::State,
+    ipc::ServiceKind::Diagnostics,
+];
 
 impl Shared {
     fn stopping(&self) -> bool {
@@ -194,6 +227,10 @@ pub struct SolverSummary {
     pub faulted: Option<String>,
     pub stopped_by: String,
     pub commands: sim_session::command::CommandCounters,
+    /// Connections to peers iceoryx2 could not establish ([`ipc::degradations`]).
+    pub degradations: u64,
+    /// Times the loop opened its services again after another process removed them.
+    pub reopened: u64,
 }
 
 struct RtOutcome {
@@ -240,33 +277,14 @@ fn rt_main(
     // connections comes from the pool too: a connection set up now and torn down while
     // looping (a client leaving) then returns pool blocks instead of calling `free`.
     let mark = rt::mark_current_thread();
-    let setup = || -> Result<_, ipc::IpcError> {
-        let node = ipc::node("sim_solver")?;
-        let command_service = ipc::open_command(&node, &cfg.prefix)?;
-        let state_service = ipc::open_state(&node, &cfg.prefix)?;
-        let diag_service = ipc::open_diagnostics(&node, &cfg.prefix)?;
-        let commands = ipc::subscriber(&command_service, None)?;
-        let states = ipc::publisher(&state_service)?;
-        let diags = ipc::publisher(&diag_service)?;
-        Ok((
-            node,
-            command_service,
-            state_service,
-            diag_service,
-            commands,
-            states,
-            diags,
-        ))
+    let mut ports = match LoopPorts::open(&cfg.prefix, shared) {
+        Ok(p) => p,
+        Err(e) => {
+            let msg = e.to_string();
+            let _ = ready.send(Err(msg.clone()));
+            return Err(msg);
+        }
     };
-    let (node, command_service, state_service, diag_service, commands, states, diags) =
-        match setup() {
-            Ok(p) => p,
-            Err(e) => {
-                let msg = e.to_string();
-                let _ = ready.send(Err(msg.clone()));
-                return Err(msg);
-            }
-        };
     let rt_config = if cfg.offline {
         RtConfig::NONE
     } else {
@@ -345,8 +363,27 @@ fn rt_main(
         if shared.exchange.swap_in(&mut inst) {
             shared.generation.store(inst.generation, Ordering::Relaxed);
         }
+        let stale = shared.reopen.load(Ordering::Acquire);
+        if stale != 0 {
+            // Another process removed or replaced a service (the main thread saw it): the
+            // one exceptional path of the loop that opens files and allocates.
+            match ports.reopen(stale, &cfg.prefix, shared) {
+                Ok(p) => ports = p,
+                Err(e) => {
+                    shared.reopen.store(0, Ordering::Release);
+                    drop(mark);
+                    return Err(format!(
+                        "cannot open the services again after another process removed them: \
+                         {e}"
+                    ));
+                }
+            }
+            shared.reopened.fetch_add(1, Ordering::Relaxed);
+            shared.reopen.store(0, Ordering::Release);
+        }
 
-        match ipc::receive_latest(&commands) {
+        // Every command received is followed in its publisher's sequence; the newest is taken.
+        match ipc::receive_latest_noting(&ports.commands, |m| gate.skip(m)) {
             Ok(Some(latest)) => gate.take(&latest.sample, woke),
             Ok(None) => {}
             Err(_) => diag.receive_failures += 1,
@@ -384,7 +421,7 @@ fn rt_main(
             shared.fault_seq.fetch_add(1, Ordering::Release);
         }
 
-        match ipc::loan(&states) {
+        match ipc::loan(&ports.states) {
             Ok(mut sample) => {
                 state_seq += 1;
                 let inputs = StateInputs {
@@ -430,7 +467,7 @@ fn rt_main(
             update_diagnostics(&mut diag, &gate, inst_ref, shared, safety, &heap0);
             diag.seq += 1;
             diag.stamp_ns = monotonic_ns();
-            if ipc::publish(&diags, &diag).is_err() {
+            if ipc::publish(&ports.diags, &diag).is_err() {
                 diag.publish_failures += 1;
             }
         }
@@ -450,8 +487,7 @@ fn rt_main(
         &heap0,
     );
     diag.solver_allocations = heap.system_calls();
-    drop((commands, states, diags));
-    drop((command_service, state_service, diag_service, node));
+    drop(ports);
     result.map(|()| RtOutcome {
         instance: inst,
         diagnostics: diag,
@@ -459,6 +495,114 @@ fn rt_main(
         wall_s,
         commands: gate.counters,
     })
+}
+
+/// The real-time loop's node, services and ports (dropped in this order: ports first).
+struct LoopPorts {
+    commands: ipc::iceoryx2::port::subscriber::Subscriber<ipc::Ipc, ipc::CommandMsg, ()>,
+    states: ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, ipc::StateMsg, ()>,
+    diags: ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, DiagnosticsMsg, ()>,
+    command_service: ipc::PubSub<ipc::CommandMsg>,
+    state_service: ipc::PubSub<ipc::StateMsg>,
+    diag_service: ipc::PubSub<DiagnosticsMsg>,
+    node: ipc::iceoryx2::node::Node<ipc::Ipc>,
+}
+
+impl LoopPorts {
+    /// A node and the loop's services and ports; refused when another process publishes the
+    /// state of `prefix` (a solver runs there). Stores the services' ids in `shared`.
+    fn open(prefix: &str, shared: &Shared) -> Result<LoopPorts, ipc::IpcError> {
+        let node = ipc::node("sim_solver")?;
+        // The state first: a second solver on the prefix stops here, touching nothing else.
+        let state_service = ipc::open_state(&node, prefix)?;
+        let running = |service: &ipc::PubSub<ipc::StateMsg>| ipc::IpcError::SolverRunning {
+            prefix: prefix.to_owned(),
+            holders: ipc::describe_holders(&ipc::publishers_of(service)),
+        };
+        if ipc::publishers_of(&state_service).iter().any(|h| h.alive) {
+            return Err(running(&state_service));
+        }
+        let states = match ipc::publisher(&state_service) {
+            Ok(p) => p,
+            // Another solver came up at the same moment and took the one publisher slot.
+            Err(_) if ipc::publishers_of(&state_service).iter().any(|h| h.alive) => {
+                return Err(running(&state_service));
+            }
+            Err(e) => return Err(e),
+        };
+        let command_service = ipc::open_command(&node, prefix)?;
+        let diag_service = ipc::open_diagnostics(&node, prefix)?;
+        let commands = ipc::subscriber(&command_service, None)?;
+        let diags = ipc::publisher(&diag_service)?;
+        let ids = [
+            ipc::service_id(&command_service),
+            ipc::service_id(&state_service),
+            ipc::service_id(&diag_service),
+        ];
+        match shared.service_ids.lock() {
+            Ok(mut g) => *g = ids,
+            Err(p) => *p.into_inner() = ids,
+        }
+        Ok(LoopPorts {
+            commands,
+            states,
+            diags,
+            command_service,
+            state_service,
+            diag_service,
+            node,
+        })
+    }
+
+    /// Opens everything again with a new node after another process removed or replaced
+    /// some of the services (`_stale` bits, [`LOOP_SERVICES`] order). The ports are dropped
+    /// (freeing their slots); every service handle is forgotten, never dropped: the last
+    /// handle of a removed service removes the files of its replacement, which have the same
+    /// names, and which of them were replaced can change while this runs. A forgotten handle
+    /// of a service that was not replaced only keeps the old node counted on it until this
+    /// process ends.
+    fn reopen(
+        self,
+        _stale: u32,
+        prefix: &str,
+        shared: &Shared,
+    ) -> Result<LoopPorts, ipc::IpcError> {
+        let LoopPorts {
+            commands,
+            states,
+            diags,
+            command_service,
+            state_service,
+            diag_service,
+            node,
+        } = self;
+        drop((commands, states, diags));
+        std::mem::forget(command_service);
+        std::mem::forget(state_service);
+        std::mem::forget(diag_service);
+        // A new node: the old one still counts the forgotten services as registered and would
+        // not register with their replacements.
+        drop(node);
+        LoopPorts::open(prefix, shared)
+    }
+}
+
+/// Which of the loop's services were removed or replaced on disk since the loop opened them
+/// (bit i: [`LOOP_SERVICES`]`[i]`); a service that cannot be read now counts as unchanged.
+fn stale_services(prefix: &str, shared: &Shared) -> u32 {
+    let ids = match shared.service_ids.lock() {
+        Ok(g) => *g,
+        Err(p) => *p.into_inner(),
+    };
+    let mut stale = 0;
+    for (i, kind) in LOOP_SERVICES.iter().enumerate() {
+        if let Ok(now) = ipc::current_service_id(prefix, *kind)
+            && now != Some(ids[i])
+        {
+            stale |= 1 << i;
+        }
+    }
+    stale
 }
 
 fn update_diagnostics(
@@ -543,8 +687,11 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
     if !(cfg.diagnostics_hz.is_finite() && cfg.diagnostics_hz > 0.0) {
         return Err("the diagnostics rate must be > 0".to_owned());
     }
+    // Before anything else: a solver already on this prefix is named, and nothing of it is
+    // touched. (The loop checks again when it creates its state publisher.)
+    ipc::check_no_solver(&cfg.prefix).map_err(|e| e.to_string())?;
     match ipc::cleanup_dead_nodes() {
-        Ok(r) if !r.cleaned.is_empty() && !cfg.quiet => println!(
+        Ok(r) if !r.cleaned.is_empty() && !cfg.quiet => crate::outln!(
             "sim solver: removed the stale resources of {} crashed process(es): {:?}",
             r.cleaned.len(),
             r.cleaned
@@ -581,6 +728,9 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
             choices: cfg.variants.clone(),
         }),
         next_generation: AtomicU64::new(2),
+        service_ids: Mutex::new([0; 3]),
+        reopen: AtomicU32::new(0),
+        reopened: AtomicU64::new(0),
     });
 
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
@@ -605,7 +755,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
         }
     };
     if !cfg.quiet {
-        println!("{}", banner(cfg, &model, &report, seat));
+        crate::outln!("{}", banner(cfg, &model, &report, seat));
     }
     if let Some(w) = rt_warning(&report) {
         eprintln!("{w}");
@@ -623,7 +773,33 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
 
     let mut fault_seen = 0u64;
     let mut faulted = None;
+    let mut next_check = std::time::Instant::now();
+    let mut seen_stale = 0u32;
     while !shared.stopping() && !rt_thread.is_finished() {
+        if std::time::Instant::now() >= next_check && shared.reopen.load(Ordering::Acquire) == 0 {
+            next_check = std::time::Instant::now() + SERVICE_CHECK_INTERVAL;
+            // Twice in a row (a quarter second apart), so that a service another process is
+            // just creating is not taken for a replaced one.
+            let stale = stale_services(&cfg.prefix, &shared);
+            let confirmed = stale & seen_stale;
+            seen_stale = stale;
+            if confirmed != 0 {
+                seen_stale = 0;
+                let names: Vec<String> = LOOP_SERVICES
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| confirmed & (1 << i) != 0)
+                    .map(|(_, k)| format!("'{}'", ipc::service_name(&cfg.prefix, *k)))
+                    .collect();
+                eprintln!(
+                    "sim solver: warning: {} was removed or replaced by another process while \
+                     the solver ran; opening the services again so that new clients reach the \
+                     solver (clients of the removed service must reconnect)",
+                    names.join(" and ")
+                );
+                shared.reopen.store(confirmed, Ordering::Release);
+            }
+        }
         let seq = shared.fault_seq.load(Ordering::Acquire);
         if seq != fault_seen {
             fault_seen = seq;
@@ -664,6 +840,8 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, String> {
         faulted,
         stopped_by,
         commands: outcome.commands,
+        degradations: ipc::degradations(),
+        reopened: shared.reopened.load(Ordering::Relaxed),
     })
 }
 
@@ -727,6 +905,13 @@ pub fn summary_lines(s: &SolverSummary) -> Vec<String> {
             "  solver thread heap: not counted (RtAllocator is not the global allocator)"
                 .to_owned(),
         );
+    }
+    if s.degradations != 0 || s.reopened != 0 {
+        out.push(format!(
+            "  iceoryx2: {} connection(s) to peers could not be established (counted, not \
+             logged); services opened again {} time(s) after another process removed them",
+            s.degradations, s.reopened
+        ));
     }
     if let Some(f) = &s.faulted {
         out.push(format!("  FAULTED: {f}"));

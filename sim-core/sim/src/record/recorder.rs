@@ -118,7 +118,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, String> {
         eprintln!("sim record: {}", warnings.join("; "));
     }
     if !cfg.quiet {
-        println!(
+        crate::outln!(
             "sim record: recording '{}/{{command,state}}' to {}",
             cfg.prefix.trim_end_matches('/'),
             cfg.out.display()

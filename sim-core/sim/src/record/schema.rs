@@ -90,7 +90,7 @@ pub const COMMAND_FIELDS: &[Field] = fields!(CommandMsg;
     source: U32[1] "CommandSource: 0 unknown, 1 joystick, 2 CAN, 3 scripted, 4 replay, 5 test",
     flags: U32[1] "bit 0: operator neutral",
     buttons: U32[1] "raw button bits",
-    reserved: U32[1] "0",
+    publisher_id: U32[1] "who sent it, unique among the publishers (0: not named); seq counts per publisher",
     channels: F64[MAX_CHANNELS] "valve spool references, -1..1",
     throttle: F64[1] "engine throttle, 0..1",
 );

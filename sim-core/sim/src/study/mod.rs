@@ -146,7 +146,7 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
     let total_steps = cycle.steps(base.timestep) * combos.len() as u64;
     let slot_names: Vec<String> = slots.iter().map(|s| s.slot.clone()).collect();
     if !cfg.quiet {
-        println!(
+        crate::outln!(
             "sim study: {} ({}): {} combinations of {} over {} ({:.1} s each), {} threads",
             base.name,
             cfg.model.display(),
@@ -242,7 +242,7 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, String> {
     }
     write_outputs(cfg, &base, &cycle, &mut res)?;
     if !cfg.quiet {
-        println!(
+        crate::outln!(
             "sim study: {} variants in {:.2} s wall, {:.0}x real time in aggregate; wrote {} \
              ({})",
             res.runs.len(),
