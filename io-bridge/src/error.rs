@@ -89,6 +89,8 @@ pub enum BridgeError {
     },
     /// The UDP socket refused an option.
     Socket(std::io::Error),
+    /// `output.bind` is not an address the bridge may bind.
+    BindAddress(crate::motion::config::BindError),
 }
 
 impl fmt::Display for BridgeError {
@@ -147,6 +149,7 @@ impl fmt::Display for BridgeError {
             ),
             BridgeError::Bind { addr, error } => write!(f, "output.bind {addr}: {error}"),
             BridgeError::Socket(e) => write!(f, "{e}"),
+            BridgeError::BindAddress(e) => write!(f, "{e}"),
         }
     }
 }
@@ -193,3 +196,9 @@ from!(
     GeometryError => Geometry,
     DestinationError => Destination,
 );
+
+impl From<crate::motion::config::BindError> for BridgeError {
+    fn from(e: crate::motion::config::BindError) -> Self {
+        BridgeError::BindAddress(e)
+    }
+}

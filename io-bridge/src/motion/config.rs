@@ -48,8 +48,58 @@ impl fmt::Display for DestinationError {
 impl std::error::Error for DestinationError {}
 
 /// What is wrong with the text of a motion config.
+/// Why `output.bind` cannot be used: the bridge binds one configured interface, never all.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BindError {
+    /// Not `IP:PORT` (names are not resolved).
+    NotIpPort(String),
+    /// `0.0.0.0` or `::`.
+    EveryInterface(SocketAddr),
+    /// The bind address and a destination are of different IP versions.
+    IpVersions { bind: SocketAddr, dest: SocketAddr },
+    /// A loopback bind cannot reach a destination on another host.
+    LoopbackToRemote { bind: SocketAddr, dest: SocketAddr },
+}
+
+impl fmt::Display for BindError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BindError::NotIpPort(b) => {
+                write!(
+                    f,
+                    "output.bind '{b}' is not IP:PORT (names are not resolved)"
+                )
+            }
+            BindError::EveryInterface(a) => write!(
+                f,
+                "output.bind {a} would bind every interface: give the address of the interface \
+                 that reaches the platform (127.0.0.1:0 for one on this machine)"
+            ),
+            BindError::IpVersions { bind, dest } => write!(
+                f,
+                "output.bind {bind} and destination {dest} are of different IP versions"
+            ),
+            BindError::LoopbackToRemote { bind, dest } => write!(
+                f,
+                "output.bind {bind} is a loopback address and cannot reach destination {dest}: \
+                 set output.bind to the address of the interface on that network"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for BindError {}
+
+impl From<BindError> for ConfigError {
+    fn from(e: BindError) -> Self {
+        ConfigError::Bind(e)
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub enum ConfigError {
+    /// `output.bind` is not an address the bridge may bind.
+    Bind(BindError),
     /// Not TOML, or an unknown key or a value of the wrong type.
     Toml(toml::de::Error),
     Washout(WashoutError),
@@ -63,6 +113,7 @@ pub enum ConfigError {
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            ConfigError::Bind(e) => write!(f, "{e}"),
             ConfigError::Toml(e) => write!(f, "{}", e.to_string().trim()),
             ConfigError::Washout(e) => write!(f, "{e}"),
             ConfigError::Rate(r) => write!(f, "output.rate_hz = {r}: must be in 1..2000"),
@@ -77,6 +128,7 @@ impl fmt::Display for ConfigError {
 impl std::error::Error for ConfigError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
+            ConfigError::Bind(e) => Some(e),
             ConfigError::Toml(e) => Some(e),
             ConfigError::Washout(e) => Some(e),
             ConfigError::Destination(e) => Some(e),
@@ -176,7 +228,10 @@ pub struct Output {
     pub stale_ms: f64,
     /// Engage, disengage and fade ramps, s.
     pub ramp_s: f64,
-    /// Local address to send from (`0.0.0.0:0`: any).
+    /// Local address to send from, `IP:PORT`: the address of the interface that reaches the
+    /// platform (port 0: any free port). Default `127.0.0.1:0` (a platform, or its
+    /// simulator, on this machine). An unspecified address (`0.0.0.0`, `::`) is refused: the
+    /// socket would be reachable on every interface.
     pub bind: String,
     /// Allow broadcast destinations.
     pub allow_broadcast: bool,
@@ -190,7 +245,7 @@ impl Default for Output {
             rate_hz: 60.0,
             stale_ms: 100.0,
             ramp_s: 2.0,
-            bind: "0.0.0.0:0".into(),
+            bind: "127.0.0.1:0".into(),
             allow_broadcast: false,
             destination: Vec::new(),
             moog: MoogWords::default(),
@@ -229,8 +284,27 @@ impl MotionConfig {
         if !positive(o.stale_ms) || !positive(o.ramp_s) {
             return Err(ConfigError::StaleOrRamp);
         }
-        c.destinations()?;
+        let dests = c.destinations()?;
+        c.bind_address(&dests)?;
         Ok(c)
+    }
+
+    /// `output.bind` as a socket address, checked against the destinations.
+    pub fn bind_address(&self, dests: &[(SocketAddr, Format)]) -> Result<SocketAddr, BindError> {
+        let b = &self.output.bind;
+        let a: SocketAddr = b.parse().map_err(|_| BindError::NotIpPort(b.clone()))?;
+        if a.ip().is_unspecified() {
+            return Err(BindError::EveryInterface(a));
+        }
+        for (d, _) in dests {
+            if d.is_ipv4() != a.is_ipv4() {
+                return Err(BindError::IpVersions { bind: a, dest: *d });
+            }
+            if a.ip().is_loopback() && !d.ip().is_loopback() {
+                return Err(BindError::LoopbackToRemote { bind: a, dest: *d });
+            }
+        }
+        Ok(a)
     }
 
     /// The destinations as socket addresses, checked.
@@ -269,6 +343,15 @@ mod tests {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/motion.toml");
         let c = MotionConfig::load(&p).unwrap();
         assert!(!c.output.destination.is_empty());
+        // The shipped config and the default send from loopback only.
+        let loopback = "127.0.0.1:0".parse::<SocketAddr>().unwrap();
+        assert_eq!(c.bind_address(&c.destinations().unwrap()), Ok(loopback));
+        assert_eq!(Output::default().bind, "127.0.0.1:0");
+        let lan = MotionConfig::parse(
+            "[output]\nbind = \"192.168.1.10:0\"\n[[output.destination]]\naddress = \"192.168.1.20:7400\"\nformat = \"pose\"\n",
+        )
+        .unwrap();
+        assert_eq!(lan.output.bind, "192.168.1.10:0");
         for (t, why) in [
             ("[washout]\ntilt_max_deg = 80\n", "tilt_max_deg"),
             ("[platform]\nlength_min = 2.0\n", "length_min"),
@@ -282,6 +365,13 @@ mod tests {
                 "broadcast",
             ),
             ("[output]\nspeed = 3\n", "unknown field"),
+            ("[output]\nbind = \"0.0.0.0:0\"\n", "every interface"),
+            ("[output]\nbind = \"[::]:0\"\n", "every interface"),
+            ("[output]\nbind = \"localhost:0\"\n", "not IP:PORT"),
+            (
+                "[output]\nbind = \"127.0.0.1:0\"\n[[output.destination]]\naddress = \"192.168.1.20:7400\"\nformat = \"pose\"\n",
+                "cannot reach",
+            ),
         ] {
             let e = MotionConfig::parse(t)
                 .map_err(|e| e.to_string())

@@ -89,8 +89,10 @@ pub fn run(
     signals::install()?;
     let mut stewart = Stewart::new(cfg.platform.clone())?;
     let dests = cfg.destinations()?;
-    let socket = UdpSocket::bind(&cfg.output.bind).map_err(|error| BridgeError::Bind {
-        addr: cfg.output.bind.clone(),
+    // The configured interface only (checked: never every interface).
+    let bind = cfg.bind_address(&dests)?;
+    let socket = UdpSocket::bind(bind).map_err(|error| BridgeError::Bind {
+        addr: bind.to_string(),
         error,
     })?;
     if cfg.output.allow_broadcast {

@@ -415,7 +415,7 @@ fn parse(args: Vec<String>) -> Result<Job, UsageError> {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if matches!(args.first().map(String::as_str), Some("-h" | "--help")) {
-        print!("{HELP}\n{RUN_HELP}");
+        sim::out!("{HELP}\n{RUN_HELP}");
         return ExitCode::SUCCESS;
     }
     let job = match parse(args) {
@@ -428,7 +428,7 @@ fn main() -> ExitCode {
     // Each job's own error type; printed by its `Display`.
     let result: Result<(), Box<dyn std::error::Error>> = match job {
         Job::Help(text) => {
-            print!("{text}");
+            sim::out!("{text}");
             Ok(())
         }
         Job::Run(c) => launcher::run(&c).map_err(Into::into),
@@ -436,7 +436,7 @@ fn main() -> ExitCode {
             .map(|s| {
                 if !c.quiet {
                     for line in solver::summary_lines(&s) {
-                        println!("{line}");
+                        sim::outln!("{line}");
                     }
                 }
             })
@@ -446,14 +446,14 @@ fn main() -> ExitCode {
         Job::Record(c) => sim::record::recorder::run(&c)
             .map(|s| {
                 if !c.quiet {
-                    println!("{}", sim::record::recorder::summary_line(&c, &s));
+                    sim::outln!("{}", sim::record::recorder::summary_line(&c, &s));
                 }
             })
             .map_err(Into::into),
         Job::Replay(c) => match sim::record::replay::run(&c) {
             Ok(r) => {
                 for line in sim::record::replay::report_lines(&r) {
-                    println!("{line}");
+                    sim::outln!("{line}");
                 }
                 if r.first_mismatch.is_some() {
                     return ExitCode::FAILURE;
@@ -466,7 +466,7 @@ fn main() -> ExitCode {
         Job::Refine(c) => sim::study::refine::run(&c)
             .map(|o| {
                 for line in sim::study::refine::report_lines(&c, &o) {
-                    println!("{line}");
+                    sim::outln!("{line}");
                 }
             })
             .map_err(Into::into),

@@ -25,6 +25,7 @@
 pub mod control;
 pub mod launcher;
 pub mod offline;
+pub mod out;
 pub mod script;
 pub mod shared;
 pub mod solver;

@@ -196,7 +196,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
     let model: Model = loader.load()?;
     let mut data = Data::new(&model);
     let dof = mobility(&model, &mut data);
-    println!(
+    crate::outln!(
         "{}: {} bodies, {} joint coordinates, {} loop-closure equations, {} degrees of freedom",
         model_label(&model),
         model.body_count(),
@@ -252,7 +252,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
     if let Some(msg) = data.fault_message(&model) {
         return Err(OfflineError::Faulted(msg));
     }
-    println!(
+    crate::outln!(
         "ran {:.2} s simulated in {:.3} s wall: {:.0} steps/s, {:.2} us/step, {:.0}x real time",
         data.time,
         wall,
@@ -260,7 +260,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
         1e6 * wall / steps.max(1) as f64,
         data.time / wall
     );
-    println!(
+    crate::outln!(
         "energy: start {:.1} J, end {:.1} J (kinetic {:.1} J); loop closure worst {:.2e} m",
         e0,
         data.energy(),
@@ -268,14 +268,19 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
         worst_loop
     );
     let w = data.warnings;
-    println!(
+    crate::outln!(
         "warnings: {} non-finite and {} clamped command values, {} projections not converged",
-        w.command_nonfinite, w.command_clamped, w.projection_not_converged
+        w.command_nonfinite,
+        w.command_clamped,
+        w.projection_not_converged
     );
     if let Some(soil) = &data.contact.soil {
-        println!(
+        crate::outln!(
             "soil: dug {:.0} kg, delivered {:.0} kg, spilled {:.0} kg, in the bucket {:.0} kg",
-            soil.removed_mass, soil.delivered_mass, soil.spilled_mass, soil.payload_mass
+            soil.removed_mass,
+            soil.delivered_mass,
+            soil.spilled_mass,
+            soil.payload_mass
         );
     }
     if !model.contact.counters.is_empty() {
@@ -286,11 +291,11 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
             .zip(&data.contact.counts)
             .map(|(n, c)| format!("{n} {c}"))
             .collect();
-        println!("collisions: {}", counts.join(", "));
+        crate::outln!("collisions: {}", counts.join(", "));
     }
     if !model.hydraulics.is_empty() {
         let hw = data.hydraulics.warnings;
-        println!(
+        crate::outln!(
             "hydraulics: {} cavitating steps, {} active sets not converged; fuel {:.3} kg ({:.3} L)",
             hw.cavitating_steps,
             hw.active_set_not_converged,
@@ -299,7 +304,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
         );
     }
     if let Some(op) = &operator {
-        println!(
+        crate::outln!(
             "operator: {} {} cycles, {} phases ended by their time limit",
             op.cycles,
             op.cycle().name,
@@ -375,7 +380,7 @@ fn write_cycle(
         path: path.to_path_buf(),
         error,
     })?;
-    println!(
+    crate::outln!(
         "wrote {what}: {} keyframes over {:.3} s",
         t.keyframes().len(),
         t.duration()

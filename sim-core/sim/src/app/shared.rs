@@ -4,7 +4,7 @@
 //! service ([`super::control`]) both build on this; neither imports the other's internals.
 
 use sim_ipc::rt::exchange::Exchange;
-use sim_ipc::signals;
+use sim_ipc::{self as ipc, signals};
 use sim_physics::model::Model;
 use sim_physics::step::Data;
 use sim_session::state::SeatTracker;
@@ -89,7 +89,22 @@ pub struct Shared {
     pub current: Mutex<Current>,
     pub loader: Mutex<LoaderState>,
     pub next_generation: AtomicU64,
+    /// The ids of the command, state and diagnostics services the loop has open (written by
+    /// the loop when it opens them, read by the main thread's check).
+    pub service_ids: Mutex<[u128; 3]>,
+    /// Set by the main thread (bit i: service `LOOP_SERVICES[i]` was removed or replaced);
+    /// the loop opens its services again and clears it.
+    pub reopen: AtomicU32,
+    /// Times the loop opened its services again.
+    pub reopened: AtomicU64,
 }
+
+/// The services the real-time loop opens, in the order of [`Shared::service_ids`].
+pub const LOOP_SERVICES: [ipc::ServiceKind; 3] = [
+    ipc::ServiceKind::Command,
+    ipc::ServiceKind::State,
+    ipc::ServiceKind::Diagnostics,
+];
 
 impl Shared {
     pub(crate) fn stopping(&self) -> bool {

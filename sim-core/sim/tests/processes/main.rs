@@ -9,6 +9,7 @@ mod offline_cli;
 mod python_client;
 mod reconnect;
 mod robust_control;
+mod robust_ipc;
 mod solver;
 
 /// The `sim` binary of this package.
