@@ -9,7 +9,9 @@
 //! - [`timeline`]: scripted timelines and replays -> command samples.
 //! - [`motion`]: solver state -> classical washout -> Stewart platform inverse kinematics
 //!   -> UDP packets, with a park / engage / disengage state machine.
-//! - [`publish`]: the command publisher the input bridges share; [`status`]: reporting.
+//! - [`publish`]: the command publisher the input bridges share; [`status`]: reporting;
+//!   [`gaps`]: recorded streams' gaps capped, every wait sliced against `--seconds` and
+//!   SIGINT/SIGTERM.
 //!
 //! The byte formats and wiring are in `docs/io-bridge.md`.
 
@@ -18,6 +20,7 @@
 
 pub mod can;
 pub mod error;
+pub mod gaps;
 pub mod joystick;
 pub mod motion;
 pub mod publish;

@@ -24,6 +24,8 @@ const CAN_HELP: &str = "io-bridge can: ISO 11783-7 auxiliary valve commands -> {
   --socketcan IFACE     a SocketCAN interface (can0, vcan0)
   --candump FILE        a candump log (-L format or screen format), played in its timing
   --fast                play the log as fast as possible
+  --max-gap-s S         a longer gap between logged frames is replayed as 1 s (or S if
+                        shorter) (10)
   --feedback-log FILE   write the estimated-flow frames of a log replay here
   --prefix P            service prefix (sim)
   --valve N=CH[:GAIN]   valve N drives channel CH (default valve n -> channel n)
@@ -64,6 +66,7 @@ fn can_main(mut a: Args) -> Result<(), BridgeError> {
         feedback_hz: 10.0,
         status_s: 2.0,
         seconds: None,
+        max_gap_s: io_bridge::gaps::DEFAULT_MAX_GAP_S,
         quiet: false,
         linger_s: 0.2,
     };
@@ -80,6 +83,7 @@ fn can_main(mut a: Args) -> Result<(), BridgeError> {
             "--baud" => baud = a.parse(&flag)?,
             "--bitrate" => bitrate = a.parse(&flag)?,
             "--fast" => realtime = false,
+            "--max-gap-s" => cfg.max_gap_s = a.number(&flag, 0.01, 3600.0)?,
             "--feedback-log" => feedback_log = Some(PathBuf::from(a.value(&flag)?)),
             "--prefix" => cfg.prefix = a.value(&flag)?,
             "--valve" => {

@@ -4,6 +4,7 @@
 use super::socketcan_port::{CanPort, CandumpPort, PortEvent, SlcanPort, SocketCanPort};
 use super::valve_bridge::{FrameOutcome, ValveBridge, ValveBridgeConfig, ValveCounters};
 use crate::BridgeError;
+use crate::gaps;
 use crate::publish::CommandPublisher;
 use crate::status::{Reporter, StateWatch};
 use sim_ipc::signals;
@@ -42,13 +43,16 @@ pub struct CanRunConfig {
     pub status_s: f64,
     /// Stop after this long (tests, replays), s.
     pub seconds: Option<f64>,
+    /// A candump log's gap longer than this is replayed as 1 s (or this, if shorter), s
+    /// ([`crate::gaps`]).
+    pub max_gap_s: f64,
     pub quiet: bool,
     /// After the end of a log, keep the publisher up this long so subscribers can still
     /// read the last samples (they live in the publisher's shared memory), s.
     pub linger_s: f64,
 }
 
-fn open(t: &Transport) -> std::io::Result<Box<dyn CanPort>> {
+fn open(t: &Transport, max_gap_s: f64) -> std::io::Result<Box<dyn CanPort>> {
     Ok(match t {
         Transport::Slcan {
             path,
@@ -60,7 +64,12 @@ fn open(t: &Transport) -> std::io::Result<Box<dyn CanPort>> {
             path,
             realtime,
             feedback_log,
-        } => Box::new(CandumpPort::open(path, *realtime, feedback_log.as_deref())?),
+        } => Box::new(CandumpPort::open(
+            path,
+            *realtime,
+            max_gap_s,
+            feedback_log.as_deref(),
+        )?),
     })
 }
 
@@ -73,6 +82,7 @@ pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, BridgeError> {
     let mut report = Reporter::new("io-bridge can", cfg.quiet);
     let is_log = matches!(cfg.transport, Transport::Candump { .. });
     let start = Instant::now();
+    let deadline = gaps::deadline(start, cfg.seconds);
     let feedback_every =
         (cfg.feedback_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / cfg.feedback_hz));
     let mut next_feedback = Instant::now();
@@ -81,15 +91,11 @@ pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, BridgeError> {
     let mut next_open = Instant::now();
     let mut link = String::from("connecting");
     loop {
-        if signals::stop_requested()
-            || cfg
-                .seconds
-                .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
-        {
+        if gaps::should_stop(deadline) {
             break;
         }
         if port.is_none() && Instant::now() >= next_open {
-            match open(&cfg.transport) {
+            match open(&cfg.transport, cfg.max_gap_s) {
                 Ok(p) => {
                     link = format!("connected to {}", p.describe());
                     report.note(&link);
@@ -135,6 +141,11 @@ pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, BridgeError> {
                     report.problem("adapter", "the adapter reported an error")
                 }
                 Ok(Some(PortEvent::End)) => ended = true,
+                Ok(Some(PortEvent::StaleGap(g))) => report.note(&format!(
+                    "{:.3} s without frames in the log (more than --max-gap-s {}): replayed as \
+                     {} s; the valves go to fail-safe after their timeout",
+                    g.recorded_s, cfg.max_gap_s, g.replayed_s
+                )),
                 Ok(None) => {}
                 Err(e) => lost = Some(format!("{}: {e}", p.describe())),
             }
@@ -188,8 +199,10 @@ pub fn run(cfg: &CanRunConfig) -> Result<ValveCounters, BridgeError> {
     }
     let s = bridge.all_to_fail_safe();
     let _ = publisher.publish(&s);
-    if cfg.linger_s > 0.0 {
-        std::thread::sleep(Duration::from_secs_f64(cfg.linger_s));
+    // Not after a signal: it asked to stop now. A signal during the linger ends it too.
+    if cfg.linger_s > 0.0 && !signals::stop_requested() {
+        let until = Instant::now() + Duration::from_secs_f64(cfg.linger_s);
+        gaps::wait_until(until, None, gaps::SLICE, || {});
     }
     let c = bridge.counters;
     if !cfg.quiet {

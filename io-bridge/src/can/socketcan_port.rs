@@ -19,6 +19,8 @@ pub enum PortEvent {
     AdapterError,
     /// A recorded log ended.
     End,
+    /// A recorded log's gap longer than its cap (see [`crate::gaps`]): replayed shorter.
+    StaleGap(crate::gaps::StaleGap),
 }
 
 /// A CAN transport.
@@ -211,14 +213,27 @@ pub struct CandumpPort {
     path: PathBuf,
     lines: std::vec::IntoIter<(usize, String)>,
     realtime: bool,
-    /// (first log timestamp, monotonic start).
-    origin: Option<(f64, std::time::Instant)>,
+    /// Replay times of the log's timestamps, gaps capped.
+    clock: crate::gaps::GapClock,
+    /// When the first timed frame was replayed.
+    start: Option<std::time::Instant>,
+    /// The next frame and when it is due, not yet handed out.
+    pending: Option<(std::time::Instant, CanFrame)>,
     /// Frames "sent" (feedback), written to this log when given.
     out: Option<std::fs::File>,
 }
 
 impl CandumpPort {
-    pub fn open(path: &Path, realtime: bool, out: Option<&Path>) -> io::Result<CandumpPort> {
+    /// Reads the log at `path`; `realtime` replays it in its timing with gaps longer than
+    /// `max_gap_s` shortened ([`crate::gaps`]).
+    pub fn open(
+        path: &Path,
+        realtime: bool,
+        max_gap_s: f64,
+        out: Option<&Path>,
+    ) -> io::Result<CandumpPort> {
+        crate::gaps::check_regular(path)
+            .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
         let text = std::fs::read_to_string(path)?;
         let lines: Vec<(usize, String)> = text
             .lines()
@@ -233,14 +248,29 @@ impl CandumpPort {
             path: path.to_owned(),
             lines: lines.into_iter(),
             realtime,
-            origin: None,
+            clock: crate::gaps::GapClock::new(max_gap_s),
+            start: None,
+            pending: None,
             out,
         })
     }
 }
 
 impl CanPort for CandumpPort {
-    fn recv(&mut self, _timeout: Duration) -> io::Result<Option<PortEvent>> {
+    /// Never waits longer than `timeout` (a frame not yet due stays pending), so that the
+    /// bridge's loop sees its stop flag and deadline however long the log's gaps are.
+    fn recv(&mut self, timeout: Duration) -> io::Result<Option<PortEvent>> {
+        if let Some((due, frame)) = self.pending {
+            let now = std::time::Instant::now();
+            if now < due {
+                std::thread::sleep((due - now).min(timeout));
+                if std::time::Instant::now() < due {
+                    return Ok(None);
+                }
+            }
+            self.pending = None;
+            return Ok(Some(PortEvent::Frame(frame)));
+        }
         let Some((n, line)) = self.lines.next() else {
             return Ok(Some(PortEvent::End));
         };
@@ -252,11 +282,15 @@ impl CanPort for CandumpPort {
             )))),
             Ok(Some(lf)) => {
                 if let (true, Some(t)) = (self.realtime, lf.time_s) {
-                    let (t0, start) = *self.origin.get_or_insert((t, std::time::Instant::now()));
-                    let due = Duration::from_secs_f64((t - t0).clamp(0.0, 1e6));
-                    if let Some(wait) = due.checked_sub(start.elapsed()) {
-                        std::thread::sleep(wait);
+                    // `as` saturates: any finite timestamp is a valid µs count.
+                    let (offset, stale) = self.clock.at((t * 1e6) as i64);
+                    let start = *self.start.get_or_insert_with(std::time::Instant::now);
+                    let due = start.checked_add(offset).unwrap_or(start);
+                    self.pending = Some((due, lf.frame));
+                    if let Some(g) = stale {
+                        return Ok(Some(PortEvent::StaleGap(g)));
                     }
+                    return self.recv(timeout);
                 }
                 Ok(Some(PortEvent::Frame(lf.frame)))
             }

@@ -6,6 +6,7 @@
 use super::events::{self, InputEvent};
 use super::mapping::{Mapper, Mapping, Pattern};
 use crate::BridgeError;
+use crate::gaps::{self, GapClock};
 use crate::publish::{CommandPublisher, CommandSample};
 use crate::status::Reporter;
 use sim_ipc::cli::Args;
@@ -20,6 +21,8 @@ const HELP: &str = "io-bridge joystick: evdev joysticks through a mapping -> {pr
   --pattern iso|sae     override the mapping's control pattern
   --recorded ID=FILE    replay a recorded input_event stream as device ID (repeatable)
   --fast                replay as fast as possible (default: in the recording's timing)
+  --max-gap-s S         a longer gap between recorded events is a stale input: replayed
+                        as 1 s (or S if shorter) of neutral (10)
   --device ID=PATH      use this device node for device ID (live)
   --list                list the evdev devices and exit
   --prefix P            service prefix (sim)
@@ -34,6 +37,7 @@ struct Opts {
     recorded: Vec<(String, PathBuf)>,
     devices: Vec<(String, PathBuf)>,
     fast: bool,
+    max_gap_s: f64,
     prefix: String,
     keepalive_hz: f64,
     status_s: f64,
@@ -57,6 +61,7 @@ pub fn main(mut a: Args) -> Result<(), BridgeError> {
         recorded: Vec::new(),
         devices: Vec::new(),
         fast: false,
+        max_gap_s: gaps::DEFAULT_MAX_GAP_S,
         prefix: ipc::DEFAULT_PREFIX.to_owned(),
         keepalive_hz: 50.0,
         status_s: 2.0,
@@ -87,6 +92,7 @@ pub fn main(mut a: Args) -> Result<(), BridgeError> {
             "--recorded" => o.recorded.push(id_path(&a.value(&flag)?, &flag)?),
             "--device" => o.devices.push(id_path(&a.value(&flag)?, &flag)?),
             "--fast" => o.fast = true,
+            "--max-gap-s" => o.max_gap_s = a.number(&flag, 0.01, 3600.0)?,
             "--prefix" => o.prefix = a.value(&flag)?,
             "--keepalive-hz" => o.keepalive_hz = a.number(&flag, 0.0, 1000.0)?,
             "--status-s" => o.status_s = a.number(&flag, 0.0, 3600.0)?,
@@ -106,10 +112,12 @@ pub fn main(mut a: Args) -> Result<(), BridgeError> {
         what: "--mapping is required",
         help: HELP,
     })?;
-    let text = std::fs::read_to_string(&path).map_err(|error| BridgeError::Read {
-        path: path.clone(),
-        error,
-    })?;
+    let text = gaps::check_regular(&path)
+        .and_then(|()| std::fs::read_to_string(&path))
+        .map_err(|error| BridgeError::Read {
+            path: path.clone(),
+            error,
+        })?;
     let mapping = Mapping::parse(&text, &path.display().to_string(), o.pattern)?;
     signals::install()?;
     if o.recorded.is_empty() {
@@ -146,10 +154,12 @@ fn run_recorded(o: &Opts, mapping: Mapping) -> Result<(), BridgeError> {
     let mut all: Vec<(usize, InputEvent)> = Vec::new();
     for (id, path) in &o.recorded {
         let dev = device_index(&mapping, id)?;
-        let bytes = std::fs::read(path).map_err(|error| BridgeError::File {
-            path: path.clone(),
-            error,
-        })?;
+        let bytes = gaps::check_regular(path)
+            .and_then(|()| std::fs::read(path))
+            .map_err(|error| BridgeError::File {
+                path: path.clone(),
+                error,
+            })?;
         let (evs, tail) = events::parse_stream(&bytes);
         if tail != 0 && !o.quiet {
             eprintln!(
@@ -171,24 +181,40 @@ fn run_recorded(o: &Opts, mapping: Mapping) -> Result<(), BridgeError> {
     let mut publisher =
         CommandPublisher::new(&o.prefix, "io_bridge_joystick", CommandSource::Replay)?;
     let mut mapper = Mapper::new(mapping);
-    let t0 = all.first().map_or(0, |(_, e)| e.time_us);
+    let neutral = CommandSample::neutral(mapper.mapping.throttle);
     let start = Instant::now();
+    let deadline = gaps::deadline(start, o.seconds);
     let keepalive = (o.keepalive_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / o.keepalive_hz));
     let mut last_pub = Instant::now();
     let mut report = Reporter::new("io-bridge joystick", o.quiet);
+    let mut clock = GapClock::new(o.max_gap_s);
     for (dev, e) in &all {
-        if signals::stop_requested()
-            || o.seconds
-                .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
-        {
+        if gaps::should_stop(deadline) {
             break;
         }
         if !o.fast {
-            let due = Duration::from_micros(u64::try_from(e.time_us - t0).unwrap_or(0));
-            while let Some(wait) = due.checked_sub(start.elapsed()) {
-                let step = keepalive.map_or(wait, |k| wait.min(k));
-                std::thread::sleep(step);
-                if let (Some(k), Some(s)) = (keepalive, publisher.last().copied())
+            let (due, stale) = clock.at(e.time_us);
+            // A stale input is not a held stick: neutral for the (shortened) gap.
+            if let Some(g) = stale {
+                report.note(&format!(
+                    "{:.3} s without events in the recording (more than --max-gap-s {}): a \
+                     stale input, replayed as {} s of neutral",
+                    g.recorded_s, o.max_gap_s, g.replayed_s
+                ));
+                last_pub = Instant::now();
+                if let Err(err) = publisher.publish(&neutral) {
+                    report.problem("publish", &err.to_string());
+                }
+            }
+            let hold = if stale.is_some() {
+                Some(neutral)
+            } else {
+                publisher.last().copied()
+            };
+            let until = start.checked_add(due).unwrap_or(start);
+            let slice = keepalive.unwrap_or(gaps::SLICE);
+            let on_time = gaps::wait_until(until, deadline, slice, || {
+                if let (Some(k), Some(s)) = (keepalive, hold)
                     && last_pub.elapsed() >= k
                 {
                     last_pub = Instant::now();
@@ -196,6 +222,9 @@ fn run_recorded(o: &Opts, mapping: Mapping) -> Result<(), BridgeError> {
                         report.problem("publish", &err.to_string());
                     }
                 }
+            });
+            if !on_time {
+                break;
             }
         }
         if let Some(s) = mapper.on_event(*dev, e) {

@@ -41,7 +41,7 @@ fn python_read(file: &Path, stream: bool) -> Option<String> {
             return None;
         }
     }
-    let script = workspace_root().join("sim-core/tests/python/read_recording.py");
+    let script = workspace_root().join("sim-core/sim/tests/python/read_recording.py");
     let mut cmd = Command::new("python3");
     cmd.arg(script).arg(file);
     if stream {

@@ -10,11 +10,17 @@
 //! - A recording stopped normally ends with the summary (schemas, channels, statistics)
 //!   and the footer.
 //! - [`read`] streams the file record by record (uncompressed chunks of other writers are
-//!   read too) and refuses, with the reason, what it cannot read: not MCAP, compressed
-//!   chunks, another message layout.
+//!   read too, record by record) and refuses, with the reason, what it cannot read: not a
+//!   regular file, not MCAP, compressed or nested chunks, a record longer than the file or
+//!   than [`MAX_RECORD_BYTES`], a file over [`MAX_FILE_BYTES`], another message layout.
+//!   It frames the records itself rather than through the `mcap` crate's readers: the
+//!   crate's `parse_record` reserves a string's declared length (up to 4 GiB) before
+//!   checking it against the record, and reading a chunk's records with its
+//!   `LinearReader` copies the chunk, so chunks nested in chunks cost memory and stack at
+//!   every level.
 
 use super::schema::{self, COMMAND_FIELDS, STATE_FIELDS};
-use mcap::records::{MessageHeader, Metadata, Record};
+use mcap::records::{MessageHeader, Metadata};
 use sim_ipc::{CommandMsg, Message, StateMsg};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -49,6 +55,11 @@ pub enum RecordError {
     },
     /// The message types of this build do not match the schema tables.
     Schema(String),
+    /// The path is not a regular file (a FIFO, a device, a directory): `kind` says which.
+    NotRegular {
+        path: PathBuf,
+        kind: &'static str,
+    },
 }
 
 impl fmt::Display for RecordError {
@@ -60,6 +71,12 @@ impl fmt::Display for RecordError {
             }
             RecordError::Format { path, reason } => write!(f, "{}: {reason}", path.display()),
             RecordError::Schema(e) => write!(f, "recording schema: {e}"),
+            RecordError::NotRegular { path, kind } => write!(
+                f,
+                "{}: is a {kind}, not a regular file: a recording is read from a regular file \
+                 only",
+                path.display()
+            ),
         }
     }
 }
@@ -290,6 +307,46 @@ pub fn format_variants(v: &[(String, String)]) -> String {
         .join(",")
 }
 
+/// Largest recording [`read`] takes. It holds every message in memory (a state is as large
+/// in memory as on disk), so the file size bounds the memory: 16 GiB is ~38 min of states
+/// at 1 kHz.
+pub const MAX_FILE_BYTES: u64 = 16 << 30;
+
+/// Largest record [`read`] loads into memory (channel, metadata and message records of the
+/// two channels; a state record is 7 011 bytes). Records it does not read (schemas,
+/// attachments, indexes, messages of other channels) are skipped whatever their size.
+pub const MAX_RECORD_BYTES: u64 = 16 << 20;
+
+/// Opcode and length in front of every record.
+const RECORD_HEAD: u64 = 9;
+/// A message record's header: channel id, sequence, log time, publish time.
+const MESSAGE_HEAD: u64 = 2 + 4 + 8 + 8;
+/// A chunk record's header up to the compression string: start and end time,
+/// uncompressed size and CRC, the compression string's length.
+const CHUNK_HEAD: u64 = 8 + 8 + 8 + 4 + 4;
+/// Longest compression name accepted in a chunk header ("zstd", "lz4").
+const MAX_COMPRESSION_NAME: u64 = 64;
+
+/// What a path is when it is not a regular file (`None` for a regular file).
+pub fn not_regular(ft: std::fs::FileType) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    if ft.is_file() {
+        None
+    } else if ft.is_dir() {
+        Some("directory")
+    } else if ft.is_fifo() {
+        Some("FIFO (named pipe)")
+    } else if ft.is_char_device() {
+        Some("character device")
+    } else if ft.is_block_device() {
+        Some("block device")
+    } else if ft.is_socket() {
+        Some("socket")
+    } else {
+        Some("special file")
+    }
+}
+
 #[derive(Clone, Copy, PartialEq)]
 enum Topic {
     Command,
@@ -297,72 +354,335 @@ enum Topic {
     Other,
 }
 
+/// The file being read: position and size known, every read bounded by the size taken
+/// when it was opened.
+struct Source {
+    r: BufReader<File>,
+    at: u64,
+    bytes: u64,
+}
+
+impl Source {
+    fn remaining(&self) -> u64 {
+        self.bytes.saturating_sub(self.at)
+    }
+
+    /// Fills `buf`; `false` when the file ended first (it shrank while read).
+    fn fill(&mut self, buf: &mut [u8]) -> std::io::Result<bool> {
+        let n = read_full(&mut self.r, buf)?;
+        self.at += n as u64;
+        Ok(n == buf.len())
+    }
+
+    fn skip(&mut self, n: u64) -> std::io::Result<()> {
+        // n <= bytes <= MAX_FILE_BYTES, well inside i64.
+        self.r.seek_relative(n as i64)?;
+        self.at += n;
+        Ok(())
+    }
+}
+
+/// Little-endian fields of a record body, every length checked against what is left.
+struct Fields<'a> {
+    b: &'a [u8],
+}
+
+impl<'a> Fields<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        if n > self.b.len() {
+            return Err(format!(
+                "a field of {n} bytes where {} are left in the record",
+                self.b.len()
+            ));
+        }
+        let (a, rest) = self.b.split_at(n);
+        self.b = rest;
+        Ok(a)
+    }
+
+    fn u16(&mut self) -> Result<u16, String> {
+        Ok(u16::from_le_bytes(
+            self.take(2)?.try_into().unwrap_or([0; 2]),
+        ))
+    }
+
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().unwrap_or([0; 4]),
+        ))
+    }
+
+    fn string(&mut self) -> Result<String, String> {
+        let n = self.u32()? as usize;
+        let s = self.take(n)?;
+        String::from_utf8(s.to_vec()).map_err(|_| "a string that is not UTF-8".to_owned())
+    }
+
+    fn string_map(&mut self) -> Result<BTreeMap<String, String>, String> {
+        let n = self.u32()? as usize;
+        let mut m = Fields { b: self.take(n)? };
+        let mut out = BTreeMap::new();
+        while !m.b.is_empty() {
+            let k = m.string()?;
+            let v = m.string()?;
+            out.insert(k, v);
+        }
+        Ok(out)
+    }
+}
+
 struct ReadState {
     channels: BTreeMap<u16, Topic>,
     rec: Recording,
+    body: Vec<u8>,
 }
 
 impl ReadState {
-    fn record(&mut self, r: Record<'_>, path: &Path) -> Result<bool, RecordError> {
-        let bad = |reason: String| RecordError::Format {
-            path: path.to_owned(),
-            reason,
-        };
-        match r {
-            Record::Channel(c) => {
-                let t = if c.topic.ends_with("/command") {
+    /// Loads a record body of `len` bytes (bounded) into `self.body`; `false` if the file
+    /// ended first.
+    fn load(&mut self, src: &mut Source, len: u64, what: &str, at: u64) -> Result<bool, String> {
+        if len > MAX_RECORD_BYTES {
+            return Err(format!(
+                "{what} record at byte {at} is {len} bytes, more than the {} MiB this reader \
+                 takes",
+                MAX_RECORD_BYTES >> 20
+            ));
+        }
+        if len > src.remaining() {
+            return Ok(false);
+        }
+        self.body.resize(len as usize, 0);
+        src.fill(&mut self.body).map_err(|e| e.to_string())
+    }
+
+    /// One record other than a chunk or the footer, its head read; `Ok(false)` when the
+    /// file ends inside it.
+    fn record(&mut self, src: &mut Source, op: u8, len: u64, at: u64) -> Result<bool, String> {
+        use mcap::records::op;
+        match op {
+            op::CHANNEL => {
+                if !self.load(src, len, "channel", at)? {
+                    return Ok(false);
+                }
+                let mut f = Fields { b: &self.body };
+                let bad = |e: String| format!("channel record at byte {at}: {e}");
+                let id = f.u16().map_err(bad)?;
+                f.u16().map_err(bad)?;
+                let topic = f.string().map_err(bad)?;
+                let t = if topic.ends_with("/command") {
                     Topic::Command
-                } else if c.topic.ends_with("/state") {
+                } else if topic.ends_with("/state") {
                     Topic::State
                 } else {
                     Topic::Other
                 };
-                self.channels.insert(c.id, t);
+                self.channels.insert(id, t);
             }
-            Record::Message { header, data } => match self.channels.get(&header.channel_id) {
-                Some(Topic::Command) => {
-                    let m = schema::decode::<CommandMsg>(&data)
-                        .map_err(|e| bad(format!("command message {}: {e}", header.sequence)))?;
-                    self.rec.commands.push((header.log_time, m));
+            op::MESSAGE => {
+                if len < MESSAGE_HEAD {
+                    return Err(format!(
+                        "message record at byte {at}: {len} bytes, shorter than its header"
+                    ));
                 }
-                Some(Topic::State) => {
-                    let m = schema::decode::<StateMsg>(&data)
-                        .map_err(|e| bad(format!("state message {}: {e}", header.sequence)))?;
-                    self.rec.states.push((header.log_time, m));
+                let mut head = [0u8; MESSAGE_HEAD as usize];
+                if !src.fill(&mut head).map_err(|e| e.to_string())? {
+                    return Ok(false);
                 }
-                Some(Topic::Other) => {}
-                None => {
-                    return Err(bad(format!(
-                        "message on channel {} before its channel record",
-                        header.channel_id
-                    )));
+                let channel = u16::from_le_bytes([head[0], head[1]]);
+                let sequence = u32::from_le_bytes(head[2..6].try_into().unwrap_or([0; 4]));
+                let log_time = u64::from_le_bytes(head[6..14].try_into().unwrap_or([0; 8]));
+                let data = len - MESSAGE_HEAD;
+                let (size, name) = match self.channels.get(&channel) {
+                    Some(Topic::Command) => (size_of::<CommandMsg>(), CommandMsg::TYPE_NAME),
+                    Some(Topic::State) => (size_of::<StateMsg>(), StateMsg::TYPE_NAME),
+                    Some(Topic::Other) => {
+                        if data > src.remaining() {
+                            return Ok(false);
+                        }
+                        src.skip(data).map_err(|e| e.to_string())?;
+                        return Ok(true);
+                    }
+                    None => {
+                        return Err(format!(
+                            "message on channel {channel} before its channel record"
+                        ));
+                    }
+                };
+                let kind = if name == CommandMsg::TYPE_NAME {
+                    "command"
+                } else {
+                    "state"
+                };
+                let expected = (size + schema::CDR_HEADER.len()) as u64;
+                if data != expected {
+                    return Err(format!(
+                        "{kind} message {sequence}: {data} bytes, a {name} record has {expected}"
+                    ));
                 }
-            },
-            Record::Metadata(m) if m.name == START_METADATA => self.rec.metadata = m.metadata,
-            Record::Metadata(m) if m.name == END_METADATA => self.rec.end = Some(m.metadata),
-            Record::Chunk { header, data } => {
-                if !header.compression.is_empty() {
-                    return Err(bad(format!(
-                        "a chunk compressed with '{}': this build reads uncompressed MCAP \
-                         only (`mcap convert --compression none` decompresses)",
-                        header.compression
-                    )));
+                if !self.load(src, data, "message", at)? {
+                    return Ok(false);
                 }
-                for inner in mcap::read::LinearReader::sans_magic(&data) {
-                    let inner = inner.map_err(|e| bad(format!("inside a chunk: {e}")))?;
-                    self.record(inner, path)?;
+                let body = &self.body[..];
+                if kind == "command" {
+                    let m = schema::decode::<CommandMsg>(body)
+                        .map_err(|e| format!("command message {sequence}: {e}"))?;
+                    self.rec.commands.push((log_time, m));
+                } else {
+                    let m = schema::decode::<StateMsg>(body)
+                        .map_err(|e| format!("state message {sequence}: {e}"))?;
+                    self.rec.states.push((log_time, m));
                 }
             }
-            Record::Footer(_) => return Ok(true),
-            _ => {}
+            op::METADATA => {
+                if !self.load(src, len, "metadata", at)? {
+                    return Ok(false);
+                }
+                let mut f = Fields { b: &self.body };
+                let bad = |e: String| format!("metadata record at byte {at}: {e}");
+                let name = f.string().map_err(bad)?;
+                if name == START_METADATA || name == END_METADATA {
+                    let map = f.string_map().map_err(bad)?;
+                    if name == START_METADATA {
+                        self.rec.metadata = map;
+                    } else {
+                        self.rec.end = Some(map);
+                    }
+                }
+            }
+            _ => {
+                // Schemas (the layout is this build's), indexes, statistics, attachments:
+                // nothing the replay needs.
+                if len > src.remaining() {
+                    return Ok(false);
+                }
+                src.skip(len).map_err(|e| e.to_string())?;
+            }
         }
-        Ok(false)
+        Ok(true)
+    }
+
+    /// A chunk record, its head read. Its records are read one by one from the file (the
+    /// chunk is never loaded whole); a chunk inside it is an error (MCAP chunks do not
+    /// nest). `Ok(false)` when the file ends inside it.
+    fn chunk(&mut self, src: &mut Source, len: u64, at: u64) -> Result<bool, String> {
+        if len < CHUNK_HEAD + 8 {
+            return Err(format!(
+                "chunk record at byte {at}: {len} bytes, shorter than a chunk header"
+            ));
+        }
+        let mut head = [0u8; CHUNK_HEAD as usize];
+        if !src.fill(&mut head).map_err(|e| e.to_string())? {
+            return Ok(false);
+        }
+        let name_len = u64::from(u32::from_le_bytes(
+            head[28..32].try_into().unwrap_or([0; 4]),
+        ));
+        if name_len > MAX_COMPRESSION_NAME || CHUNK_HEAD + name_len + 8 > len {
+            return Err(format!(
+                "chunk record at byte {at}: a compression name of {name_len} bytes in a \
+                 record of {len}"
+            ));
+        }
+        let mut name = vec![0u8; name_len as usize];
+        let mut size = [0u8; 8];
+        if !src.fill(&mut name).map_err(|e| e.to_string())?
+            || !src.fill(&mut size).map_err(|e| e.to_string())?
+        {
+            return Ok(false);
+        }
+        if !name.is_empty() {
+            return Err(format!(
+                "a chunk compressed with '{}': this build reads uncompressed MCAP only \
+                 (`mcap convert --compression none` decompresses)",
+                String::from_utf8_lossy(&name)
+            ));
+        }
+        let records = u64::from_le_bytes(size);
+        let header = CHUNK_HEAD + name_len + 8;
+        if records > len - header {
+            return Err(format!(
+                "chunk record at byte {at}: {records} bytes of records in a record of {len}"
+            ));
+        }
+        let records_end = src.at.saturating_add(records);
+        let chunk_end = at.saturating_add(RECORD_HEAD).saturating_add(len);
+        while src.at < records_end {
+            let inner_at = src.at;
+            if records_end - inner_at < RECORD_HEAD {
+                return Err(format!(
+                    "chunk at byte {at}: {} bytes left after its last record, too few for \
+                     another",
+                    records_end - inner_at
+                ));
+            }
+            let mut h = [0u8; RECORD_HEAD as usize];
+            if !src.fill(&mut h).map_err(|e| e.to_string())? {
+                return Ok(false);
+            }
+            let (op, inner_len) = (
+                h[0],
+                u64::from_le_bytes(h[1..9].try_into().unwrap_or([0; 8])),
+            );
+            if inner_len > records_end - src.at {
+                return Err(format!(
+                    "record at byte {inner_at} (opcode 0x{op:02x}, {inner_len} bytes) overruns \
+                     its chunk (at byte {at})"
+                ));
+            }
+            match op {
+                mcap::records::op::CHUNK => {
+                    return Err(format!(
+                        "a chunk inside the chunk at byte {at} (at byte {inner_at}): MCAP chunks \
+                         do not nest"
+                    ));
+                }
+                mcap::records::op::FOOTER => {
+                    return Err(format!(
+                        "a footer inside the chunk at byte {at} (at byte {inner_at})"
+                    ));
+                }
+                _ => {
+                    if !self.record(src, op, inner_len, inner_at)? {
+                        return Ok(false);
+                    }
+                }
+            }
+        }
+        // Padding after the records (none from the writers we know).
+        if chunk_end > src.bytes {
+            return Ok(false);
+        }
+        src.skip(chunk_end - src.at).map_err(|e| e.to_string())?;
+        Ok(true)
+    }
+}
+
+/// Checks that `path` is a regular file, from its metadata, before anything opens it: a
+/// FIFO, a device or a directory would block or never end.
+pub fn check_regular(path: &Path) -> Result<std::fs::Metadata, RecordError> {
+    let meta = std::fs::metadata(path).map_err(|error| RecordError::Io {
+        path: path.to_owned(),
+        error,
+    })?;
+    match not_regular(meta.file_type()) {
+        None => Ok(meta),
+        Some(kind) => Err(RecordError::NotRegular {
+            path: path.to_owned(),
+            kind,
+        }),
     }
 }
 
 /// Reads a recording. A file that ends early (no footer, or a record cut short) is not an
 /// error: every complete message before the cut is returned and `truncated` says where
 /// the file ends.
+///
+/// Bounded whatever the file holds: a regular file only (checked before it is opened, and
+/// again on the open descriptor, which is opened non-blocking), at most
+/// [`MAX_FILE_BYTES`], every record length checked against the file before anything is
+/// allocated, at most [`MAX_RECORD_BYTES`] loaded at once, chunks read record by record
+/// with no recursion (a chunk inside a chunk is an error), each step of the loop at least
+/// one record head further into the file.
 pub fn read(path: &Path) -> Result<Recording, RecordError> {
     let io = |error: std::io::Error| RecordError::Io {
         path: path.to_owned(),
@@ -372,12 +692,37 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
         path: path.to_owned(),
         reason,
     };
-    let file = File::open(path).map_err(io)?;
-    let bytes = file.metadata().map_err(io)?.len();
-    let mut r = BufReader::with_capacity(1 << 20, file);
+    check_regular(path)?;
+    let file = {
+        use std::os::unix::fs::OpenOptionsExt;
+        std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
+            .open(path)
+            .map_err(io)?
+    };
+    // The path may have changed between the check and the open: check what was opened.
+    let meta = file.metadata().map_err(io)?;
+    if let Some(kind) = not_regular(meta.file_type()) {
+        return Err(RecordError::NotRegular {
+            path: path.to_owned(),
+            kind,
+        });
+    }
+    let bytes = meta.len();
+    if bytes > MAX_FILE_BYTES {
+        return Err(bad(format!(
+            "{bytes} bytes, more than the {} GiB this reader holds in memory",
+            MAX_FILE_BYTES >> 30
+        )));
+    }
+    let mut src = Source {
+        r: BufReader::with_capacity(1 << 20, file),
+        at: 0,
+        bytes,
+    };
     let mut magic = [0u8; 8];
-    let got = read_full(&mut r, &mut magic).map_err(io)?;
-    if got < 8 || magic != *mcap::MAGIC {
+    if !src.fill(&mut magic).map_err(io)? || magic != *mcap::MAGIC {
         return Err(bad(format!(
             "not an MCAP file ({} bytes, no MCAP magic at the start)",
             bytes
@@ -390,13 +735,19 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
             bytes,
             ..Recording::default()
         },
+        body: Vec::new(),
     };
-    let mut at = 8u64;
-    let mut body = Vec::new();
     loop {
-        let mut head = [0u8; 9];
-        let got = read_full(&mut r, &mut head).map_err(io)?;
-        if got == 0 {
+        let at = src.at;
+        let cut = |st: &ReadState| {
+            format!(
+                "the file is cut inside a record at byte {at} of {bytes}; {} commands and {} \
+                 states read up to there",
+                st.rec.commands.len(),
+                st.rec.states.len()
+            )
+        };
+        if src.remaining() == 0 {
             st.rec.truncated = Some(format!(
                 "the file ends after {at} bytes without a footer (the recorder did not finish \
                  it); {} commands and {} states read",
@@ -405,24 +756,25 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
             ));
             break;
         }
+        let mut head = [0u8; RECORD_HEAD as usize];
+        if src.remaining() < RECORD_HEAD || !src.fill(&mut head).map_err(io)? {
+            st.rec.truncated = Some(cut(&st));
+            break;
+        }
+        let op = head[0];
         let len = u64::from_le_bytes(head[1..9].try_into().unwrap_or([0; 8]));
-        if got < 9 || len > bytes.saturating_sub(at + 9) {
-            st.rec.truncated = Some(format!(
-                "the file is cut inside a record at byte {at} of {bytes}; {} commands and {} \
-                 states read up to there",
-                st.rec.commands.len(),
-                st.rec.states.len()
-            ));
+        let complete = match op {
+            mcap::records::op::FOOTER => break,
+            // A chunk is read record by record: a cut one still gives its complete records.
+            mcap::records::op::CHUNK => st.chunk(&mut src, len, at),
+            _ if len > src.remaining() => Ok(false),
+            _ => st.record(&mut src, op, len, at),
+        }
+        .map_err(bad)?;
+        if !complete {
+            st.rec.truncated = Some(cut(&st));
             break;
         }
-        body.resize(len as usize, 0);
-        read_full(&mut r, &mut body).map_err(io)?;
-        let record = mcap::read::parse_record(head[0], &body)
-            .map_err(|e| bad(format!("record at byte {at}: {e}")))?;
-        if st.record(record, path)? {
-            break;
-        }
-        at += 9 + len;
     }
     Ok(st.rec)
 }

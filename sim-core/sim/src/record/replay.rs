@@ -30,6 +30,15 @@
 //! counters (these come from the wall clock and the command stream, not from `step`), and
 //! the watchdog part of `safety_state` (an input). A fault is compared: the replayed `Data`
 //! must fault at the same step.
+//!
+//! # Bounds
+//!
+//! Nothing a file holds makes the replay loop without end: the file is read with
+//! [`file::read`]'s bounds, the model path must be a regular file (or a folder whose
+//! `machine.xml` is one) before the loader opens it, and the replay steps at most
+//! [`step_budget`] steps ([`STEPS_PER_STATE`] per recorded state + [`STEP_SLACK`]): a
+//! state whose `step_count` lies beyond it is an error ([`ReplayError::TooManySteps`]), and
+//! the search of hidden command switches stops comparing once it has tried as many steps.
 
 use super::file::{self, RecordError, Recording};
 use super::schema::{self, STATE_FIELDS};
@@ -76,6 +85,12 @@ pub enum ReplayError {
     NoModel {
         file: PathBuf,
     },
+    /// The recorded (or given) model path is not a regular file or folder (a FIFO, a
+    /// device): refused before the loader opens it.
+    ModelNotRegular {
+        path: PathBuf,
+        kind: &'static str,
+    },
     /// The recorded (or given) model does not load.
     Model {
         path: PathBuf,
@@ -100,6 +115,15 @@ pub enum ReplayError {
         command_seq: u64,
     },
     UnrecordedCommand(UnrecordedCommand),
+    /// A recorded state claims more steps than the recording can account for (see
+    /// [`step_budget`]): a corrupt or crafted file, refused instead of stepped.
+    TooManySteps {
+        file: PathBuf,
+        state_seq: u64,
+        step: u64,
+        previous_step: u64,
+        budget: u64,
+    },
     /// No state of the recording follows a step.
     NoSteppedState {
         file: PathBuf,
@@ -114,6 +138,12 @@ impl fmt::Display for ReplayError {
                 f,
                 "{} names no model (no sim_recording metadata): pass --model",
                 file.display()
+            ),
+            ReplayError::ModelNotRegular { path, kind } => write!(
+                f,
+                "model {}: is a {kind}, not a regular file or a folder with machine.xml: not \
+                 loaded",
+                path.display()
             ),
             ReplayError::Model { path, error } => write!(f, "model {}: {error}", path.display()),
             ReplayError::NoStates { file } => write!(
@@ -145,6 +175,20 @@ impl fmt::Display for ReplayError {
                 file.display()
             ),
             ReplayError::UnrecordedCommand(e) => write!(f, "{e}"),
+            ReplayError::TooManySteps {
+                file,
+                state_seq,
+                step,
+                previous_step,
+                budget,
+            } => write!(
+                f,
+                "{}: state seq {state_seq} is at step {step}, after step {previous_step}: more \
+                 steps than the recording can account for (at most {budget}: \
+                 {STEPS_PER_STATE} per recorded state + {STEP_SLACK}); a corrupt or crafted \
+                 file, not replayed",
+                file.display()
+            ),
             ReplayError::NoSteppedState { file } => write!(
                 f,
                 "{} holds no stepped state: no command timeline",
@@ -180,6 +224,22 @@ impl From<UnrecordedCommand> for ReplayError {
 /// Longest run of lost steps a command switch is searched in (the search steps it
 /// `n (n + 1) / 2` times).
 pub const MAX_SEARCHED_GAP: u64 = 2000;
+
+/// Steps a recording may hold for each recorded state (the recorder lost the states of
+/// the others), in [`step_budget`].
+pub const STEPS_PER_STATE: u64 = 16;
+/// Steps a recording may hold beyond [`STEPS_PER_STATE`] per state: 10 min at 1 kHz (a
+/// recorder started while an idle solver had been stepping, a long loss).
+pub const STEP_SLACK: u64 = 600_000;
+
+/// The most steps [`replay`] and [`command_timeline`] step for `rec`: a recorded
+/// `step_count` beyond it is an error (it would otherwise be stepped, up to 2^64 times).
+/// The search of hidden command switches steps at most as many trial steps again.
+pub fn step_budget(rec: &Recording) -> u64 {
+    (rec.states.len() as u64)
+        .saturating_mul(STEPS_PER_STATE)
+        .saturating_add(STEP_SLACK)
+}
 
 /// What `sim replay` is asked to do.
 #[derive(Debug, Clone, Default)]
@@ -329,7 +389,33 @@ pub fn recording_model(
         }
     };
     let variants = variants.map_or(rec_variants, <[_]>::to_vec);
+    check_model_path(&path)?;
     load_model(&path, &variants).map_err(|error| ReplayError::Model { path, error })
+}
+
+/// Refuses a model path that is not a regular file or a folder whose `machine.xml` is one
+/// (a FIFO or a device would block the loader or never end), from the metadata, before
+/// the loader opens anything. A missing path is left to the loader's own message.
+fn check_model_path(path: &Path) -> Result<(), ReplayError> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    let (checked, ft) = if meta.is_dir() {
+        let machine = path.join("machine.xml");
+        match std::fs::metadata(&machine) {
+            Ok(m) => (machine, m.file_type()),
+            Err(_) => return Ok(()),
+        }
+    } else {
+        (path.to_owned(), meta.file_type())
+    };
+    match file::not_regular(ft) {
+        None => Ok(()),
+        Some(kind) => Err(ReplayError::ModelNotRegular {
+            path: checked,
+            kind,
+        }),
+    }
 }
 
 /// Replays `rec` on `model`; see the module docs.
@@ -372,6 +458,8 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
     // Before the first state: step 0, no command.
     let mut prev = StateMsg::new();
     prev.safety_state = SafetyState::WatchdogNeutral as u32;
+    let budget = step_budget(rec);
+    let mut trial_steps = 0u64;
     for (_, s) in &rec.states {
         if s.step_count < prev.step_count {
             rep.stopped_early = Some(format!(
@@ -382,8 +470,17 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
             break;
         }
         let n = s.step_count - prev.step_count;
+        if n > budget.saturating_sub(rep.steps) {
+            return Err(ReplayError::TooManySteps {
+                file: rec.path.clone(),
+                state_seq: s.seq,
+                step: s.step_count,
+                previous_step: prev.step_count,
+                budget,
+            });
+        }
         let paused = s.safety_state == SafetyState::Paused as u32;
-        let consecutive = s.seq == prev.seq + 1 && n <= 1;
+        let consecutive = prev.seq.checked_add(1) == Some(s.seq) && n <= 1;
         if !consecutive {
             rep.gaps += 1;
         }
@@ -401,8 +498,17 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
                 "states seq {}..{} ({n} steps) were not recorded and the command changed \
                  inside them: too long a gap to search (at most {MAX_SEARCHED_GAP} steps); \
                  the replay stops comparing there",
-                prev.seq + 1,
-                s.seq - 1
+                prev.seq.saturating_add(1),
+                s.seq.saturating_sub(1)
+            ));
+            break;
+        } else if trial_steps.saturating_add(n * (n + 1) / 2) > budget {
+            rep.stopped_early = Some(format!(
+                "states seq {}..{} ({n} steps) were not recorded and the command changed \
+                 inside them: the search of hidden command switches has used its {budget} \
+                 trial steps; the replay stops comparing there",
+                prev.seq.saturating_add(1),
+                s.seq.saturating_sub(1)
             ));
             break;
         } else {
@@ -412,6 +518,7 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
             rep.gaps_searched += 1;
             let mut found = None;
             for j in 1..=n {
+                trial_steps += n;
                 let mut c = m.clone();
                 for k in 1..=n {
                     c.step(model, if k < j { &before } else { &after });
@@ -429,9 +536,9 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
                         "states seq {}..{} (steps {}..{}) were not recorded and no single \
                          command switch inside them reproduces state seq {}; the replay \
                          stops comparing there",
-                        prev.seq + 1,
-                        s.seq - 1,
-                        prev.step_count + 1,
+                        prev.seq.saturating_add(1),
+                        s.seq.saturating_sub(1),
+                        prev.step_count.saturating_add(1),
                         s.step_count,
                         s.seq
                     ));
@@ -471,17 +578,27 @@ pub fn command_timeline(rec: &Recording) -> Result<Vec<Command>, ReplayError> {
     let mut prev_step = 0u64;
     let mut prev = StateMsg::new();
     prev.safety_state = SafetyState::WatchdogNeutral as u32;
+    let budget = step_budget(rec);
     for (_, s) in &rec.states {
         if s.step_count < prev_step {
             break;
         }
+        if s.step_count - prev_step > budget.saturating_sub(out.len() as u64) {
+            return Err(ReplayError::TooManySteps {
+                file: rec.path.clone(),
+                state_seq: s.seq,
+                step: s.step_count,
+                previous_step: prev_step,
+                budget,
+            });
+        }
         let cmd = index.effective(s)?;
-        let hold = if s.seq == prev.seq + 1 || same_input(&prev, s) {
+        let hold = if prev.seq.checked_add(1) == Some(s.seq) || same_input(&prev, s) {
             cmd
         } else {
             index.effective(&prev)?
         };
-        for k in prev_step + 1..=s.step_count {
+        for k in prev_step.saturating_add(1)..=s.step_count {
             out.push(if k == s.step_count { cmd } else { hold });
         }
         prev_step = s.step_count;

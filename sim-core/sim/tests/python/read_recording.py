@@ -7,7 +7,13 @@ file itself (docs/recording.md), each message is a 4-byte CDR header and then th
 little-endian, no padding.
 
     python3 read_recording.py FILE            # the standard (seeking) reader
-    python3 read_recording.py FILE --stream   # the streaming reader (for cut files)
+    python3 read_recording.py FILE --stream   # the streaming reader
+
+A cut file (the recorder killed: no summary, no footer, maybe half a record at the end)
+reads too, in either mode: the seeking reader cannot find its footer, so the file is read
+with the streaming reader in file order (`log_time_order=False`: sorting by log time would
+read to the end first and lose every message to the error there), and the error at the cut
+is caught and reported in "error" after every message before it.
 """
 
 import json
@@ -55,7 +61,8 @@ def decoder(schema_text):
 
 def complete_message_records(path):
     """Message records (opcode 0x05) wholly inside the file, by plain record framing."""
-    data = open(path, "rb").read()
+    with open(path, "rb") as f:
+        data = f.read()
     at, n = 8, 0
     while at + 9 <= len(data):
         op = data[at]
@@ -70,6 +77,20 @@ def complete_message_records(path):
     return n
 
 
+def open_reader(f, stream, **kwargs):
+    """(reader, log_time_order, why the seeking reader was not used or None)."""
+    if not stream:
+        reader = make_reader(f, **kwargs)
+        try:
+            reader.get_summary()  # raises on a file without a footer (a cut file)
+            return reader, True, None
+        except Exception as e:
+            why = f"no summary ({type(e).__name__}: {e}): read in file order"
+        f.seek(0)
+        return NonSeekingReader(f, **kwargs), False, why
+    return NonSeekingReader(f, **kwargs), False, None
+
+
 def ros2_check(path, decoders):
     """The messages decoded by a ROS 2 .msg + CDR decoder (what Foxglove does), compared
     field by field with the plain struct decoding; skipped without `mcap-ros2-support`."""
@@ -77,18 +98,26 @@ def ros2_check(path, decoders):
         from mcap_ros2.decoder import DecoderFactory
     except ImportError as e:
         return {"ros2_decoder": f"unavailable: {e}"}
-    checked, mismatches = 0, 0
+    checked, mismatches, error = 0, 0, None
     with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-            plain = decoders[schema.id][0](message.data)
-            for name, value in plain.items():
-                got = getattr(decoded, name)
-                got = list(got) if isinstance(value, list) else got
-                if got != value and not (value != value and got != got):  # NaN == NaN
-                    mismatches += 1
-            checked += 1
-    return {"ros2_decoder": "mcap_ros2", "ros2_checked": checked, "ros2_mismatches": mismatches}
+        reader, _, _ = open_reader(f, False, decoder_factories=[DecoderFactory()])
+        try:
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                log_time_order=False
+            ):
+                plain = decoders[schema.id][0](message.data)
+                for name, value in plain.items():
+                    got = getattr(decoded, name)
+                    got = list(got) if isinstance(value, list) else got
+                    if got != value and not (value != value and got != got):  # NaN == NaN
+                        mismatches += 1
+                checked += 1
+        except Exception as e:  # a cut file ends with an error after its last record
+            error = f"{type(e).__name__}: {e}"
+    out = {"ros2_decoder": "mcap_ros2", "ros2_checked": checked, "ros2_mismatches": mismatches}
+    if error:
+        out["ros2_error"] = error
+    return out
 
 
 def main():
@@ -98,10 +127,13 @@ def main():
     decoders = {}
     states = []
     with open(path, "rb") as f:
-        reader = NonSeekingReader(f) if stream else make_reader(f)
+        reader, log_time_order, why = open_reader(f, stream)
+        if why:
+            out["summary_error"] = why
         try:
-            # File order: sorting by log time would read a cut file to its end first.
-            for schema, channel, message in reader.iter_messages(log_time_order=not stream):
+            # A streaming reader in file order: sorting by log time would read a cut file
+            # to its end first.
+            for schema, channel, message in reader.iter_messages(log_time_order=log_time_order):
                 c = out["channels"].setdefault(
                     channel.topic,
                     {
@@ -123,11 +155,11 @@ def main():
     if not stream:
         with open(path, "rb") as f:
             try:
-                for meta in make_reader(f).iter_metadata():
+                reader, _, _ = open_reader(f, False)
+                for meta in reader.iter_metadata():
                     out["metadata"][meta.name] = dict(meta.metadata)
-            except Exception as e:
+            except Exception as e:  # a cut file: the metadata before the cut are kept
                 out["metadata_error"] = f"{type(e).__name__}: {e}"
-    if not stream:
         out.update(ros2_check(path, decoders))
     out["messages"] = sum(c["count"] for c in out["channels"].values())
     out["complete_message_records"] = complete_message_records(path)
