@@ -9,6 +9,7 @@ mod can_slcan_unplug;
 mod can_socketcan;
 mod joystick_recorded;
 mod motion_udp;
+mod robust_bridges;
 mod robust_motion;
 mod timeline_solver;
 

@@ -1,7 +1,8 @@
 //! Recording, replay and design studies, one test binary: `sim record` / `sim replay` over
-//! real processes and `sim study` sweeps.
+//! real processes, crafted and cut recordings (issue 18), and `sim study` sweeps.
 
 mod record_replay;
+mod robust_replay;
 mod study_sweep;
 
 /// The `sim` binary of this package.
