@@ -145,7 +145,7 @@ pub fn serve(prefix: &str, shared: &Shared) -> Result<(), ipc::IpcError> {
     let mut seen_stale = false;
     while !shared.stop.load(Ordering::Relaxed) && !sim_ipc::signals::stop_requested() {
         if Instant::now() >= next_check {
-            next_check = Instant::now() + super::solver::SERVICE_CHECK_INTERVAL;
+            next_check = Instant::now() + super::shared::SERVICE_CHECK_INTERVAL;
             let stale = ports.stale(prefix);
             if stale && seen_stale {
                 eprintln!(

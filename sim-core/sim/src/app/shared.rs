@@ -99,6 +99,9 @@ pub struct Shared {
     pub reopened: AtomicU64,
 }
 
+/// How often the main thread checks that the services are still the solver's.
+pub const SERVICE_CHECK_INTERVAL: std::time::Duration = std::time::Duration::from_millis(250);
+
 /// The services the real-time loop opens, in the order of [`Shared::service_ids`].
 pub const LOOP_SERVICES: [ipc::ServiceKind; 3] = [
     ipc::ServiceKind::Command,

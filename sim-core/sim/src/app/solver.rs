@@ -173,9 +173,6 @@ impl From<RtSetupError> for SolverError {
     }
 }
 
-/// How often the main thread checks that the services are still the solver's.
-pub const SERVICE_CHECK_INTERVAL: Duration = Duration::from_millis(250);
-
 /// What `sim solver` is asked to do.
 #[derive(Debug, Clone)]
 pub struct SolverConfig {
