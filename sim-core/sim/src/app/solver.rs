@@ -56,7 +56,8 @@ use sim_session::state::{StateInputs, fault_code, fill_state};
 use sim_session::{LoadModelError, load_model};
 
 pub use super::shared::{
-    Current, Instance, LOOP_SERVICES, LoaderState, RATE_RANGE, Shared, fault_sentence, model_label,
+    Current, Instance, LOOP_SERVICES, LoaderState, RATE_RANGE, SERVICE_CHECK_INTERVAL, Shared,
+    fault_sentence, model_label,
 };
 use std::fmt;
 use std::path::PathBuf;
