@@ -99,12 +99,26 @@ pub fn wait_until(
     }
 }
 
+/// The largest file a bridge reads whole (a recorded evdev stream, a candump log, a mapping
+/// or a config): 512 MiB, some 20 hours of a joystick at 1 kHz or of a busy CAN bus at 8 kB/s.
+pub const MAX_FILE_BYTES: u64 = 512 << 20;
+
 /// Refuses a path that is not a regular file (a FIFO would block the read, a device never
-/// end), from its metadata before it is opened.
+/// end) or is larger than [`MAX_FILE_BYTES`], from its metadata before it is opened.
 pub fn check_regular(path: &Path) -> std::io::Result<()> {
     use std::os::unix::fs::FileTypeExt;
-    let ft = std::fs::metadata(path)?.file_type();
+    let meta = std::fs::metadata(path)?;
+    let ft = meta.file_type();
     let kind = if ft.is_file() {
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!(
+                    "is {} bytes, more than the {MAX_FILE_BYTES} a bridge reads",
+                    meta.len()
+                ),
+            ));
+        }
         return Ok(());
     } else if ft.is_dir() {
         "a directory"

@@ -40,6 +40,7 @@ const HELP: &str =
   --prefix P     service prefix (sim)
   --rate HZ      publish rate (100)
   --loops N      play N times (1; 0 forever)
+  --seconds S    stop after S seconds at the latest
   --quiet";
 
 pub fn main(mut a: Args) -> Result<(), BridgeError> {
@@ -47,6 +48,7 @@ pub fn main(mut a: Args) -> Result<(), BridgeError> {
     let mut prefix = ipc::DEFAULT_PREFIX.to_owned();
     let mut rate = 100.0;
     let mut loops = 1u32;
+    let mut seconds = f64::INFINITY;
     let mut quiet = false;
     while let Some(flag) = a.next_flag() {
         match flag.as_str() {
@@ -57,6 +59,7 @@ pub fn main(mut a: Args) -> Result<(), BridgeError> {
             "--prefix" => prefix = a.value(&flag)?,
             "--rate" => rate = a.number(&flag, 1.0, 10_000.0)?,
             "--loops" => loops = a.parse(&flag)?,
+            "--seconds" => seconds = a.number(&flag, 0.0, 1e9)?,
             "--quiet" => quiet = true,
             f if !f.starts_with("--") && file.is_none() => file = Some(f.to_owned()),
             other => {
@@ -73,20 +76,30 @@ pub fn main(mut a: Args) -> Result<(), BridgeError> {
     signals::install()?;
     let mut publisher =
         CommandPublisher::new(&prefix, "io_bridge_timeline", CommandSource::Scripted)?;
-    let mut timer = PeriodicTimer::with_rate(rate, 0, OverrunPolicy::Skip)?;
+    // The loop ticks at least every 20 ms, whatever the publish rate, so that SIGINT,
+    // SIGTERM and `--seconds` are seen within one tick; it publishes at `rate`.
+    let tick_rate = rate.max(50.0);
+    let mut timer = PeriodicTimer::with_rate(tick_rate, 0, OverrunPolicy::Skip)?;
     let start = ipc::monotonic_ns();
     timer.start_at(start);
     let total = if loops == 0 {
         f64::INFINITY
     } else {
         tl.duration() * f64::from(loops)
-    };
+    }
+    .min(seconds);
+    let mut published_slot = None;
     loop {
         timer.wait()?;
-        let t = (ipc::monotonic_ns() - start) as f64 * 1e-9;
+        let t = ipc::monotonic_ns().saturating_sub(start) as f64 * 1e-9;
         if signals::stop_requested() || t > total {
             break;
         }
+        let slot = (t * rate).floor() as u64;
+        if published_slot == Some(slot) {
+            continue;
+        }
+        published_slot = Some(slot);
         let local = if tl.duration() > 0.0 {
             t % tl.duration()
         } else {

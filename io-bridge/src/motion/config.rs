@@ -263,10 +263,12 @@ pub struct MotionConfig {
 
 impl MotionConfig {
     pub fn load(path: &Path) -> Result<MotionConfig, ConfigFileError> {
-        let text = std::fs::read_to_string(path).map_err(|error| ConfigFileError::Read {
-            path: path.to_path_buf(),
-            error,
-        })?;
+        let text = crate::gaps::check_regular(path)
+            .and_then(|()| std::fs::read_to_string(path))
+            .map_err(|error| ConfigFileError::Read {
+                path: path.to_path_buf(),
+                error,
+            })?;
         MotionConfig::parse(&text).map_err(|error| ConfigFileError::Invalid {
             path: path.to_path_buf(),
             error,

@@ -810,8 +810,46 @@ fn run_case(dir: &Path) -> Outcome {
 /// bytes inserted; one to three mutations of one file each). Each must load with an error
 /// naming a file of the machine, or step 1 s (a fault is allowed); a panic anywhere fails
 /// the test with the mutation that caused it. The limits bound the memory of every case.
+/// The mutated machines run in a child process of this test binary under an address-space
+/// limit of 4 GiB (`ulimit -v`), so that a case that tried to allocate without bound fails
+/// the test (an allocation failure aborts the child) instead of exhausting the machine.
 #[test]
 fn mutated_models_load_with_an_error_or_step_one_second_without_a_panic() {
+    if std::env::var_os("SIM_MUTATED_MODELS_CHILD").is_some() {
+        return mutated_models_in_this_process();
+    }
+    let exe = std::env::current_exe().expect("the test binary");
+    let out = std::process::Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4194304 && exec \"$0\" \"$@\"")
+        .arg(&exe)
+        .args([
+            "--exact",
+            "robust_load::mutated_models_load_with_an_error_or_step_one_second_without_a_panic",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("SIM_MUTATED_MODELS_CHILD", "1")
+        .output()
+        .expect("run the test binary under ulimit -v");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("{text}");
+    assert!(
+        out.status.success(),
+        "the mutated models failed under a 4 GiB address-space limit ({}):\n{text}",
+        out.status
+    );
+    assert!(
+        text.contains("1 passed"),
+        "the child ran no mutated-model test:\n{text}"
+    );
+}
+
+fn mutated_models_in_this_process() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
     let d = TempDir::new("mutated");
     let mut machines = Vec::new();
