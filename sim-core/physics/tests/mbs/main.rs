@@ -1,4 +1,5 @@
 //! Multibody tests, one binary: the analytic validation cases and the fault handling.
 
 mod faults;
+mod projection;
 mod validation;
