@@ -484,14 +484,17 @@ impl Topic for DiagnosticsMsg {
     const QOS: PubSubQos = DIAGNOSTICS_QOS;
 }
 
+/// Notes `what` in `d` when the existing service's value is not the documented one.
+fn differs(d: &mut Vec<String>, what: &str, is: usize, documented: usize) {
+    if is != documented {
+        d.push(format!("{what} {is} (documented {documented})"));
+    }
+}
+
 /// What differs between an existing publish-subscribe service and the documented settings.
 fn pubsub_differences(c: &PubSubConfig, q: &PubSubQos) -> Vec<String> {
     let mut d = Vec::new();
-    let mut cmp = |what: &str, is: usize, documented: usize| {
-        if is != documented {
-            d.push(format!("{what} {is} (documented {documented})"));
-        }
-    };
+    let mut cmp = |what: &str, is: usize, documented: usize| differs(&mut d, what, is, documented);
     cmp("max_publishers", c.max_publishers(), q.max_publishers);
     cmp("max_subscribers", c.max_subscribers(), q.max_subscribers);
     cmp("max_nodes", c.max_nodes(), q.max_nodes);
@@ -515,11 +518,7 @@ fn pubsub_differences(c: &PubSubConfig, q: &PubSubQos) -> Vec<String> {
 /// What differs between an existing control service and the documented settings.
 fn control_differences(c: &ControlConfig, q: &ControlQos) -> Vec<String> {
     let mut d = Vec::new();
-    let mut cmp = |what: &str, is: usize, documented: usize| {
-        if is != documented {
-            d.push(format!("{what} {is} (documented {documented})"));
-        }
-    };
+    let mut cmp = |what: &str, is: usize, documented: usize| differs(&mut d, what, is, documented);
     cmp("max_servers", c.max_servers(), q.max_servers);
     cmp("max_clients", c.max_clients(), q.max_clients);
     cmp("max_nodes", c.max_nodes(), q.max_nodes);

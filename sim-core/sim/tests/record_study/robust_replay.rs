@@ -12,6 +12,7 @@
 
 use sim::record::{self, replay};
 use sim_ipc::{Message, StateMsg};
+use sim_testkit::process::workspace_root;
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
@@ -22,14 +23,6 @@ const MODEL: &str = "benches/models/excavator_hydraulic";
 /// A hung `sim replay` is killed after this and the test fails (a bound, not a timing).
 const PATIENCE: Duration = Duration::from_secs(120);
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
-
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .and_then(Path::parent)
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from(".."))
-}
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("robust_replay_{}_{tag}", std::process::id()));
