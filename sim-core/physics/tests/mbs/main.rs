@@ -1,6 +1,9 @@
 //! Multibody tests, one binary: the analytic validation cases, the fault handling and the
 //! loop projection on a light mechanism.
 
+mod benchmarks;
+mod convergence;
 mod faults;
 mod projection;
 mod validation;
+mod work;
