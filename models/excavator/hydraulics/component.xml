@@ -10,8 +10,22 @@
   <hydraulics>
     <fluid bulk_modulus="1.6e9" laminar_pressure="1e5" min_pressure="-1e5"/>
 
+    <!-- A 6.7 L four-stroke diesel of the 20-t class (bore 107 mm, stroke 124 mm; 123 kW
+         at 2000 rpm = 209 rad/s, the published net rating of e.g. the Komatsu PC210LC-11).
+         Friction: Heywood's fmep correlation (eq. 13.16, C = 75 kPa for direct injection,
+         the defaults of fmep_*). Accessories: a cooling fan of 10 kW at rated speed (about
+         8 % of rated power) and 15 N·m of alternator and pilot pump (a 10 cm³/rev gear pump
+         at 3.9 MPa pilot pressure is 7 N·m at 85 %; a 24 V 80 A alternator ~8 N·m at rated
+         speed). Governor droop 3 % (ISO 8528-5 class G2 allows up to 5 %); turbo lag: half
+         of the full-load torque without boost, boost time constant 0.8 s. The BSFC map is
+         representative of a turbocharged heavy-duty diesel (minimum 210 g/kWh, in the
+         195-225 g/kWh band of truck diesels; van Basshuysen and Schäfer, Handbuch
+         Verbrennungsmotor, 2005), and consistent with the Willans line through Heywood's
+         friction: at 95 rad/s and 100 N·m, 330 g/kWh is an indicated 200 g/kWh. -->
     <engine name="diesel" inertia="1.5" idle_speed="95" rated_speed="209"
-            governor_gain="150" governor_integral_gain="1500" fuel_density="832">
+            governor_gain="150" governor_integral_gain="1500" fuel_density="832"
+            displacement="6.69e-3" stroke="0.124" fan_power="10e3" accessory_torque="15"
+            droop="0.03" boost_base_fraction="0.5" boost_time_constant="0.8">
       <torque_curve speeds="95 120 150 180 209 230" torques="450 560 650 640 590 0"/>
       <fuel_map speeds="95 130 170 209 230" torques="0 100 250 400 550 700"
                 bsfc_g_per_kwh="900 330 245 225 230 240
@@ -23,8 +37,13 @@
 
     <tank name="tank" pressure="0"/>
     <signal name="ls_line"/>
-    <pump name="pump" type="load_sensing" displacement="2.5e-5" ratio="1" margin="2e6"
-          tau="0.05" max_pressure="30e6" leakage="1e-12" efficiency="0.92"/>
+    <!-- The pump's LS margin (2.5 MPa) is set above the sections' compensator margin
+         (2 MPa), as in load-sensing valve blocks, so that every compensator can regulate
+         with the pump at its margin. Horsepower control: the speed-sensing torque limiter
+         holds the pump to the engine's available torque. -->
+    <pump name="pump" type="load_sensing" displacement="2.5e-5" ratio="1" margin="2.5e6"
+          tau="0.05" max_pressure="30e6" leakage="1e-12" efficiency="0.92"
+          speed_sensing="true"/>
     <hose name="supply" volume="1e-3" wall_bulk_modulus="2e9"/>
     <relief name="relief" setting="32e6" rated_flow="5e-3" override="1e6"/>
     <connect from="pump.shaft" to="diesel"/>

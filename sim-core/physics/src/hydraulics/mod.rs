@@ -506,6 +506,8 @@ pub(crate) enum PumpMode {
     Empty,
     /// A load-sensing pump regulating.
     Regulating,
+    /// Held by its torque limiter on the power hyperbola (see [`pump::TorqueControl`]).
+    Limited,
 }
 
 /// Scratch of the step, sized once.
@@ -544,6 +546,8 @@ pub(crate) struct Scratch {
     pub pump_ls: Vec<usize>,
     pub pump_target: Vec<f64>,
     pub pump_speed: Vec<f64>,
+    /// The torque limiter's hydraulic power limit `Π` of each pump, W (infinite: none).
+    pub pump_power_cap: Vec<f64>,
     /// Actuators at the start of the step: stroke, velocity, line direction, pins.
     pub x0: Vec<f64>,
     pub u0: Vec<f64>,
@@ -657,6 +661,7 @@ impl State {
             pump_ls: vec![usize::MAX; np],
             pump_target: vec![0.0; np],
             pump_speed: vec![0.0; np],
+            pump_power_cap: vec![f64::INFINITY; np],
             x0: vec![0.0; na],
             u0: vec![0.0; na],
             line: vec![Vector3::zeros(); nc],
@@ -713,10 +718,10 @@ impl State {
         self.link_flow.fill(0.0);
         self.stroke_rate.fill(0.0);
         self.force.fill(0.0);
-        self.engine = EngineState {
-            speed: c.engine.as_ref().map_or(0.0, |e| e.params.idle_speed),
-            ..EngineState::default()
-        };
+        self.engine = c
+            .engine
+            .as_ref()
+            .map_or_else(EngineState::default, Engine::initial_state);
         self.oil = OilBalance::default();
         self.warnings = HydraulicWarnings::default();
         self.net_cavitation.fill(NetCavitation::default());

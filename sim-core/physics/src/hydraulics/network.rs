@@ -90,6 +90,16 @@ fn set_pump(c: &Circuit, s: &mut State, k: usize, mode: PumpMode, h: f64) {
             }
             Control::Fixed => (dw, 0.0),
         },
+        PumpMode::Limited => {
+            // The tangent of Q = Π/Δp at Δp_lin (the start-of-step pressure, or the corner).
+            let pump = &c.pumps[k];
+            let p_in = s.pressure[pump.inlet];
+            let dp_n = s.pressure[pump.outlet] - p_in;
+            let cap = sc.pump_power_cap[k];
+            let dp_lin = dp_n.max(cap / dw.max(f64::MIN_POSITIVE));
+            let qc = cap / dp_lin;
+            (qc * (2.0 + p_in / dp_lin), qc / dp_lin)
+        }
     };
     sc.pump_q0[k] = q0;
     sc.pump_c[k] = cc;
@@ -106,6 +116,29 @@ fn desired_displacement(c: &Circuit, s: &State, k: usize, p: &[f64], h: f64) -> 
             s.pump_displacement[k] + h / (margin * tau) * (target - p[c.pumps[k].outlet])
         }
         Control::Fixed => 1.0,
+    }
+}
+
+/// The mode of pump `k` at pressures `p`: the torque limiter's hyperbola if it caps the
+/// flow the displacement control asks (`eps`, clamped to [0, 1]), else `mode_for`.
+fn pump_mode_at(c: &Circuit, s: &State, k: usize, p: &[f64], eps: f64) -> PumpMode {
+    let sc = &s.scratch;
+    let pump = &c.pumps[k];
+    let cap = sc.pump_power_cap[k];
+    let dw = pump.params.displacement * sc.pump_speed[k];
+    let dp = p[pump.outlet] - p[pump.inlet];
+    if cap.is_finite() && dw > 0.0 && dp > 0.0 && cap < eps.clamp(0.0, 1.0) * dw * dp {
+        return PumpMode::Limited;
+    }
+    match pump.params.control {
+        Control::Fixed => PumpMode::Full,
+        Control::LoadSensing { .. } => {
+            let current = match sc.pump_mode[k] {
+                PumpMode::Limited => PumpMode::Regulating,
+                m => m,
+            };
+            mode_for(current, eps)
+        }
     }
 }
 
@@ -152,7 +185,7 @@ fn assemble(c: &Circuit, s: &mut State, h: f64) {
         if cc != 0.0 {
             add(&mut sc.k, &mut sc.r, nf, p, o, o, cc);
             add(&mut sc.k, &mut sc.r, nf, p, i, o, -cc);
-            if ls != usize::MAX {
+            if ls != usize::MAX && sc.pump_mode[k] == PumpMode::Regulating {
                 add(&mut sc.k, &mut sc.r, nf, p, o, ls, -cc);
                 add(&mut sc.k, &mut sc.r, nf, p, i, ls, cc);
             }
@@ -226,11 +259,16 @@ fn update_active_set(c: &Circuit, s: &mut State, h: f64) -> bool {
         }
     }
     for k in 0..c.pumps.len() {
-        if let Control::Fixed = c.pumps[k].params.control {
+        let fixed = matches!(c.pumps[k].params.control, Control::Fixed);
+        if fixed && !s.scratch.pump_power_cap[k].is_finite() {
             continue;
         }
-        let eps = desired_displacement(c, s, k, &s.scratch.p_star, h);
-        let mode = mode_for(s.scratch.pump_mode[k], eps);
+        let eps = if fixed {
+            1.0
+        } else {
+            desired_displacement(c, s, k, &s.scratch.p_star, h)
+        };
+        let mode = pump_mode_at(c, s, k, &s.scratch.p_star, eps);
         if mode != s.scratch.pump_mode[k] {
             set_pump(c, s, k, mode, h);
             changed = true;
@@ -312,14 +350,36 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
             sc.link_q[l] = q;
         }
     }
+    let sensing = c
+        .pumps
+        .iter()
+        .filter(|p| {
+            p.params.torque_control.speed_sensing
+                && matches!(p.params.drive, super::pump::Drive::Engine { .. })
+        })
+        .count()
+        .max(1) as f64;
     for k in 0..c.pumps.len() {
         let pump = &c.pumps[k];
         let sc = &mut s.scratch;
         sc.pump_speed[k] = pump.params.shaft_speed(s.engine.speed);
+        let tc = pump.params.torque_control;
+        sc.pump_power_cap[k] = match pump.params.drive {
+            super::pump::Drive::Engine { .. } if tc.is_active() && c.engine.is_some() => {
+                let mut t_lim = tc.torque_limit.unwrap_or(f64::INFINITY);
+                if tc.speed_sensing {
+                    t_lim = t_lim.min(s.engine.available_torque / sensing);
+                }
+                t_lim * pump.params.efficiency * s.engine.speed.max(0.0)
+            }
+            _ => f64::INFINITY,
+        };
         match pump.params.control {
             Control::Fixed => {
                 sc.pump_ls[k] = usize::MAX;
-                set_pump(c, s, k, PumpMode::Full, h);
+                sc.pump_mode[k] = PumpMode::Full;
+                let mode = pump_mode_at(c, s, k, &s.pressure, 1.0);
+                set_pump(c, s, k, mode, h);
             }
             Control::LoadSensing {
                 margin,
@@ -358,7 +418,8 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                     sc.pump_target[k] = margin;
                 }
                 let eps = desired_displacement(c, s, k, &s.pressure, h);
-                let mode = mode_for(PumpMode::Regulating, eps);
+                s.scratch.pump_mode[k] = PumpMode::Regulating;
+                let mode = pump_mode_at(c, s, k, &s.pressure, eps);
                 set_pump(c, s, k, mode, h);
             }
         }
@@ -471,7 +532,11 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), PressureF
     }
     for (k, pump) in c.pumps.iter().enumerate() {
         let ls = sc.pump_ls[k];
-        let p_ls = if ls == usize::MAX { 0.0 } else { sc.p_new[ls] };
+        let p_ls = if ls == usize::MAX || sc.pump_mode[k] != PumpMode::Regulating {
+            0.0
+        } else {
+            sc.p_new[ls]
+        };
         let q = sc.pump_q0[k] - sc.pump_c[k] * (sc.p_new[pump.outlet] - p_ls);
         s.pump_flow[k] = q;
         if pump.inlet >= nf {
@@ -483,7 +548,7 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), PressureF
         s.pump_displacement[k] = match sc.pump_mode[k] {
             PumpMode::Full => 1.0,
             PumpMode::Empty => 0.0,
-            PumpMode::Regulating => {
+            PumpMode::Regulating | PumpMode::Limited => {
                 let dw = pump.params.displacement * sc.pump_speed[k];
                 if dw > 0.0 {
                     (q / dw).clamp(0.0, 1.0)

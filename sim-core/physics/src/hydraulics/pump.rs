@@ -39,6 +39,33 @@ pub enum Control {
     },
 }
 
+/// Torque (horsepower) control: the regulator destrokes the pump so that its torque on the
+/// engine stays below a limit, whatever the LS controller asks.
+///
+/// With the pump torque on the crankshaft `T = ε D Δp r / η` (r the drive ratio) and the
+/// pump speed `r ω`, a torque limit `T_lim` is the hydraulic power limit
+/// `Q Δp ≤ Π = T_lim η ω` (a hyperbola in the `Q`-`Δp` plane, the "horsepower curve").
+/// `T_lim` is the fixed `torque_limit` and, with `speed_sensing`, also the engine's
+/// available brake torque at its current speed and boost (full load less accessories,
+/// shared equally between the speed-sensing pumps): the anti-stall limiter of electronic
+/// pump controllers. In the pressure solve the limited flow is the hyperbola's tangent at
+/// the start-of-step pressure (or at its corner `Π / (D r ω)` if that is higher),
+/// `Q = Q_c (2 − Δp / Δp_lin)`, which lies under the hyperbola at every pressure, so the
+/// torque the engine sees never exceeds the limit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TorqueControl {
+    /// `T_lim` at the crankshaft, N·m; `None`: no fixed limit.
+    pub torque_limit: Option<f64>,
+    /// Also limit to the engine's available torque at its current speed.
+    pub speed_sensing: bool,
+}
+
+impl TorqueControl {
+    pub fn is_active(&self) -> bool {
+        self.torque_limit.is_some() || self.speed_sensing
+    }
+}
+
 /// What the XML gives for a pump.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
@@ -50,6 +77,8 @@ pub struct Params {
     pub leakage: f64,
     /// Hydromechanical efficiency, (0, 1].
     pub efficiency: f64,
+    /// Torque (horsepower) limiting.
+    pub torque_control: TorqueControl,
 }
 
 /// A compiled pump.

@@ -4,4 +4,5 @@
 mod doc;
 mod errors;
 mod excavator;
+mod power;
 mod validation;

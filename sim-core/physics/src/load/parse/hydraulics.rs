@@ -296,7 +296,7 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
 }
 
 fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
-    use crate::hydraulics::pump::{Control, Drive, Params};
+    use crate::hydraulics::pump::{Control, Drive, Params, TorqueControl};
     c.check(
         &[
             "name",
@@ -309,6 +309,8 @@ fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "margin",
             "tau",
             "max_pressure",
+            "torque_limit",
+            "speed_sensing",
         ],
         &[],
     )?;
@@ -343,6 +345,14 @@ fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
                     "a pump with a fixed 'speed' has no engine drive 'ratio'".into(),
                 ));
             }
+            for a in ["torque_limit", "speed_sensing"] {
+                if c.has(a) {
+                    return Err(c.attr_invalid(
+                        a,
+                        format!("'{a}' limits the torque on an engine: a pump with a fixed 'speed' has none"),
+                    ));
+                }
+            }
             Drive::Fixed { speed }
         }
         None => Drive::Engine {
@@ -355,6 +365,10 @@ fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         control,
         leakage: c.nonneg_or("leakage", 0.0)?,
         efficiency: c.fraction_or("efficiency", 1.0)?,
+        torque_control: TorqueControl {
+            torque_limit: c.opt_positive("torque_limit")?,
+            speed_sensing: c.bool_or("speed_sensing", false)?,
+        },
     }))
 }
 
@@ -385,6 +399,16 @@ fn read_engine(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "governor_integral_gain",
             "damping",
             "fuel_density",
+            "droop",
+            "displacement",
+            "stroke",
+            "fmep_constant",
+            "fmep_speed",
+            "fmep_piston_speed",
+            "fan_power",
+            "accessory_torque",
+            "boost_base_fraction",
+            "boost_time_constant",
         ],
         &["torque_curve", "fuel_map"],
     )?;
@@ -437,7 +461,65 @@ fn read_engine(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "every fuel consumption must be > 0".into(),
         ));
     }
+    use crate::hydraulics::engine::{Accessories, Boost, Friction};
+    let friction = match (c.opt_positive("displacement")?, c.opt_positive("stroke")?) {
+        (Some(displacement), Some(stroke)) => Some(Friction {
+            displacement,
+            stroke,
+            constant: c.nonneg_or("fmep_constant", 75e3)?,
+            speed_coefficient: c.nonneg_or("fmep_speed", 48e3)?,
+            piston_speed_coefficient: c.nonneg_or("fmep_piston_speed", 400.0)?,
+        }),
+        (None, None) => {
+            for a in ["fmep_constant", "fmep_speed", "fmep_piston_speed"] {
+                if c.has(a) {
+                    return Err(c.attr_invalid(
+                        a,
+                        format!("'{a}' needs the engine's 'displacement' and 'stroke'"),
+                    ));
+                }
+            }
+            None
+        }
+        (Some(_), None) => return Err(c.err(ErrorKind::MissingAttribute("stroke"))),
+        (None, Some(_)) => return Err(c.err(ErrorKind::MissingAttribute("displacement"))),
+    };
+    let boost = match (
+        c.opt_positive("boost_base_fraction")?,
+        c.opt_positive("boost_time_constant")?,
+    ) {
+        (Some(f), Some(tau)) => {
+            if f > 1.0 {
+                return Err(c.attr_invalid(
+                    "boost_base_fraction",
+                    format!("boost_base_fraction {f} is not in (0, 1]"),
+                ));
+            }
+            Some(Boost {
+                base_fraction: f,
+                time_constant: tau,
+            })
+        }
+        (None, None) => None,
+        (Some(_), None) => {
+            return Err(c.err(ErrorKind::MissingAttribute("boost_time_constant")));
+        }
+        (None, Some(_)) => {
+            return Err(c.err(ErrorKind::MissingAttribute("boost_base_fraction")));
+        }
+    };
+    let droop = c.nonneg_or("droop", 0.0)?;
+    if droop >= 0.5 {
+        return Err(c.attr_invalid("droop", format!("droop {droop} is not below 0.5")));
+    }
     Ok(HydraulicKind::Engine(crate::hydraulics::engine::Params {
+        droop,
+        friction,
+        boost,
+        accessories: Accessories {
+            fan_power: c.nonneg_or("fan_power", 0.0)?,
+            torque: c.nonneg_or("accessory_torque", 0.0)?,
+        },
         inertia: c.positive("inertia")?,
         idle_speed: idle,
         rated_speed: rated,
