@@ -259,6 +259,23 @@ impl Circuit {
                 }
             }
         }
+        // A post-compensated meter-in edge couples its ports to any loaded port of its signal.
+        for (vi, v) in self.valves.iter().enumerate() {
+            if !v.params.post_compensated {
+                continue;
+            }
+            let Some(s) = self.signals.iter().position(|s| s.sources.contains(&vi)) else {
+                continue;
+            };
+            for &o in &self.signals[s].sources {
+                let o = &self.valves[o];
+                for n in [o.a, o.b, o.t] {
+                    for m in [v.p, v.a, v.b] {
+                        edge(m, n);
+                    }
+                }
+            }
+        }
         let order = sparse::minimum_degree_order(nf, &edges);
         let mut new = vec![0; self.nets.len()];
         for (k, &v) in order.iter().enumerate() {
@@ -408,6 +425,11 @@ impl Circuit {
         self.pumps.iter().position(|c| c.name == name)
     }
 
+    /// The signal line valve `v` reports on.
+    pub fn valve_signal(&self, v: usize) -> Option<usize> {
+        self.signals.iter().position(|s| s.sources.contains(&v))
+    }
+
     pub fn valve(&self, name: &str) -> Option<usize> {
         self.valves.iter().position(|c| c.name == name)
     }
@@ -538,6 +560,12 @@ pub(crate) struct Scratch {
     pub link_g: Vec<f64>,
     pub link_q: Vec<f64>,
     pub link_open: Vec<bool>,
+    /// The net whose pressure drives a post-compensated meter-in edge instead of its own
+    /// downstream port (the LS net of its signal; `usize::MAX`: none).
+    pub link_ctrl: Vec<usize>,
+    /// Per signal line, the net of the highest loaded work port at the start of the step
+    /// (the vented line when no section is open; `usize::MAX`: none).
+    pub signal_ls: Vec<usize>,
     pub pump_mode: Vec<PumpMode>,
     /// Pump flow `q0 − c p_out + c p_ls` as linearized.
     pub pump_q0: Vec<f64>,
@@ -655,6 +683,8 @@ impl State {
                 .collect(),
             link_q: vec![0.0; nl],
             link_open: vec![false; nl],
+            link_ctrl: vec![usize::MAX; nl],
+            signal_ls: vec![usize::MAX; c.signals.len()],
             pump_mode: vec![PumpMode::Full; np],
             pump_q0: vec![0.0; np],
             pump_c: vec![0.0; np],

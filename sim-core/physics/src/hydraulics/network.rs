@@ -24,7 +24,20 @@ fn linearize(c: &Circuit, law: &LinkLaw, cv: f64, dp: f64, open: bool) -> (f64, 
     let p_tr = c.fluid.laminar_pressure;
     match *law {
         LinkLaw::Valve { valve, path } => {
-            let margin = c.valves[valve].params.compensator_margin;
+            let v = &c.valves[valve].params;
+            let margin = if v.post_compensated {
+                None
+            } else {
+                v.compensator_margin
+            };
+            if v.post_compensated && matches!(path, Path::PA | Path::PB) {
+                // `dp` is p_P − p_LS,max here; the load check (the branch) blocks reverse flow.
+                return if open && cv > 0.0 && dp > 0.0 {
+                    (cv * chord(dp, p_tr), 0.0)
+                } else {
+                    (0.0, 0.0)
+                };
+            }
             match (path, margin) {
                 (Path::PA | Path::PB, Some(m)) => {
                     if open && cv > 0.0 {
@@ -168,10 +181,17 @@ fn assemble(c: &Circuit, s: &mut State, h: f64) {
             continue;
         }
         let (a, b) = (link.a, link.b);
+        // Q = g (p_a − p_d) + q with p_d the link's own downstream port, or the control net
+        // of a post-compensated edge.
+        let d = if sc.link_ctrl[l] == usize::MAX {
+            b
+        } else {
+            sc.link_ctrl[l]
+        };
         add(&mut sc.k, &mut sc.r, nf, p, a, a, g);
-        add(&mut sc.k, &mut sc.r, nf, p, a, b, -g);
+        add(&mut sc.k, &mut sc.r, nf, p, a, d, -g);
         add(&mut sc.k, &mut sc.r, nf, p, b, a, -g);
-        add(&mut sc.k, &mut sc.r, nf, p, b, b, g);
+        add(&mut sc.k, &mut sc.r, nf, p, b, d, g);
         if a < nf {
             sc.r[a] -= q;
         }
@@ -252,6 +272,10 @@ fn update_active_set(c: &Circuit, s: &mut State, h: f64) -> bool {
         let open = dp > crack;
         if open != sc.link_open[l] {
             sc.link_open[l] = open;
+            let dp = match sc.link_ctrl[l] {
+                usize::MAX => dp,
+                d => sc.p_star[link.a] - sc.p_star[d],
+            };
             let (g, q) = linearize(c, &link.law, sc.link_cv[l], dp, open);
             sc.link_g[l] = g;
             sc.link_q[l] = q;
@@ -331,15 +355,48 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                 sc.displacement_flow[mot.b] += q;
             }
         }
+        // The LS signal of each line: the highest loaded work port of its valves, or the
+        // vented line (the first valve's tank port) when none is open.
+        for (si, sig) in c.signals.iter().enumerate() {
+            let mut ls = usize::MAX;
+            for &v in &sig.sources {
+                let valve = &c.valves[v];
+                let port = match valve.params.loaded_port(sc.spool_next[v]) {
+                    Some(true) => valve.a,
+                    Some(false) => valve.b,
+                    None => continue,
+                };
+                if ls == usize::MAX || p[port] > p[ls] {
+                    ls = port;
+                }
+            }
+            if ls == usize::MAX {
+                ls = sig.sources.first().map_or(usize::MAX, |&v| c.valves[v].t);
+            }
+            sc.signal_ls[si] = ls;
+        }
         for (l, link) in c.links[..c.variable_links].iter().enumerate() {
             let cv = match link.law {
                 LinkLaw::Valve { valve, path } => sc.valve_open[valve][path as usize],
                 _ => 0.0,
             };
             sc.link_cv[l] = cv;
+            sc.link_ctrl[l] = match link.law {
+                LinkLaw::Valve {
+                    valve,
+                    path: Path::PA | Path::PB,
+                } if c.valves[valve].params.post_compensated => c
+                    .valve_signal(valve)
+                    .map_or(usize::MAX, |s| sc.signal_ls[s]),
+                _ => usize::MAX,
+            };
             let dp = p[link.a] - p[link.b];
             let open = link.one_way.is_none_or(|crack| dp > crack);
             sc.link_open[l] = open;
+            let dp = match sc.link_ctrl[l] {
+                usize::MAX => dp,
+                d => p[link.a] - p[d],
+            };
             let closed_edge = matches!(link.law, LinkLaw::Valve { .. }) && cv == 0.0;
             let (g, q) = if closed_edge {
                 (0.0, 0.0)
@@ -389,26 +446,7 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                 // The LS signal: the highest loaded work port of the signal's valves, or the
                 // vented line (the first valve's tank port) when none is open.
                 let p = &s.pressure;
-                let mut ls = usize::MAX;
-                if let Some(sig) = pump.signal {
-                    for &v in &c.signals[sig].sources {
-                        let valve = &c.valves[v];
-                        let port = match valve.params.loaded_port(sc.spool_next[v]) {
-                            Some(true) => valve.a,
-                            Some(false) => valve.b,
-                            None => continue,
-                        };
-                        if ls == usize::MAX || p[port] > p[ls] {
-                            ls = port;
-                        }
-                    }
-                    if ls == usize::MAX {
-                        ls = c.signals[sig]
-                            .sources
-                            .first()
-                            .map_or(usize::MAX, |&v| c.valves[v].t);
-                    }
-                }
+                let ls = pump.signal.map_or(usize::MAX, |sig| sc.signal_ls[sig]);
                 let p_ls = if ls == usize::MAX { 0.0 } else { p[ls] };
                 if p_ls + margin > max_pressure || ls == usize::MAX {
                     sc.pump_ls[k] = usize::MAX;
@@ -519,7 +557,11 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), PressureF
     // Flows at the solution of the linear system, so that every node balances exactly.
     let nvar = c.variable_links;
     for (l, link) in c.links.iter().enumerate() {
-        let q = sc.link_g[l] * (sc.p_new[link.a] - sc.p_new[link.b]) + sc.link_q[l];
+        let d = match sc.link_ctrl.get(l) {
+            Some(&d) if d != usize::MAX => d,
+            _ => link.b,
+        };
+        let q = sc.link_g[l] * (sc.p_new[link.a] - sc.p_new[d]) + sc.link_q[l];
         s.link_flow[l] = q;
         let into_tank = h * q * link.tank_sign;
         if l < nvar {

@@ -17,6 +17,18 @@
 //! compensator's check blocks flow back from the load. A valve with load sensing
 //! (`ls="true"`) reports the pressure of its loaded work port on its LS signal port, for a
 //! load-sensing pump ([`super::pump`]).
+//!
+//! Flow sharing (`compensation="post"`, the LUDV principle: load-independent flow
+//! distribution): the compensator sits downstream of the meter-in edge and every section's
+//! compensator is loaded by the highest load pressure `p_LS,max` of the signal line, so the
+//! drop across every meter-in edge is the same `Δp_m = p_P − p_LS,max` and
+//! `Q_i = Cv_i U_i √Δp_m`. With the pump saturated (`Σ Q_i` above its flow `Q_p`) `Δp_m`
+//! falls until `Σ Q_i = Q_p`: every section gets `Q_p Cv_i U_i / Σ_j Cv_j U_j`, the same
+//! fraction of its demand, and none stalls. A pre-compensated block instead holds each
+//! section's own margin; when the pump saturates, the highest-load section's edge is the one
+//! whose drop falls below the margin, and it alone is starved. In the pressure solve a
+//! post-compensated meter-in edge is a flow from P to A (or B) driven by `p_P − p_LS,max`,
+//! with the LS net chosen at the start of the step like the pump's.
 
 /// What a spool connects in neutral.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,6 +81,11 @@ pub struct Params {
     pub deadband: f64,
     /// Compensator margin, Pa: `Some` makes the valve pressure compensated.
     pub compensator_margin: Option<f64>,
+    /// A post-compensated (flow-sharing, LUDV-type) section: its compensator sits after the
+    /// metering edge and is loaded by the highest LS pressure of its signal line, so the
+    /// drop across the meter-in edge is `p_P − p_LS,max` for every section of the block
+    /// (see the module doc). `false`: pre-compensated (the margin across its own edge).
+    pub post_compensated: bool,
     /// The valve has an LS signal port.
     pub load_sensing: bool,
 }
@@ -184,6 +201,7 @@ mod tests {
             cv_centre: 5.0,
             deadband: 0.1,
             compensator_margin: None,
+            post_compensated: false,
             load_sensing: false,
         }
     }

@@ -220,6 +220,7 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "cv_centre",
             "deadband",
             "compensated",
+            "compensation",
             "margin",
             "ls",
         ],
@@ -280,7 +281,25 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         }
         (false, None) => None,
     };
+    let post_compensated = match c.opt_str("compensation") {
+        None | Some("pre") => false,
+        Some("post") => true,
+        Some(other) => {
+            return Err(c.attr_invalid(
+                "compensation",
+                format!("compensation '{other}' is not one of pre, post"),
+            ));
+        }
+    };
+    let load_sensing = c.bool_or("ls", false)?;
+    if post_compensated && (compensator_margin.is_none() || !load_sensing) {
+        return Err(c.attr_invalid(
+            "compensation",
+            "compensation=\"post\" (flow sharing) needs compensated=\"true\" and ls=\"true\": the compensator is loaded by the LS line".into(),
+        ));
+    }
     Ok(HydraulicKind::Valve(Params {
+        post_compensated,
         channel: c.channel()?,
         tau: c.positive("tau")?,
         centre,
@@ -291,7 +310,7 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         cv_centre,
         deadband,
         compensator_margin,
-        load_sensing: c.bool_or("ls", false)?,
+        load_sensing,
     }))
 }
 
