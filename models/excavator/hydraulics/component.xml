@@ -8,7 +8,10 @@
      connected crossed, because extending them turns their joints the negative way. -->
 <component name="hydraulics">
   <hydraulics>
-    <fluid bulk_modulus="1.6e9" laminar_pressure="1e5" min_pressure="-1e5"/>
+    <!-- The oil: B_max 1.6 GPa with entrained air (harvester paper, eq. 17: "a function of
+         pressure, the maximum typically 1.6e9 Pa"). -->
+    <fluid bulk_modulus="1.6e9" model="entrained_air" reference_pressure="28e6"
+           laminar_pressure="1e5" min_pressure="-1e5"/>
 
     <!-- A 6.7 L four-stroke diesel of the 20-t class (bore 107 mm, stroke 124 mm; 123 kW
          at 2000 rpm = 209 rad/s, the published net rating of e.g. the Komatsu PC210LC-11).
@@ -92,16 +95,18 @@
     <connect from="slew_relief_ba.in" to="slew_b"/>
     <connect from="slew_relief_ba.out" to="slew_a"/>
 
-    <!-- Boom: two cylinders in parallel on shared lines. -->
+    <!-- Boom: two cylinders in parallel on shared lines. The chamber walls: a steel tube
+         of 12.5 mm wall (B_wall = t E / (D (5/4 - ν)) = 23 GPa) instead of steel's 210 GPa
+         modulus itself (Table 1's figure is the material, not the swelling tube). -->
     <cylinder name="boom_cyl_left" a="upper.boom_cyl_left" b="boom.boom_cyl_left"
               piston_diameter="0.12" rod_diameter="0.085" piston_length="0.1"
               attachment_length="1.05" stroke_min="0.05" stroke_max="1.5"
-              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              wall_thickness="0.0125" efficiency="0.95"
               leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
     <cylinder name="boom_cyl_right" a="upper.boom_cyl_right" b="boom.boom_cyl_right"
               piston_diameter="0.12" rod_diameter="0.085" piston_length="0.1"
               attachment_length="1.05" stroke_min="0.05" stroke_max="1.5"
-              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              wall_thickness="0.0125" efficiency="0.95"
               leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
     <hose name="boom_a" volume="1.5e-3" wall_bulk_modulus="2e9" initial_pressure="5.5e6"/>
     <hose name="boom_b" volume="1.5e-3" wall_bulk_modulus="2e9"/>
@@ -131,7 +136,7 @@
     <cylinder name="bucket_cyl" a="arm.bucket_cyl" b="rocker.tip"
               piston_diameter="0.115" rod_diameter="0.08" piston_length="0.1"
               attachment_length="1.95" stroke_min="0.12" stroke_max="0.53"
-              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              wall_thickness="0.012" efficiency="0.95"
               leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
     <hose name="bucket_rod" volume="8e-4" wall_bulk_modulus="2e9"/>
     <hose name="bucket_piston" volume="8e-4" wall_bulk_modulus="2e9"/>

@@ -107,3 +107,60 @@ fn pre_compensated_block_starves_the_highest_load_against_the_analytic_flows() {
     }
     assert!(q[2] < 0.6 * q[0], "the highest load starves");
 }
+
+#[test]
+fn effective_bulk_modulus_with_entrained_air_and_hose_walls_follows_eq_17_within_1_percent() {
+    // A closed node of a rigid volume and a hose with a compliant wall, filled by a constant
+    // flow: Be = V ṗ / Q against the harvester paper's eq. (17),
+    // 1/Be = 1/B_oil(p) + (V_hose/V)/B_hose, with the entrained-air B_oil(p) of the fluid.
+    let (v_rigid, v_hose, b_hose, q) = (4e-4, 6e-4, 1.2e9, 1e-4);
+    let (b_max, p_ref) = (1.6e9, 28e6);
+    let circuit = format!(
+        r#"
+    <fluid bulk_modulus="{b_max}" model="entrained_air" reference_pressure="{p_ref}"/>
+    <tank name="return" pressure="0"/>
+    <pump name="pump" displacement="{d}" speed="100"/>
+    <volume name="block" volume="{v_rigid}"/>
+    <hose name="hose" volume="{v_hose}" wall_bulk_modulus="{b_hose}"/>
+    <orifice name="join" cv="1e-3"/>
+    <relief name="relief" setting="40e6" rated_flow="5e-3" override="1e6"/>
+    <connect from="pump.in" to="return"/>
+    <connect from="pump.out" to="block"/>
+    <connect from="join.in" to="block"/>
+    <connect from="join.out" to="hose"/>
+    <connect from="relief.in" to="hose"/>
+    <connect from="relief.out" to="return"/>
+    <connect from="cyl.A" to="return"/>
+    <connect from="cyl.B" to="return"/>"#,
+        d = q / 100.0
+    );
+    let mut rig = Rig::new(&circuit);
+    rig.gravity = 0.0;
+    let model = rig.model();
+    let net = model.hydraulics.net("hose").unwrap();
+    let mut data = Data::new(&model);
+    let b_oil = |p: f64| b_max * (0.5 * (90.0 * p.max(0.0) / p_ref + 3.0).log10()).clamp(0.05, 1.0);
+    let v = v_rigid + v_hose;
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    let h = model.timestep;
+    for _ in 0..2000 {
+        let p0 = data.hydraulics.pressure[net];
+        sim_physics::sim::step(&model, &mut data, &Command::default());
+        let p1 = data.hydraulics.pressure[net];
+        if !(1e6..35e6).contains(&p0) {
+            continue;
+        }
+        let measured = v * (p1 - p0) / h / q;
+        let expected = 1.0 / (1.0 / b_oil(p0) + (v_hose / v) / b_hose);
+        let err = (measured - expected).abs() / expected;
+        worst = worst.max(err);
+        if checked % 40 == 0 {
+            println!("p {:.1} MPa: Be {measured:.4e} vs eq. 17 {expected:.4e} ({err:.1e})", p0 / 1e6);
+        }
+        checked += 1;
+    }
+    println!("{checked} steps checked, worst {worst:.2e}");
+    assert!(checked > 100);
+    assert!(worst < 0.01);
+}

@@ -551,6 +551,35 @@ fn read_engine(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
     }))
 }
 
+/// The chamber wall's bulk modulus: `cylinder_bulk_modulus` as given (default 210e9, the
+/// steel modulus of excavator Table 1), or from the tube's `wall_thickness` t: a thin-walled
+/// closed tube of bore D in steel (E = `wall_modulus`, default 210e9; ν = 0.3) swells by
+/// `ΔV/V = (p D / (t E)) (5/4 − ν)` (hoop plus axial strain), so `B_wall = t E / (D (5/4 − ν))`.
+fn cylinder_wall_modulus(c: &El<'_>, bore: f64) -> Result<f64, LoadError> {
+    match c.opt_positive("wall_thickness")? {
+        Some(t) => {
+            if c.has("cylinder_bulk_modulus") {
+                return Err(c.attr_invalid(
+                    "cylinder_bulk_modulus",
+                    "give either 'cylinder_bulk_modulus' or the tube's 'wall_thickness', not both"
+                        .into(),
+                ));
+            }
+            let e = c.positive_or("wall_modulus", 210e9)?;
+            Ok(t * e / (bore * (1.25 - 0.3)))
+        }
+        None => {
+            if c.has("wall_modulus") {
+                return Err(c.attr_invalid(
+                    "wall_modulus",
+                    "'wall_modulus' needs the tube's 'wall_thickness'".into(),
+                ));
+            }
+            c.positive_or("cylinder_bulk_modulus", 210e9)
+        }
+    }
+}
+
 fn read_cylinder(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
     use crate::hydraulics::cylinder::{Params, default_friction};
     use crate::hydraulics::interp::MonotoneSpline;
@@ -566,6 +595,8 @@ fn read_cylinder(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "stroke_min",
             "stroke_max",
             "cylinder_bulk_modulus",
+            "wall_thickness",
+            "wall_modulus",
             "oil_bulk_modulus",
             "efficiency",
             "leakage",
@@ -675,7 +706,7 @@ fn read_cylinder(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             attachment_length,
             stroke_min,
             stroke_max,
-            cylinder_bulk_modulus: c.positive_or("cylinder_bulk_modulus", 210e9)?,
+            cylinder_bulk_modulus: cylinder_wall_modulus(c, piston)?,
             oil_bulk_modulus: c.opt_positive("oil_bulk_modulus")?,
             efficiency: c.fraction_or("efficiency", 1.0)?,
             leakage,
