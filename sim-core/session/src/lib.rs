@@ -8,6 +8,8 @@
 //! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
 //! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`)
 //! - [`trench`]: the open-loop trenching lever timeline
+//! - [`variability`]: a seeded model of operator variability (reaction delay, target
+//!   scatter, lever rate) around the scripted operator
 //! - [`loading`]: model loading for the processes, with [`sim_physics::load::LoadError`]
 //!   kept typed
 
@@ -19,5 +21,6 @@ pub mod operator;
 pub mod state;
 pub mod timeline;
 pub mod trench;
+pub mod variability;
 
 pub use loading::{LoadModelError, load_model};

@@ -304,6 +304,9 @@ pub struct Operator {
     /// Phases that ended by their time limit.
     pub timeouts: u32,
     pub throttle: f64,
+    /// Added to every listed target of the current phase (rad or m, per steered joint):
+    /// the hook of the operator-variability model ([`crate::variability`]); zero by default.
+    pub scatter: [f64; MAX_JOINTS],
     started: bool,
 }
 
@@ -436,8 +439,14 @@ impl Operator {
             cycles: 0,
             timeouts: 0,
             throttle: 0.8,
+            scatter: [0.0; MAX_JOINTS],
             started: false,
         })
+    }
+
+    /// Index of the phase now, in the cycle's waypoints.
+    pub fn phase_index(&self) -> usize {
+        self.phase
     }
 
     /// The phase now.
@@ -492,10 +501,11 @@ impl Operator {
             let qk = now[k];
             let (target, listed) = match wp.target[k] {
                 Some(x) if k == 1 => (
-                    x + wp.boom_per_cycle * f64::from(self.cycles.min(DEEPEST_PASS)),
+                    x + wp.boom_per_cycle * f64::from(self.cycles.min(DEEPEST_PASS))
+                        + self.scatter[k],
                     true,
                 ),
-                Some(x) => (x, true),
+                Some(x) => (x + self.scatter[k], true),
                 None => (self.hold[k], false),
             };
             let e = target - qk;

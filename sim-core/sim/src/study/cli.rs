@@ -118,6 +118,10 @@ OPTIONS:
     --series-hz F         time-series rate (default: 100)
     --no-plots            no plots
     --quiet               no progress bar and no summary line
+    --seeds N             run every variant N times with a seeded operator variability
+                          (reaction delay, target scatter, lever rate; seeds 1..N; the
+                          scripted operator only): collisions and clearances get a
+                          distribution; the same seed gives bit-identical results
 ";
 
 pub const REFINE_HELP: &str = "\
@@ -169,6 +173,7 @@ pub fn parse(args: Vec<String>) -> Result<Option<StudyConfig>, StudyArgError> {
             "--series-hz" => c.series_hz = a.number(&f, 1e-3, 1e6)?,
             "--no-plots" => c.plots = false,
             "--quiet" => c.quiet = true,
+            "--seeds" => c.seeds = Some(a.number(&f, 1.0, 10000.0)? as u32),
             other => {
                 return Err(StudyArgError::Unknown {
                     arg: other.to_owned(),

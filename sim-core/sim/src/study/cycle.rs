@@ -17,6 +17,7 @@ use sim_physics::step::Command;
 use sim_session::operator::{Operator, OperatorError};
 use sim_session::timeline::{Timeline, TimelineError};
 use sim_session::trench::{TRENCH_CYCLE_S, trench_command};
+use sim_session::variability::{Variability, VariedOperator};
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -232,10 +233,31 @@ impl Cycle {
     /// What drives a run of this cycle on `model`: the cycle itself, or an operator that
     /// steers by the state.
     pub fn driver(&self, model: &sim_physics::model::Model) -> Result<Driver<'_>, OperatorError> {
-        Ok(match self.kind {
-            Kind::Operator => Driver::Operator(Box::new(Operator::for_model(model)?)),
+        self.driver_seeded(model, None)
+    }
+
+    /// As [`Cycle::driver`], with a seeded operator's variability
+    /// ([`sim_session::variability`]) when `seed` is given and the cycle is the operator's;
+    /// timelines and recordings are replayed as they are.
+    pub fn driver_seeded(
+        &self,
+        model: &sim_physics::model::Model,
+        seed: Option<u64>,
+    ) -> Result<Driver<'_>, OperatorError> {
+        Ok(match (&self.kind, seed) {
+            (Kind::Operator, None) => Driver::Operator(Box::new(Operator::for_model(model)?)),
+            (Kind::Operator, Some(s)) => Driver::Varied(Box::new(VariedOperator::new(
+                Operator::for_model(model)?,
+                Variability::default(),
+                s,
+            ))),
             _ => Driver::Cycle(self),
         })
+    }
+
+    /// Whether the cycle is the scripted operator's (the one `--seeds` varies).
+    pub fn is_operator(&self) -> bool {
+        matches!(self.kind, Kind::Operator)
     }
 
     /// The command of step `index` (0-based), which starts at time `t` (an operator cycle
@@ -261,6 +283,7 @@ pub const OPERATOR_CYCLE_S: f64 = 20.0;
 pub enum Driver<'a> {
     Cycle(&'a Cycle),
     Operator(Box<Operator>),
+    Varied(Box<VariedOperator>),
 }
 
 impl Driver<'_> {
@@ -269,6 +292,7 @@ impl Driver<'_> {
         match self {
             Driver::Cycle(c) => c.command(index, data.time),
             Driver::Operator(op) => op.command(data.q(), data.time),
+            Driver::Varied(op) => op.command(data.q(), data.time),
         }
     }
 }

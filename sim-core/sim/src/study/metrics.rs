@@ -7,6 +7,16 @@
 //! `Data`), from which payload, delivered mass and the per-pair collision counts are taken,
 //! so they are whatever the soil and contact stages publish there (0 until they do), and a
 //! row of the time series. Fuel from the engine at the end.
+//!
+//! The design figures (docs/study.md defines each; `summary.md` has the same legend):
+//! - pick force in the digging phase: the 95th percentile of the arm cylinder's crowd
+//!   (extending) force over the samples at which the payload rises;
+//! - ISO 6015 arm digging force at the model's initial pose ([`super::measures`]);
+//! - cycle time measured dump to dump (none with fewer than two dumps), fill factor
+//!   (payload per cycle over the soil density times the heaped capacity), fuel per tonne
+//!   delivered, fuel per hour, hydraulic energy at the pump outlets per tonne delivered;
+//! - the least clearance of the bucket and arm to the pole and of the bucket to the hopper
+//!   rim, per cycle (cycles split at the dumps) and over the run.
 
 use crate::study::cycle::Cycle;
 use sim_ipc::{MAX_PAIRS, Message, SafetyState, StateMsg};
@@ -28,8 +38,26 @@ pub struct Metrics {
     pub arm_force_mean_n: Option<f64>,
     pub fuel_l: f64,
     pub fuel_kg: f64,
-    /// Mean time between dumps when two or more were seen, else the cycle's length, s.
-    pub cycle_time_s: f64,
+    /// Mean time between dump onsets (dump to dump) when two or more were seen, s.
+    pub cycle_time_s: Option<f64>,
+    /// The operator's seed (`--seeds`), `None` for the scripted operator itself.
+    pub seed: Option<u64>,
+    /// 95th percentile of the arm cylinder's crowd force while the payload rises, N.
+    pub pick_force_dig_n: Option<f64>,
+    /// ISO 6015 arm digging force at the model's initial pose, N.
+    pub stall_force_iso6015_n: Option<f64>,
+    /// Payload per cycle over `ρ V_heaped`.
+    pub fill_factor: Option<f64>,
+    pub fuel_per_tonne_l: Option<f64>,
+    pub fuel_per_hour_l: f64,
+    /// `∫ Σ Δp Q dt` over the pumps, J.
+    pub pump_energy_j: f64,
+    pub pump_energy_per_tonne_kj: Option<f64>,
+    /// Least clearance over the run and the least of each cycle (split at the dumps), m.
+    pub pole_clearance_min_m: Option<f64>,
+    pub rim_clearance_min_m: Option<f64>,
+    pub pole_clearance_per_cycle_m: Vec<f64>,
+    pub rim_clearance_per_cycle_m: Vec<f64>,
     /// Dumps seen (onsets of the delivered mass rising).
     pub dumps: u32,
     pub delivered_kg: f64,
@@ -55,13 +83,18 @@ impl Metrics {
         self.collisions.iter().sum()
     }
 
-    /// `arm_cylinder=large bucket=small` (no comma: a plain CSV cell).
+    /// `arm_cylinder=large bucket=small` (no comma: a plain CSV cell), ` seed=N` with a seed.
     pub fn label(&self) -> String {
-        self.choices
+        let mut s = self
+            .choices
             .iter()
             .map(|(s, v)| format!("{s}={v}"))
             .collect::<Vec<_>>()
-            .join(" ")
+            .join(" ");
+        if let Some(seed) = self.seed {
+            s.push_str(&format!(" seed={seed}"));
+        }
+        s
     }
 }
 
@@ -127,17 +160,38 @@ pub fn run_variant(
     cycle: &Cycle,
     arm: Option<usize>,
     series_every: u64,
+    progress: impl FnMut(u64),
+) -> (Metrics, Vec<SeriesRow>) {
+    run_variant_seeded(model, cycle, arm, series_every, None, progress)
+}
+
+/// [`run_variant`] with the operator's variability seeded by `seed` (`None`: the scripted
+/// operator as it is).
+pub fn run_variant_seeded(
+    model: &Model,
+    cycle: &Cycle,
+    arm: Option<usize>,
+    series_every: u64,
+    seed: Option<u64>,
     mut progress: impl FnMut(u64),
 ) -> (Metrics, Vec<SeriesRow>) {
     let t0 = std::time::Instant::now();
     let mut data = Data::new(model);
     let steps = cycle.steps(model.timestep);
-    let cycle_len = cycle.cycle_length(model.timestep);
     let gate = CommandGate::new(0);
     let seat = SeatMotion::default();
     let mut st = Box::new(StateMsg::new());
     let nets = arm.map(|k| model.hydraulics.actuator_nets(k));
-    let mut m = Metrics::default();
+    let mut m = Metrics {
+        seed,
+        ..Metrics::default()
+    };
+    m.stall_force_iso6015_n = arm.and_then(|k| super::measures::iso6015_arm_force(model, k, "arm_pin"));
+    let clearance = super::measures::Clearance::new(model);
+    let (mut pole_cycle, mut rim_cycle) = (f64::INFINITY, f64::INFINITY);
+    let mut dig_forces: Vec<f64> = Vec::new();
+    let mut last_payload = 0.0f64;
+    let mut pump_energy = 0.0f64;
     let (mut f_peak, mut f_sum) = (0.0f64, 0.0f64);
     let (mut pa_peak, mut pb_peak, mut p_peak) = (f64::MIN, f64::MIN, f64::MIN);
     let mut series = Vec::with_capacity((steps / series_every.max(1)) as usize + 2);
@@ -150,7 +204,7 @@ pub fn run_variant(
     let mut collisions = [0u64; MAX_PAIRS];
     let mut pair_count = 0usize;
     let mut done = 0u64;
-    let mut driver = match cycle.driver(model) {
+    let mut driver = match cycle.driver_seeded(model, seed) {
         Ok(d) => d,
         Err(e) => {
             m.fault = Some(format!("the cycle cannot drive this model: {e}"));
@@ -175,6 +229,10 @@ pub fn run_variant(
         for &p in &h.pressure {
             p_peak = p_peak.max(p);
         }
+        for (k, pump) in model.hydraulics.pumps.iter().enumerate() {
+            let dp = h.pressure[pump.outlet] - h.pressure[pump.inlet];
+            pump_energy += model.timestep * dp * h.pump_flow[k];
+        }
         done = i + 1;
         if done.is_multiple_of(1000) {
             progress(1000);
@@ -191,10 +249,30 @@ pub fn run_variant(
             fill_state(&mut st, model, &data, &inputs);
             let t = data.time;
             payload_max = payload_max.max(st.payload_mass);
+            if st.payload_mass > last_payload + 1e-9 {
+                dig_forces.push(force.max(0.0));
+            }
+            last_payload = st.payload_mass;
+            let (pole, rim) = clearance.at(&data);
+            if let Some(d) = pole {
+                pole_cycle = pole_cycle.min(d);
+            }
+            if let Some(d) = rim {
+                rim_cycle = rim_cycle.min(d);
+            }
             if st.delivered_mass > last_delivered + 1e-9 {
                 if t - last_rise_t > 1.0 {
                     dump_onsets.push(t);
                     carried.push(st.payload_mass + st.delivered_mass - last_delivered);
+                    // A cycle ends at its dump: its least clearances.
+                    if pole.is_some() {
+                        m.pole_clearance_per_cycle_m.push(pole_cycle);
+                    }
+                    if rim.is_some() {
+                        m.rim_clearance_per_cycle_m.push(rim_cycle);
+                    }
+                    pole_cycle = f64::INFINITY;
+                    rim_cycle = f64::INFINITY;
                 }
                 last_rise_t = t;
                 last_delivered = st.delivered_mass;
@@ -240,11 +318,33 @@ pub fn run_variant(
         carried.iter().sum::<f64>() / carried.len() as f64
     };
     m.dumps = dump_onsets.len() as u32;
-    m.cycle_time_s = if dump_onsets.len() >= 2 {
+    m.cycle_time_s = (dump_onsets.len() >= 2).then(|| {
         (dump_onsets[dump_onsets.len() - 1] - dump_onsets[0]) / (dump_onsets.len() - 1) as f64
+    });
+    m.pick_force_dig_n = if arm.is_some() {
+        super::measures::quantile(&mut dig_forces, 0.95)
     } else {
-        cycle_len
+        None
     };
+    let run_min = |per: &[f64], rest: f64| {
+        let v = per.iter().copied().fold(rest, f64::min);
+        v.is_finite().then_some(v)
+    };
+    m.pole_clearance_min_m = run_min(&m.pole_clearance_per_cycle_m, pole_cycle);
+    m.rim_clearance_min_m = run_min(&m.rim_clearance_per_cycle_m, rim_cycle);
+    m.fill_factor = model.contact.soil.as_ref().and_then(|s| {
+        let full = s.soil.params.density * s.bucket.heaped_capacity;
+        (full > 0.0 && m.payload_per_cycle_kg > 0.0).then(|| m.payload_per_cycle_kg / full)
+    });
+    let tonnes = m.delivered_kg / 1e3;
+    m.fuel_per_tonne_l = (tonnes > 0.0).then(|| m.fuel_l / tonnes);
+    m.fuel_per_hour_l = if data.time > 0.0 {
+        m.fuel_l / data.time * 3600.0
+    } else {
+        0.0
+    };
+    m.pump_energy_j = pump_energy;
+    m.pump_energy_per_tonne_kj = (tonnes > 0.0).then(|| pump_energy / 1e3 / tonnes);
     m.collisions = collisions[..pair_count].to_vec();
     m.pair_names = (0..pair_count)
         .map(|i| {

@@ -26,6 +26,7 @@ pub mod metrics;
 pub mod plots;
 pub mod refine;
 pub mod report;
+pub mod measures;
 pub mod sweep;
 
 use cycle::{Cycle, CycleError, CycleSource};
@@ -159,6 +160,9 @@ pub struct StudyConfig {
     pub series_hz: f64,
     pub plots: bool,
     pub quiet: bool,
+    /// `--seeds N`: every variant runs N times with the operator's variability seeded
+    /// 1..=N (scripted-operator cycles only); `None`: once, the scripted operator as it is.
+    pub seeds: Option<u32>,
 }
 
 impl Default for StudyConfig {
@@ -176,6 +180,7 @@ impl Default for StudyConfig {
             series_hz: 100.0,
             plots: true,
             quiet: false,
+            seeds: None,
         }
     }
 }
@@ -240,11 +245,19 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, StudyError> {
     let cycle = the_cycle(cfg)?;
     let arm = metrics::arm_cylinder(&base, cfg.arm_cylinder.as_deref())?;
     let series_every = ((1.0 / cfg.series_hz) / base.timestep).round().max(1.0) as u64;
+    // Runs: every combination once per seed.
+    let seeds: Vec<Option<u64>> = match cfg.seeds {
+        Some(n) if cycle.is_operator() => (1..=u64::from(n.max(1))).map(Some).collect(),
+        _ => vec![None],
+    };
+    let jobs: Vec<(usize, Option<u64>)> = (0..combos.len())
+        .flat_map(|i| seeds.iter().map(move |&s| (i, s)))
+        .collect();
     let threads = cfg
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .clamp(1, combos.len());
-    let total_steps = cycle.steps(base.timestep) * combos.len() as u64;
+        .clamp(1, jobs.len());
+    let total_steps = cycle.steps(base.timestep) * jobs.len() as u64;
     let slot_names: Vec<String> = slots.iter().map(|s| s.slot.clone()).collect();
     if !cfg.quiet {
         crate::outln!(
@@ -292,20 +305,27 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, StudyError> {
     };
     let t0 = std::time::Instant::now();
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<VariantRun>>> = Mutex::new(vec![None; combos.len()]);
+    let results: Mutex<Vec<Option<VariantRun>>> = Mutex::new(vec![None; jobs.len()]);
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| {
                 loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= combos.len() {
+                    let j = next.fetch_add(1, Ordering::Relaxed);
+                    if j >= jobs.len() {
                         break;
                     }
-                    let (mut m, series) =
-                        metrics::run_variant(&models[i], &cycle, arm, series_every, |n| bar.inc(n));
+                    let (i, seed) = jobs[j];
+                    let (mut m, series) = metrics::run_variant_seeded(
+                        &models[i],
+                        &cycle,
+                        arm,
+                        series_every,
+                        seed,
+                        |n| bar.inc(n),
+                    );
                     m.choices = combos[i].clone();
                     if let Ok(mut r) = results.lock() {
-                        r[i] = Some(VariantRun { metrics: m, series });
+                        r[j] = Some(VariantRun { metrics: m, series });
                     }
                 }
             });
@@ -328,6 +348,12 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, StudyError> {
         files: Vec::new(),
         notes: Vec::new(),
     };
+    if cfg.seeds.is_some() && !cycle.is_operator() {
+        res.notes.push(
+            "--seeds varies the scripted operator only: this cycle is replayed as it is, once"
+                .to_owned(),
+        );
+    }
     if arm.is_none() {
         res.notes.push(format!(
             "{} has no arm cylinder in its hydraulics: no pick force and no arm pressures",
@@ -341,7 +367,7 @@ pub fn run(cfg: &StudyConfig) -> Result<StudyResult, StudyError> {
     {
         res.notes.push(
             "payload and delivered mass are 0 for every variant: the model publishes no soil \
-             (cycle time is then the cycle's length)"
+             (no cycle time is measured)"
                 .to_owned(),
         );
     }

@@ -9,14 +9,26 @@ use std::path::Path;
 
 /// The fixed columns of `metrics.csv` after `variant` and one column per swept slot;
 /// `collisions_<pair>` columns follow `collisions_total`.
-pub const METRIC_COLUMNS: [&str; 17] = [
+pub const METRIC_COLUMNS: [&str; 29] = [
+    "seed",
     "sim_time_s",
     "wall_s",
     "arm_force_peak_N",
     "arm_force_mean_N",
+    "pick_force_dig_N",
+    "stall_force_iso6015_N",
     "fuel_l",
     "fuel_kg",
+    "fuel_l_per_h",
+    "fuel_l_per_t",
+    "pump_energy_J",
+    "pump_energy_kJ_per_t",
     "cycle_time_s",
+    "fill_factor",
+    "pole_clearance_min_m",
+    "pole_clearance_cycle_mean_m",
+    "rim_clearance_min_m",
+    "rim_clearance_cycle_mean_m",
     "dumps",
     "delivered_kg",
     "productivity_kg_per_h",
@@ -52,14 +64,27 @@ pub fn pair_names(rows: &[Metrics]) -> Vec<String> {
 
 /// A metric of a row by its column name (numbers only).
 pub fn metric_value(m: &Metrics, column: &str) -> Option<f64> {
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     Some(match column {
+        "seed" => m.seed? as f64,
         "sim_time_s" => m.sim_time_s,
         "wall_s" => m.wall_s,
         "arm_force_peak_N" => m.arm_force_peak_n?,
         "arm_force_mean_N" => m.arm_force_mean_n?,
+        "pick_force_dig_N" => m.pick_force_dig_n?,
+        "stall_force_iso6015_N" => m.stall_force_iso6015_n?,
         "fuel_l" => m.fuel_l,
         "fuel_kg" => m.fuel_kg,
-        "cycle_time_s" => m.cycle_time_s,
+        "fuel_l_per_h" => m.fuel_per_hour_l,
+        "fuel_l_per_t" => m.fuel_per_tonne_l?,
+        "pump_energy_J" => m.pump_energy_j,
+        "pump_energy_kJ_per_t" => m.pump_energy_per_tonne_kj?,
+        "cycle_time_s" => m.cycle_time_s?,
+        "fill_factor" => m.fill_factor?,
+        "pole_clearance_min_m" => m.pole_clearance_min_m?,
+        "pole_clearance_cycle_mean_m" => mean(&m.pole_clearance_per_cycle_m)?,
+        "rim_clearance_min_m" => m.rim_clearance_min_m?,
+        "rim_clearance_cycle_mean_m" => mean(&m.rim_clearance_per_cycle_m)?,
         "dumps" => f64::from(m.dumps),
         "delivered_kg" => m.delivered_kg,
         "productivity_kg_per_h" => m.productivity_kg_per_h,
@@ -109,6 +134,11 @@ pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
                 "dumps" => {
                     let _ = write!(s, "{}", m.dumps);
                 }
+                "seed" => {
+                    if let Some(seed) = m.seed {
+                        let _ = write!(s, "{seed}");
+                    }
+                }
                 "collisions_total" => {
                     let _ = write!(s, "{}", m.collisions_total());
                     for i in 0..pairs.len() {
@@ -122,6 +152,33 @@ pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
     }
     s
 }
+
+/// What each column of the summary's table is (docs/study.md has the same definitions).
+pub const LEGEND: &str = "
+## Legend
+
+- **pick force (digging)**: the 95th percentile of the arm cylinder's crowd (extending)
+  force over the 100 Hz samples at which the bucket's payload rises, i.e. while it digs;
+  not the peak over the cycle (caught at relief braking and end stops).
+- **stall force ISO 6015**: the arm (crowd) digging force at the cutting edge, computed
+  statically at the model's initial pose: the main relief pressure on the arm cylinder's
+  piston area, brought to the cutting edge by virtual work about the arm joint.
+- **cycle time**: the mean time between dump onsets, dump to dump (measured; – with fewer
+  than two dumps).
+- **fill factor**: payload carried to a dump over the soil density times the bucket's
+  heaped capacity (SAE J296).
+- **payload/cycle**: mass in the bucket when a dump starts, averaged over the dumps.
+- **productivity**: delivered mass over the simulated time.
+- **fuel L/h**: fuel used over the simulated time; **fuel L/t**: fuel per tonne delivered.
+- **pump energy kJ/t**: the hydraulic energy at the pump outlets, `∫ Δp Q dt`, per tonne
+  delivered.
+- **pole / rim clearance**: the least distance over the run from the bucket (pins, cutting
+  edge, markers) and arm to the pole's surface, and from the bucket to the hopper's rim
+  edges; metrics.csv also has the mean over cycles of each cycle's least clearance.
+- **collisions**: counted contact events of the counted pairs (bucket-hopper, hopper, pole).
+- **seed**: with `--seeds N`, each variant runs with N seeded operators (reaction delay,
+  target scatter, lever rate); without it, the scripted operator as it is.
+";
 
 /// What the summary says about the run besides the table.
 pub struct RunFacts<'a> {
@@ -152,22 +209,32 @@ pub fn summary_md(rows: &[Metrics], f: &RunFacts<'_>) -> String {
         if f.wall_s > 0.0 { sim / f.wall_s } else { 0.0 }
     );
     s.push_str(
-        "| variant | pick force peak kN | pick force mean kN | fuel L | cycle time s | \
-         delivered kg | productivity kg/h | payload/cycle kg | collisions | peak pressure MPa \
-         | warnings |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
+        "| variant | pick force (digging) kN | stall force ISO 6015 kN | cycle time s | \
+         fill factor | payload/cycle kg | delivered kg | productivity t/h | fuel L/h | \
+         fuel L/t | pump energy kJ/t | pole clearance min m | rim clearance min m | \
+         collisions | peak pressure MPa | warnings |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
+    let f2 = |x: Option<f64>, scale: f64, digits: usize| {
+        x.map_or_else(|| "–".to_owned(), |v| format!("{:.*}", digits, v / scale))
+    };
     for m in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.3} | {:.2} | {:.0} | {:.0} | {:.0} | {} | {:.1} | {} |",
+            "| {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.1} | {:.1} | {} | {} | {} | {} | {} | {:.1} | {} |",
             m.label(),
-            kn(m.arm_force_peak_n),
-            kn(m.arm_force_mean_n),
-            m.fuel_l,
-            m.cycle_time_s,
-            m.delivered_kg,
-            m.productivity_kg_per_h,
+            kn(m.pick_force_dig_n),
+            kn(m.stall_force_iso6015_n),
+            f2(m.cycle_time_s, 1.0, 2),
+            f2(m.fill_factor, 1.0, 2),
             m.payload_per_cycle_kg,
+            m.delivered_kg,
+            m.productivity_kg_per_h / 1e3,
+            m.fuel_per_hour_l,
+            f2(m.fuel_per_tonne_l, 1.0, 3),
+            f2(m.pump_energy_per_tonne_kj, 1.0, 0),
+            f2(m.pole_clearance_min_m, 1.0, 2),
+            f2(m.rim_clearance_min_m, 1.0, 2),
             m.collisions_total(),
             m.peak_pressure_pa / 1e6,
             match (&m.fault, m.warnings.is_empty()) {
@@ -177,6 +244,7 @@ pub fn summary_md(rows: &[Metrics], f: &RunFacts<'_>) -> String {
             }
         );
     }
+    s.push_str(LEGEND);
     if !f.plots.is_empty() {
         s.push_str("\n## Plots\n\n");
         for p in f.plots {
@@ -200,6 +268,9 @@ pub fn series_file_name(m: &Metrics) -> String {
         .map(|(a, b)| format!("{a}-{b}"))
         .collect::<Vec<_>>()
         .join("_");
+    if let Some(seed) = m.seed {
+        n.push_str(&format!("_seed-{seed}"));
+    }
     n.retain(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
     format!("{n}.csv")
 }
