@@ -230,14 +230,19 @@ impl Chart for BarChart {
 
 struct TradeoffChart {
     points: Vec<(String, f64, f64)>,
+    what: &'static str,
+    x_desc: &'static str,
 }
 
 impl TradeoffChart {
-    fn caption(&self) -> &'static str {
+    fn caption(&self) -> String {
         if self.points.iter().all(|p| p.1 == 0.0 && p.2 == 0.0) {
-            "Productivity against collisions (all 0: no soil or contact data published)"
+            format!(
+                "Productivity against {} (all 0: no soil or contact data published)",
+                self.what
+            )
         } else {
-            "Productivity against collisions"
+            format!("Productivity against {}", self.what)
         }
     }
 }
@@ -266,7 +271,7 @@ impl Chart for TradeoffChart {
             .map_err(err)?;
         chart
             .configure_mesh()
-            .x_desc("collisions (all named pairs)")
+            .x_desc(self.x_desc)
             .y_desc("productivity (kg/h)")
             .label_style((FONT, 14))
             .draw()
@@ -284,12 +289,17 @@ impl Chart for TradeoffChart {
 
 /// `large/small`: the variant names in slot order.
 fn short_label(r: &VariantRun) -> String {
-    r.metrics
+    let mut s = r
+        .metrics
         .choices
         .iter()
         .map(|(_, v)| v.as_str())
         .collect::<Vec<_>>()
-        .join("/")
+        .join("/");
+    if let Some(seed) = r.metrics.seed {
+        s.push_str(&format!("#{seed}"));
+    }
+    s
 }
 
 /// The slot that holds the arm cylinder: named `arm_cylinder`, else one with `cyl` in it.
@@ -322,13 +332,15 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
             Some(k) => {
                 // Every variant of that slot, the other slots as in the first run.
                 let first = &runs[0].metrics.choices;
+                let seed = runs[0].metrics.seed;
                 runs.iter()
                     .filter(|r| {
-                        r.metrics
-                            .choices
-                            .iter()
-                            .enumerate()
-                            .all(|(i, c)| i == k || c == &first[i])
+                        r.metrics.seed == seed
+                            && r.metrics
+                                .choices
+                                .iter()
+                                .enumerate()
+                                .all(|(i, c)| i == k || c == &first[i])
                     })
                     .map(|r| (r.metrics.choices[k].1.clone(), r.series.as_slice()))
                     .collect()
@@ -350,7 +362,52 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
             .collect(),
     };
     files.extend(write_chart(dir, "fuel", &bars)?);
+    if runs.iter().any(|r| r.metrics.pick_force_dig_n.is_some()) {
+        let bars = BarChart {
+            title: "Pick force in the digging phase (p95 of the crowd force)".to_owned(),
+            x_desc: slots.join(" / "),
+            y_desc: "pick force (kN)".to_owned(),
+            bars: runs
+                .iter()
+                .map(|r| (short_label(r), r.metrics.pick_force_dig_n.unwrap_or(0.0) / 1e3))
+                .collect(),
+        };
+        files.extend(write_chart(dir, "pick_force", &bars)?);
+    }
+    if runs.iter().any(|r| r.metrics.fuel_per_tonne_l.is_some()) {
+        let bars = BarChart {
+            title: "Fuel per tonne delivered".to_owned(),
+            x_desc: slots.join(" / "),
+            y_desc: "fuel (L/t)".to_owned(),
+            bars: runs
+                .iter()
+                .map(|r| (short_label(r), r.metrics.fuel_per_tonne_l.unwrap_or(0.0)))
+                .collect(),
+        };
+        files.extend(write_chart(dir, "fuel_per_tonne", &bars)?);
+    }
+    let points: Vec<(String, f64, f64)> = runs
+        .iter()
+        .filter_map(|r| {
+            let m = &r.metrics;
+            let c = match (m.pole_clearance_min_m, m.rim_clearance_min_m) {
+                (Some(a), Some(b)) => a.min(b),
+                (a, b) => a.or(b)?,
+            };
+            Some((short_label(r), c, m.productivity_kg_per_h))
+        })
+        .collect();
+    if !points.is_empty() {
+        let chart = TradeoffChart {
+            points,
+            what: "minimum clearance",
+            x_desc: "least clearance to the pole or the hopper rim (m)",
+        };
+        files.extend(write_chart(dir, "clearance", &chart)?);
+    }
     let trade = TradeoffChart {
+        what: "collisions",
+        x_desc: "collisions (all named pairs)",
         points: runs
             .iter()
             .map(|r| {
