@@ -81,6 +81,7 @@
 //! rejects hydraulics with RK4).
 
 pub mod check;
+pub mod counterbalance;
 pub mod cylinder;
 pub mod engine;
 pub mod interp;
@@ -137,6 +138,12 @@ pub enum LinkLaw {
     Orifice(restrictor::Orifice),
     Relief(relief::Params),
     Check(check::Params),
+    /// A counterbalance valve from its load port (`a`) to its valve port (`b`), opened by
+    /// the pressure of net `pilot`.
+    Counterbalance {
+        params: counterbalance::Params,
+        pilot: usize,
+    },
     /// Laminar leakage, m³/(s·Pa). Into a tank it counts as leaked oil.
     Leak {
         coefficient: f64,
@@ -165,6 +172,7 @@ impl Link {
         let one_way = match law {
             LinkLaw::Relief(r) => Some(r.setting),
             LinkLaw::Check(c) => Some(c.cracking_pressure),
+            LinkLaw::Counterbalance { .. } => Some(0.0),
             LinkLaw::Valve { valve, path } => {
                 let v = &valves[valve].params;
                 let meter_in = matches!(path, valve::Path::PA | valve::Path::PB);
@@ -301,6 +309,9 @@ impl Circuit {
         for l in &mut self.links {
             map(&mut l.a);
             map(&mut l.b);
+            if let LinkLaw::Counterbalance { pilot, .. } = &mut l.law {
+                map(pilot);
+            }
         }
         for p in &mut self.pumps {
             map(&mut p.inlet);
@@ -325,7 +336,7 @@ impl Circuit {
         self.links = variable;
         self.links.extend(constant);
         for e in &mut self.elements {
-            if matches!(e.kind, "orifice" | "relief" | "check")
+            if matches!(e.kind, "orifice" | "relief" | "check" | "counterbalance")
                 && let Some(i) = self.links.iter().position(|l| l.name == e.name)
             {
                 e.index = i;

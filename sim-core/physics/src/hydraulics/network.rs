@@ -67,6 +67,13 @@ fn linearize(c: &Circuit, law: &LinkLaw, cv: f64, dp: f64, open: bool) -> (f64, 
                 (0.0, 0.0)
             }
         }
+        LinkLaw::Counterbalance { .. } => {
+            if open && cv > 0.0 {
+                (cv * chord(dp, p_tr), 0.0)
+            } else {
+                (0.0, 0.0)
+            }
+        }
         LinkLaw::Leak { coefficient } => (coefficient, 0.0),
     }
 }
@@ -378,6 +385,9 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
         for (l, link) in c.links[..c.variable_links].iter().enumerate() {
             let cv = match link.law {
                 LinkLaw::Valve { valve, path } => sc.valve_open[valve][path as usize],
+                LinkLaw::Counterbalance { params, pilot } => {
+                    params.cv * params.opening(p[link.a], p[pilot])
+                }
                 _ => 0.0,
             };
             sc.link_cv[l] = cv;
@@ -397,7 +407,10 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                 usize::MAX => dp,
                 d => p[link.a] - p[d],
             };
-            let closed_edge = matches!(link.law, LinkLaw::Valve { .. }) && cv == 0.0;
+            let closed_edge = matches!(
+                link.law,
+                LinkLaw::Valve { .. } | LinkLaw::Counterbalance { .. }
+            ) && cv == 0.0;
             let (g, q) = if closed_edge {
                 (0.0, 0.0)
             } else {

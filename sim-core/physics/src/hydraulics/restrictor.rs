@@ -56,6 +56,16 @@ pub fn compensated_chord(dp: f64, margin: f64, p_tr: f64) -> f64 {
     }
 }
 
+/// `Cv` of a hose or pipe of `length` L and bore d as a throttle (the excavator paper:
+/// "long hose lines were modeled as throttles"): Darcy-Weisbach, `Δp = λ (L/d) ρ v²/2`
+/// with `v = Q/A`, is `Q = A √(2 d / (λ L ρ)) √Δp`, eq. (19) with
+/// `Cv = A √(2 d / (λ L ρ))`. `λ` is held at one value (0.04 by default: Blasius'
+/// `0.316 Re^-1/4` at Re ≈ 4000, the laminar-turbulent transition of mobile hydraulic lines).
+pub fn line_cv(length: f64, inner_diameter: f64, friction_factor: f64, density: f64) -> f64 {
+    let area = std::f64::consts::FRAC_PI_4 * inner_diameter * inner_diameter;
+    area * (2.0 * inner_diameter / (friction_factor * length * density)).sqrt()
+}
+
 /// A fixed orifice between two ports: eq. (19) with `U = 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Orifice {

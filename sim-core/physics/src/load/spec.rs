@@ -259,6 +259,7 @@ pub enum HydraulicKind {
     Orifice(crate::hydraulics::restrictor::Orifice),
     Relief(crate::hydraulics::relief::Params),
     Check(crate::hydraulics::check::Params),
+    Counterbalance(crate::hydraulics::counterbalance::Params),
     Pump(crate::hydraulics::pump::Params),
     Engine(crate::hydraulics::engine::Params),
     Cylinder {
@@ -306,6 +307,7 @@ impl HydraulicKind {
             HydraulicKind::Orifice(_) => "orifice",
             HydraulicKind::Relief(_) => "relief",
             HydraulicKind::Check(_) => "check",
+            HydraulicKind::Counterbalance(_) => "counterbalance",
             HydraulicKind::Pump(_) => "pump",
             HydraulicKind::Engine(_) => "engine",
             HydraulicKind::Cylinder { .. } => "cylinder",
@@ -339,6 +341,7 @@ impl HydraulicKind {
             HydraulicKind::Orifice(_) | HydraulicKind::Relief(_) | HydraulicKind::Check(_) => {
                 vec![("in", Oil), ("out", Oil)]
             }
+            HydraulicKind::Counterbalance(_) => vec![("load", Oil), ("valve", Oil), ("pilot", Oil)],
             HydraulicKind::Pump(p) => {
                 let mut v = vec![("in", Oil), ("out", Oil)];
                 if let Control::LoadSensing { .. } = p.control {

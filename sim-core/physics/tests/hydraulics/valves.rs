@@ -164,3 +164,109 @@ fn effective_bulk_modulus_with_entrained_air_and_hose_walls_follows_eq_17_within
     assert!(checked > 100);
     assert!(worst < 0.01);
 }
+
+#[test]
+fn a_line_throttle_passes_the_darcy_weisbach_flow_within_1_percent() {
+    // 6 m of 25 mm hose between a 0.2 MPa supply and the return: Q from Darcy-Weisbach,
+    // Δp = λ (L/d) ρ v²/2, with λ = 0.04 and ρ = 870 kg/m³.
+    let (l, d, lambda, rho, dp) = (6.0, 0.025, 0.04, 870.0, 2e5);
+    let circuit = format!(
+        r#"
+    <tank name="supply" pressure="{dp}"/>
+    <tank name="return" pressure="0"/>
+    <hose name="mid" volume="1e-4"/>
+    <orifice name="line" length="{l}" inner_diameter="{d}" friction_factor="{lambda}" density="{rho}"/>
+    <orifice name="out" cv="1"/>
+    <connect from="line.in" to="supply"/>
+    <connect from="line.out" to="mid"/>
+    <connect from="out.in" to="mid"/>
+    <connect from="out.out" to="return"/>
+    <connect from="cyl.A" to="return"/>
+    <connect from="cyl.B" to="return"/>"#
+    );
+    let mut rig = Rig::new(&circuit);
+    rig.gravity = 0.0;
+    let model = rig.model();
+    let mut data = Data::new(&model);
+    run(&model, &mut data, 0.5, |_| Command::default(), |_, _| {});
+    let q = data.hydraulics.link_flow[model.hydraulics.link("line").unwrap()];
+    let p_mid = data.hydraulics.pressure[model.hydraulics.net("mid").unwrap()];
+    // v from Δp across the line itself (the outlet orifice takes a little).
+    let area = std::f64::consts::FRAC_PI_4 * d * d;
+    let v = (2.0 * (dp - p_mid) * d / (lambda * l * rho)).sqrt();
+    let expected = area * v;
+    let err = (q - expected).abs() / expected;
+    println!("line throttle: {q:.5e} m³/s vs Darcy-Weisbach {expected:.5e} ({err:.1e}), v {v:.2} m/s");
+    assert!(err < 0.01);
+}
+
+/// A 2 t mass on a vertical cylinder whose piston side is held by a counterbalance valve;
+/// the valve port burst (a tank at 0), the rod side and the pilot on a tank at `pilot`.
+fn counterbalance_rig(pilot: f64) -> Rig {
+    // Start at the load-holding pressure, so that the mass starts at rest.
+    let d = Rig::new("");
+    let p0 = (d.mass * d.gravity + pilot * d.area_b()) / d.area_a();
+    let circuit = format!(
+        r#"
+    <tank name="burst" pressure="0"/>
+    <tank name="rod" pressure="{pilot}"/>
+    <hose name="cyl_a" volume="5e-4" initial_pressure="{p0}"/>
+    <counterbalance name="cbv" cv="1e-6" setting="5.5e6" pilot_ratio="4" opening_range="2e6"/>
+    <check name="cbv_check" cv="2e-5" cracking_pressure="2e4"/>
+    <connect from="cyl.A" to="cyl_a"/>
+    <connect from="cbv.load" to="cyl_a"/>
+    <connect from="cbv.valve" to="burst"/>
+    <connect from="cbv.pilot" to="rod"/>
+    <connect from="cbv_check.in" to="burst"/>
+    <connect from="cbv_check.out" to="cyl_a"/>
+    <connect from="cyl.B" to="rod"/>"#
+    );
+    let mut rig = Rig::new(&circuit);
+    rig.x0 = 1.0;
+    rig
+}
+
+#[test]
+fn counterbalance_valve_holds_the_load_with_a_burst_line_and_lowers_at_its_pilot_ratio() {
+    let (set, k, range, cv) = (5.5e6, 4.0, 2e6, 1e-6);
+    // Hold: the line downstream burst, no pilot: drift over a minute.
+    let rig = counterbalance_rig(0.0);
+    let model = rig.model();
+    let mut data = Data::new(&model);
+    run(&model, &mut data, 1.0, |_| Command::default(), |_, _| {});
+    let x0 = slide(&model, &data).0;
+    run(&model, &mut data, 60.0, |_| Command::default(), |_, _| {});
+    let drift = (slide(&model, &data).0 - x0).abs();
+    println!("held with the line burst: drift {:.3e} mm in 60 s", drift * 1e3);
+    assert!(drift < 1e-3, "drift {drift} m/min");
+    // The pilot at which it opens: p_load + k p_pilot = p_set, with p_load carrying the
+    // mass and the pilot's push on the annulus: p_A = (m g + p_pilot A_B)/A_A.
+    let (aa, ab) = (rig.area_a(), rig.area_b());
+    let w = rig.mass * rig.gravity;
+    let crack = (set - w / aa) / (k + ab / aa);
+    println!("cracking pilot pressure {:.3} MPa", crack / 1e6);
+    for (pilot, lowers) in [(0.9 * crack, false), (crack + 0.25e6, true)] {
+        let rig = counterbalance_rig(pilot);
+        let model = rig.model();
+        let mut data = Data::new(&model);
+        run(&model, &mut data, 1.0, |_| Command::default(), |_, _| {});
+        let x0 = slide(&model, &data).0;
+        let window = if lowers { 1.0 } else { 60.0 };
+        run(&model, &mut data, window, |_| Command::default(), |_, _| {});
+        let (x1, v) = slide(&model, &data);
+        let pa = w / aa + pilot * ab / aa;
+        let u = ((pa + k * pilot - set) / range).clamp(0.0, 1.0);
+        let v_expected = -cv * u * pa.sqrt() / aa;
+        println!(
+            "pilot {:.3} MPa: moved {:.3e} m in {window} s, v {v:.4e} m/s, analytic {v_expected:.4e}",
+            pilot / 1e6,
+            x1 - x0
+        );
+        if lowers {
+            assert!(v < -1e-3, "it lowers: {v}");
+            assert!((v - v_expected).abs() < 0.02 * v_expected.abs(), "{v} vs {v_expected}");
+        } else {
+            assert!((x1 - x0).abs() < 1e-3, "it holds below the cracking pilot");
+        }
+    }
+}

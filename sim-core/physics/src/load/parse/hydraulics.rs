@@ -7,7 +7,8 @@ use crate::load::limits::MAX_HYDRAULIC_ELEMENTS;
 use crate::load::spec::*;
 
 const HYDRAULICS_CHILDREN: &[&str] = &[
-    "fluid", "volume", "hose", "tank", "signal", "valve", "orifice", "relief", "check", "pump",
+    "fluid", "volume", "hose", "tank", "signal", "valve", "orifice", "relief", "check",
+    "counterbalance", "pump",
     "engine", "cylinder", "motor", "connect",
 ];
 
@@ -94,9 +95,47 @@ pub(super) fn read_hydraulics(el: &El<'_>, spec: &mut MachineSpec) -> Result<(),
             }
             "valve" => read_valve(&c)?,
             "orifice" => {
-                c.check(&["name", "cv"], &[])?;
-                HydraulicKind::Orifice(hy::restrictor::Orifice {
+                c.check(
+                    &[
+                        "name",
+                        "cv",
+                        "length",
+                        "inner_diameter",
+                        "friction_factor",
+                        "density",
+                    ],
+                    &[],
+                )?;
+                let line = ["length", "inner_diameter", "friction_factor", "density"]
+                    .into_iter()
+                    .find(|a| c.has(a));
+                let cv = match (c.has("cv"), line) {
+                    (true, Some(a)) => {
+                        return Err(c.attr_invalid(
+                            a,
+                            "give an orifice either 'cv' or a line's 'length' and 'inner_diameter', not both".into(),
+                        ));
+                    }
+                    (true, None) => c.positive("cv")?,
+                    (false, _) => hy::restrictor::line_cv(
+                        c.positive("length")?,
+                        c.positive("inner_diameter")?,
+                        c.positive_or("friction_factor", 0.04)?,
+                        c.positive_or("density", 870.0)?,
+                    ),
+                };
+                HydraulicKind::Orifice(hy::restrictor::Orifice { cv })
+            }
+            "counterbalance" => {
+                c.check(
+                    &["name", "cv", "setting", "pilot_ratio", "opening_range"],
+                    &[],
+                )?;
+                HydraulicKind::Counterbalance(hy::counterbalance::Params {
                     cv: c.positive("cv")?,
+                    setting: c.positive("setting")?,
+                    pilot_ratio: c.positive("pilot_ratio")?,
+                    opening_range: c.positive_or("opening_range", 2e6)?,
                 })
             }
             "relief" => {

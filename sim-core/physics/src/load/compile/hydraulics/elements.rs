@@ -57,6 +57,21 @@ impl Builder<'_> {
                 HydraulicKind::Orifice(_) | HydraulicKind::Relief(_) | HydraulicKind::Check(_) => {
                     continue;
                 }
+                HydraulicKind::Counterbalance(params) => {
+                    let (circuit, at) = (&mut self.circuit, &self.at);
+                    let law = LinkLaw::Counterbalance {
+                        params: *params,
+                        pilot: at.net(i, "pilot"),
+                    };
+                    circuit.links.push(Link::new(
+                        e.name.clone(),
+                        at.net(i, "load"),
+                        at.net(i, "valve"),
+                        law,
+                        &circuit.valves,
+                    ));
+                    ("counterbalance", circuit.links.len() - 1)
+                }
                 HydraulicKind::Pump(params) => ("pump", self.pump(i, e, params)),
                 HydraulicKind::Engine(params) => ("engine", self.engine(e, params)),
                 HydraulicKind::Cylinder { a, b, params } => {
