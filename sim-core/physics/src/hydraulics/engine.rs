@@ -57,7 +57,9 @@ impl Friction {
         let rpm = w * 60.0 / std::f64::consts::TAU;
         // S̄p = 2 s N / 60 = s ω / π.
         let sp = self.stroke * w / std::f64::consts::PI;
-        self.constant + self.speed_coefficient * rpm / 1000.0 + self.piston_speed_coefficient * sp * sp
+        self.constant
+            + self.speed_coefficient * rpm / 1000.0
+            + self.piston_speed_coefficient * sp * sp
     }
 
     /// `T_f = fmep V_d / (4π)`, N·m.
@@ -194,7 +196,13 @@ impl Params {
             return map(t);
         };
         // The Willans line below the map's first non-zero torque.
-        let t1 = self.bsfc.y.iter().copied().find(|&y| y > 0.0).unwrap_or(0.0);
+        let t1 = self
+            .bsfc
+            .y
+            .iter()
+            .copied()
+            .find(|&y| y > 0.0)
+            .unwrap_or(0.0);
         if t >= t1 || t1 == 0.0 {
             return map(t);
         }

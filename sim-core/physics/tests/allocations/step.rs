@@ -89,3 +89,79 @@ fn step_allocates_nothing_over_20000_steps_of_the_harvester_gripping_its_log() {
     assert!(gripping > 1000.0, "grip force {gripping} N at 20 s");
     assert_eq!(allocations, 0, "step allocated {allocations} times");
 }
+
+/// The valve elements of issue 16 (post-compensated flow sharing, a counterbalance valve, a
+/// line throttle, a torque-limited pump on an engine with friction, accessories and turbo
+/// lag) allocate nothing either.
+#[test]
+fn step_allocates_nothing_with_flow_sharing_a_counterbalance_and_a_torque_limited_pump() {
+    use sim_testkit::fixtures::hydraulics::Rig;
+    let circuit = r#"
+    <fluid bulk_modulus="1.6e9" model="entrained_air"/>
+    <engine name="diesel" inertia="1.5" idle_speed="95" rated_speed="209" max_torque="600"
+            governor_gain="150" governor_integral_gain="1500" displacement="6.7e-3"
+            stroke="0.124" fan_power="1e4" accessory_torque="15" droop="0.03"
+            boost_base_fraction="0.5" boost_time_constant="0.8">
+      <fuel_map speeds="95 209" torques="0 100 600" bsfc_g_per_kwh="900 330 225 900 330 215"/>
+    </engine>
+    <tank name="return" pressure="0"/>
+    <tank name="load0" pressure="8e6"/>
+    <signal name="ls"/>
+    <pump name="pump" type="load_sensing" displacement="2.5e-5" margin="2.5e6" tau="0.05"
+          max_pressure="30e6" efficiency="0.92" speed_sensing="true"/>
+    <hose name="supply" volume="1e-3"/>
+    <relief name="relief" setting="32e6" rated_flow="5e-3" override="1e6"/>
+    <connect from="pump.shaft" to="diesel"/>
+    <connect from="pump.in" to="return"/>
+    <connect from="pump.out" to="supply"/>
+    <connect from="pump.LS" to="ls"/>
+    <connect from="relief.in" to="supply"/>
+    <connect from="relief.out" to="return"/>
+    <valve name="v0" channel="0" tau="0.02" compensated="true" compensation="post" margin="2e6"
+           ls="true" cv="2e-6"/>
+    <connect from="v0.P" to="supply"/>
+    <connect from="v0.T" to="return"/>
+    <connect from="v0.A" to="load0"/>
+    <connect from="v0.B" to="return"/>
+    <connect from="v0.LS" to="ls"/>
+    <valve name="v1" channel="1" tau="0.02" compensated="true" compensation="post" margin="2e6"
+           ls="true" cv="2e-6"/>
+    <hose name="line_a" volume="5e-4" initial_pressure="3.9e6"/>
+    <hose name="line_b" volume="5e-4"/>
+    <hose name="cyl_a" volume="2e-4" initial_pressure="3.9e6"/>
+    <orifice name="hose_a" length="4" inner_diameter="0.02"/>
+    <connect from="v1.P" to="supply"/>
+    <connect from="v1.T" to="return"/>
+    <connect from="v1.A" to="line_a"/>
+    <connect from="v1.B" to="line_b"/>
+    <connect from="v1.LS" to="ls"/>
+    <connect from="hose_a.in" to="line_a"/>
+    <connect from="hose_a.out" to="cyl_a"/>
+    <counterbalance name="cbv" cv="2e-6" setting="6e6" pilot_ratio="4"/>
+    <check name="cbv_check" cv="2e-5"/>
+    <connect from="cbv.load" to="cyl_a"/>
+    <connect from="cbv.valve" to="line_a"/>
+    <connect from="cbv.pilot" to="line_b"/>
+    <connect from="cbv_check.in" to="line_a"/>
+    <connect from="cbv_check.out" to="cyl_a"/>
+    <connect from="cyl.A" to="cyl_a"/>
+    <connect from="cyl.B" to="line_b"/>"#;
+    let mut rig = Rig::new(circuit);
+    rig.x0 = 1.0;
+    let model = rig.model();
+    let mut data = Data::new(&model);
+    let ((), allocations) = watched(|| {
+        let mut cmd = Command {
+            throttle: 1.0,
+            ..Command::default()
+        };
+        for i in 0..5_000 {
+            let t = i as f64 * model.timestep;
+            cmd.channels[0] = if (t % 2.0) < 1.0 { 1.0 } else { 0.0 };
+            cmd.channels[1] = (1.3 * t).sin();
+            step(&model, &mut data, &cmd);
+        }
+    });
+    assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+    assert_eq!(allocations, 0, "step allocated {allocations} times");
+}

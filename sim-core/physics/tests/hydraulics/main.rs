@@ -5,5 +5,5 @@ mod doc;
 mod errors;
 mod excavator;
 mod power;
-mod valves;
 mod validation;
+mod valves;

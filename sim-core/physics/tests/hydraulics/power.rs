@@ -40,7 +40,11 @@ fn idle_fuel_of_the_excavator_is_2_to_4_litres_per_hour() {
     );
     assert!((2.0..=4.0).contains(&rate), "idle fuel {rate} L/h");
     let idle = model.hydraulics.engine.as_ref().unwrap().params.idle_speed;
-    assert!((e.speed - idle).abs() < 0.01 * idle, "idle speed {}", e.speed);
+    assert!(
+        (e.speed - idle).abs() < 0.01 * idle,
+        "idle speed {}",
+        e.speed
+    );
 }
 
 #[test]
@@ -76,7 +80,10 @@ fn full_load_fuel_at_the_rated_point_is_bsfc_times_rated_power_within_5_percent(
         s.fuel_rate_l_per_h
     );
     assert!(s.boost > 0.99, "the turbo is at full boost: {}", s.boost);
-    assert!((power - rated).abs() < 0.05 * rated, "power {power} vs rated {rated}");
+    assert!(
+        (power - rated).abs() < 0.05 * rated,
+        "power {power} vs rated {rated}"
+    );
     assert!((power - 123e3).abs() < 0.05 * 123e3, "the class's 123 kW");
     assert!(err < 0.05);
     // The BSFC times the rated power itself, the reference of the issue.
@@ -115,7 +122,10 @@ fn turbo_lag_limits_the_torque_rise_after_a_load_step() {
             after_tau = s.torque;
         }
     }
-    println!("after τ_b: {after_tau:.0} N·m of {full:.0}; after 3 τ_b {:.0}", s.torque);
+    println!(
+        "after τ_b: {after_tau:.0} N·m of {full:.0}; after 3 τ_b {:.0}",
+        s.torque
+    );
     assert!(after_tau < 0.95 * full && after_tau > b.base_fraction * full);
 }
 
@@ -134,7 +144,10 @@ fn governor_droop_lowers_the_speed_by_the_droop_at_rated_torque() {
         engine.advance(&mut s, 1.0, pumps, h);
     }
     let expected = p.rated_speed * (1.0 - p.droop * s.torque / t_rated);
-    println!("droop: {:.3} rad/s vs {expected:.3} at {:.0} N·m", s.speed, s.torque);
+    println!(
+        "droop: {:.3} rad/s vs {expected:.3} at {:.0} N·m",
+        s.speed, s.torque
+    );
     assert!((s.speed - expected).abs() < 1e-3 * expected);
     assert!((s.torque - load).abs() < 0.01 * load);
 }
@@ -181,7 +194,20 @@ fn pump_torque_never_exceeds_the_engines_available_torque_with_every_section_at_
     );
     assert!(limited_steps > 0, "the limiter is reached");
     assert!(worst <= 1e-6 * peak_load, "excess {worst} N·m");
-    let full = model.hydraulics.engine.as_ref().unwrap().params.max_torque.at(150.0);
-    assert!(peak_load <= full, "{peak_load} > the torque curve's peak {full}");
-    assert!(min_speed > 0.8 * 209.0, "the engine holds its speed: {min_speed}");
+    let full = model
+        .hydraulics
+        .engine
+        .as_ref()
+        .unwrap()
+        .params
+        .max_torque
+        .at(150.0);
+    assert!(
+        peak_load <= full,
+        "{peak_load} > the torque curve's peak {full}"
+    );
+    assert!(
+        min_speed > 0.8 * 209.0,
+        "the engine holds its speed: {min_speed}"
+    );
 }

@@ -59,7 +59,10 @@ fn flows(rig: &Rig) -> ([f64; 3], f64) {
     let c = &model.hydraulics;
     let q = |i: usize| data.hydraulics.link_flow[c.link(&format!("v{i}.PA")).unwrap()];
     let pump = data.hydraulics.pump_flow[0];
-    assert_eq!(data.hydraulics.pump_displacement[0], 1.0, "the pump is saturated");
+    assert_eq!(
+        data.hydraulics.pump_displacement[0], 1.0,
+        "the pump is saturated"
+    );
     ([q(0), q(1), q(2)], pump)
 }
 
@@ -103,7 +106,12 @@ fn pre_compensated_block_starves_the_highest_load_against_the_analytic_flows() {
     println!("pre-compensated: pump {pump:.4e} m³/s, sections {q:?}, analytic {expected:?}");
     for i in 0..3 {
         let err = (q[i] - expected[i]).abs() / expected[i];
-        assert!(err < 0.02, "section {i}: {} vs {} ({err:.2e})", q[i], expected[i]);
+        assert!(
+            err < 0.02,
+            "section {i}: {} vs {} ({err:.2e})",
+            q[i],
+            expected[i]
+        );
     }
     assert!(q[2] < 0.6 * q[0], "the highest load starves");
 }
@@ -156,7 +164,10 @@ fn effective_bulk_modulus_with_entrained_air_and_hose_walls_follows_eq_17_within
         let err = (measured - expected).abs() / expected;
         worst = worst.max(err);
         if checked % 40 == 0 {
-            println!("p {:.1} MPa: Be {measured:.4e} vs eq. 17 {expected:.4e} ({err:.1e})", p0 / 1e6);
+            println!(
+                "p {:.1} MPa: Be {measured:.4e} vs eq. 17 {expected:.4e} ({err:.1e})",
+                p0 / 1e6
+            );
         }
         checked += 1;
     }
@@ -196,7 +207,9 @@ fn a_line_throttle_passes_the_darcy_weisbach_flow_within_1_percent() {
     let v = (2.0 * (dp - p_mid) * d / (lambda * l * rho)).sqrt();
     let expected = area * v;
     let err = (q - expected).abs() / expected;
-    println!("line throttle: {q:.5e} m³/s vs Darcy-Weisbach {expected:.5e} ({err:.1e}), v {v:.2} m/s");
+    println!(
+        "line throttle: {q:.5e} m³/s vs Darcy-Weisbach {expected:.5e} ({err:.1e}), v {v:.2} m/s"
+    );
     assert!(err < 0.01);
 }
 
@@ -237,7 +250,10 @@ fn counterbalance_valve_holds_the_load_with_a_burst_line_and_lowers_at_its_pilot
     let x0 = slide(&model, &data).0;
     run(&model, &mut data, 60.0, |_| Command::default(), |_, _| {});
     let drift = (slide(&model, &data).0 - x0).abs();
-    println!("held with the line burst: drift {:.3e} mm in 60 s", drift * 1e3);
+    println!(
+        "held with the line burst: drift {:.3e} mm in 60 s",
+        drift * 1e3
+    );
     assert!(drift < 1e-3, "drift {drift} m/min");
     // The pilot at which it opens: p_load + k p_pilot = p_set, with p_load carrying the
     // mass and the pilot's push on the annulus: p_A = (m g + p_pilot A_B)/A_A.
@@ -264,7 +280,10 @@ fn counterbalance_valve_holds_the_load_with_a_burst_line_and_lowers_at_its_pilot
         );
         if lowers {
             assert!(v < -1e-3, "it lowers: {v}");
-            assert!((v - v_expected).abs() < 0.02 * v_expected.abs(), "{v} vs {v_expected}");
+            assert!(
+                (v - v_expected).abs() < 0.02 * v_expected.abs(),
+                "{v} vs {v_expected}"
+            );
         } else {
             assert!((x1 - x0).abs() < 1e-3, "it holds below the cracking pilot");
         }

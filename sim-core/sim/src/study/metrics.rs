@@ -186,7 +186,8 @@ pub fn run_variant_seeded(
         seed,
         ..Metrics::default()
     };
-    m.stall_force_iso6015_n = arm.and_then(|k| super::measures::iso6015_arm_force(model, k, "arm_pin"));
+    m.stall_force_iso6015_n =
+        arm.and_then(|k| super::measures::iso6015_arm_force(model, k, "arm_pin"));
     let clearance = super::measures::Clearance::new(model);
     let (mut pole_cycle, mut rim_cycle) = (f64::INFINITY, f64::INFINITY);
     let mut dig_forces: Vec<f64> = Vec::new();

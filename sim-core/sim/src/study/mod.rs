@@ -22,11 +22,11 @@
 
 pub mod cli;
 pub mod cycle;
+pub mod measures;
 pub mod metrics;
 pub mod plots;
 pub mod refine;
 pub mod report;
-pub mod measures;
 pub mod sweep;
 
 use cycle::{Cycle, CycleError, CycleSource};

@@ -369,7 +369,12 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
             y_desc: "pick force (kN)".to_owned(),
             bars: runs
                 .iter()
-                .map(|r| (short_label(r), r.metrics.pick_force_dig_n.unwrap_or(0.0) / 1e3))
+                .map(|r| {
+                    (
+                        short_label(r),
+                        r.metrics.pick_force_dig_n.unwrap_or(0.0) / 1e3,
+                    )
+                })
                 .collect(),
         };
         files.extend(write_chart(dir, "pick_force", &bars)?);

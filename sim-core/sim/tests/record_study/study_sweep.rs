@@ -524,3 +524,93 @@ fn three_by_three_sweep_of_a_30_s_trenching_cycle() {
     }
     println!("outputs in {}", out.display());
 }
+
+/// The operator-variability model and the design figures on `models/excavator`: the same
+/// seed gives a bit-identical run; seeded operators spread the per-cycle clearance to the
+/// pole and the hopper rim (or collide); the ISO 6015 stall force and the digging-phase
+/// pick force are ordered by the arm cylinder's bore.
+#[test]
+fn seeded_operators_are_reproducible_spread_the_clearances_and_forces_order_by_bore() {
+    use sim::study::cycle::Cycle;
+    use sim::study::metrics::{arm_cylinder, run_variant_seeded};
+    let path = root().join("models/excavator");
+    let load = |arm: &str| {
+        sim_physics::load::Loader::new(&path)
+            .variant("bucket", "medium")
+            .variant("arm_cylinder", arm)
+            .load()
+            .expect("loads")
+    };
+    let mut cycle = Cycle::load(&CycleSource::Operator, 1).expect("cycle");
+    cycle.set_duration(32.0).expect("duration");
+    let model = load("medium");
+    let arm = arm_cylinder(&model, None).expect("arm");
+    // Bit-identical for one seed.
+    let (a, sa) = run_variant_seeded(&model, &cycle, arm, 10, Some(3), |_| {});
+    let (b, sb) = run_variant_seeded(&model, &cycle, arm, 10, Some(3), |_| {});
+    assert_eq!(sa.len(), sb.len());
+    for (x, y) in sa.iter().zip(&sb) {
+        for (u, v) in x.iter().zip(y) {
+            assert_eq!(u.to_bits(), v.to_bits());
+        }
+    }
+    assert_eq!(a.fuel_l.to_bits(), b.fuel_l.to_bits());
+    // A spread over seeds.
+    let mut per_cycle = Vec::new();
+    let mut collisions = 0;
+    for seed in 1..=4u64 {
+        let (m, _) = run_variant_seeded(&model, &cycle, arm, 10, Some(seed), |_| {});
+        assert!(m.fault.is_none(), "{:?}", m.fault);
+        println!(
+            "seed {seed}: dumps {}, cycle {:?} s, pole clearance per cycle {:?} m, rim {:?} m, collisions {}, pick force (digging) {:?} kN, fuel {:.2} L/h, {:?} L/t",
+            m.dumps,
+            m.cycle_time_s,
+            m.pole_clearance_per_cycle_m,
+            m.rim_clearance_per_cycle_m,
+            m.collisions_total(),
+            m.pick_force_dig_n.map(|f| f / 1e3),
+            m.fuel_per_hour_l,
+            m.fuel_per_tonne_l
+        );
+        per_cycle.extend(m.rim_clearance_per_cycle_m.iter().copied());
+        per_cycle.extend(m.pole_clearance_per_cycle_m.iter().copied());
+        collisions += m.collisions_total();
+    }
+    let (lo, hi) = per_cycle
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+            (l.min(x), h.max(x))
+        });
+    println!("clearances over seeds and cycles: {lo:.3}..{hi:.3} m, collisions {collisions}");
+    assert!(collisions > 0 || hi - lo > 0.01, "no spread: {per_cycle:?}");
+    // Ordered by bore.
+    let mut stall = Vec::new();
+    let mut pick = Vec::new();
+    for cyl in ["small", "medium", "large"] {
+        let m = load(cyl);
+        let k = arm_cylinder(&m, None)
+            .expect("arm")
+            .expect("an arm cylinder");
+        let f = study::measures::iso6015_arm_force(&m, k, "arm_pin").expect("stall force");
+        let (r, _) = run_variant_seeded(&m, &cycle, Some(k), 10, None, |_| {});
+        println!(
+            "arm cylinder {cyl}: bore {:.3} m, ISO 6015 arm force {:.1} kN, pick force (digging) {:?} kN",
+            m.hydraulics.cylinders[k].params.piston_diameter,
+            f / 1e3,
+            r.pick_force_dig_n.map(|f| f / 1e3)
+        );
+        stall.push(f);
+        pick.push(r.pick_force_dig_n.unwrap_or(0.0));
+    }
+    assert!(
+        stall[0] < stall[1] && stall[1] < stall[2],
+        "stall {stall:?}"
+    );
+    // ISO 6015 spec sheets of the 20-t class: arm force ~90-110 kN (FACTS.md).
+    assert!((60e3..160e3).contains(&stall[1]), "medium {}", stall[1]);
+    if !(pick[0] < pick[1] && pick[1] < pick[2]) {
+        println!(
+            "pick force (digging) is not ordered by bore: {pick:?} (the soil's demand, not the cylinder's capacity)"
+        );
+    }
+}

@@ -7,9 +7,21 @@ use crate::load::limits::MAX_HYDRAULIC_ELEMENTS;
 use crate::load::spec::*;
 
 const HYDRAULICS_CHILDREN: &[&str] = &[
-    "fluid", "volume", "hose", "tank", "signal", "valve", "orifice", "relief", "check",
-    "counterbalance", "pump",
-    "engine", "cylinder", "motor", "connect",
+    "fluid",
+    "volume",
+    "hose",
+    "tank",
+    "signal",
+    "valve",
+    "orifice",
+    "relief",
+    "check",
+    "counterbalance",
+    "pump",
+    "engine",
+    "cylinder",
+    "motor",
+    "connect",
 ];
 
 /// `<hydraulics>`: the circuit's elements and connections, merged into `spec.hydraulics`.
