@@ -87,7 +87,9 @@ impl Clearance {
                 .contact
                 .geoms
                 .iter()
-                .find(|g| g.name == name)
+                .find(|g| {
+                    g.body == 0 && (g.name == name || g.name.rsplit(['.', '/']).next() == Some(name))
+                })
                 .and_then(|g| g.static_box)
         };
         if let Some((lo, hi)) = geom("pole") {

@@ -9,8 +9,8 @@
 //! row of the time series. Fuel from the engine at the end.
 //!
 //! The design figures (docs/study.md defines each; `summary.md` has the same legend):
-//! - pick force in the digging phase: the 95th percentile of the arm cylinder's crowd
-//!   (extending) force over the samples at which the payload rises;
+//! - pick force in the digging phase: the 95th percentile of the arm cylinder's |rod
+//!   force| over the samples at which the payload rises;
 //! - ISO 6015 arm digging force at the model's initial pose ([`super::measures`]);
 //! - cycle time measured dump to dump (none with fewer than two dumps), fill factor
 //!   (payload per cycle over the soil density times the heaped capacity), fuel per tonne
@@ -42,7 +42,7 @@ pub struct Metrics {
     pub cycle_time_s: Option<f64>,
     /// The operator's seed (`--seeds`), `None` for the scripted operator itself.
     pub seed: Option<u64>,
-    /// 95th percentile of the arm cylinder's crowd force while the payload rises, N.
+    /// 95th percentile of the arm cylinder's |rod force| while the payload rises, N.
     pub pick_force_dig_n: Option<f64>,
     /// ISO 6015 arm digging force at the model's initial pose, N.
     pub stall_force_iso6015_n: Option<f64>,
@@ -251,7 +251,7 @@ pub fn run_variant_seeded(
             let t = data.time;
             payload_max = payload_max.max(st.payload_mass);
             if st.payload_mass > last_payload + 1e-9 {
-                dig_forces.push(force.max(0.0));
+                dig_forces.push(force.abs());
             }
             last_payload = st.payload_mass;
             let (pole, rim) = clearance.at(&data);

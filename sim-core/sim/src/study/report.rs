@@ -157,8 +157,8 @@ pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
 pub const LEGEND: &str = "
 ## Legend
 
-- **pick force (digging)**: the 95th percentile of the arm cylinder's crowd (extending)
-  force over the 100 Hz samples at which the bucket's payload rises, i.e. while it digs;
+- **pick force (digging)**: the 95th percentile of the arm cylinder's |rod force| over the
+  100 Hz samples at which the bucket's payload rises, i.e. while it digs;
   not the peak over the cycle (caught at relief braking and end stops).
 - **stall force ISO 6015**: the arm (crowd) digging force at the cutting edge, computed
   statically at the model's initial pose: the main relief pressure on the arm cylinder's
