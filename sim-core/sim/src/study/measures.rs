@@ -88,7 +88,8 @@ impl Clearance {
                 .geoms
                 .iter()
                 .find(|g| {
-                    g.body == 0 && (g.name == name || g.name.rsplit(['.', '/']).next() == Some(name))
+                    g.body == 0
+                        && (g.name == name || g.name.rsplit(['.', '/']).next() == Some(name))
                 })
                 .and_then(|g| g.static_box)
         };

@@ -573,7 +573,6 @@ fn seeded_operators_are_reproducible_spread_the_clearances_and_forces_order_by_b
             m.fuel_per_tonne_l
         );
         per_cycle.extend(m.rim_clearance_per_cycle_m.iter().copied());
-        per_cycle.extend(m.pole_clearance_per_cycle_m.iter().copied());
         collisions += m.collisions_total();
     }
     let (lo, hi) = per_cycle
@@ -581,7 +580,7 @@ fn seeded_operators_are_reproducible_spread_the_clearances_and_forces_order_by_b
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
             (l.min(x), h.max(x))
         });
-    println!("clearances over seeds and cycles: {lo:.3}..{hi:.3} m, collisions {collisions}");
+    println!("rim clearances over seeds and cycles: {lo:.3}..{hi:.3} m, collisions {collisions}");
     assert!(collisions > 0 || hi - lo > 0.01, "no spread: {per_cycle:?}");
     // Ordered by bore.
     let mut stall = Vec::new();
