@@ -81,6 +81,7 @@
 //! rejects hydraulics with RK4).
 
 pub mod check;
+pub mod counterbalance;
 pub mod cylinder;
 pub mod engine;
 pub mod interp;
@@ -137,6 +138,12 @@ pub enum LinkLaw {
     Orifice(restrictor::Orifice),
     Relief(relief::Params),
     Check(check::Params),
+    /// A counterbalance valve from its load port (`a`) to its valve port (`b`), opened by
+    /// the pressure of net `pilot`.
+    Counterbalance {
+        params: counterbalance::Params,
+        pilot: usize,
+    },
     /// Laminar leakage, m³/(s·Pa). Into a tank it counts as leaked oil.
     Leak {
         coefficient: f64,
@@ -165,6 +172,7 @@ impl Link {
         let one_way = match law {
             LinkLaw::Relief(r) => Some(r.setting),
             LinkLaw::Check(c) => Some(c.cracking_pressure),
+            LinkLaw::Counterbalance { .. } => Some(0.0),
             LinkLaw::Valve { valve, path } => {
                 let v = &valves[valve].params;
                 let meter_in = matches!(path, valve::Path::PA | valve::Path::PB);
@@ -259,6 +267,23 @@ impl Circuit {
                 }
             }
         }
+        // A post-compensated meter-in edge couples its ports to any loaded port of its signal.
+        for (vi, v) in self.valves.iter().enumerate() {
+            if !v.params.post_compensated {
+                continue;
+            }
+            let Some(s) = self.signals.iter().position(|s| s.sources.contains(&vi)) else {
+                continue;
+            };
+            for &o in &self.signals[s].sources {
+                let o = &self.valves[o];
+                for n in [o.a, o.b, o.t] {
+                    for m in [v.p, v.a, v.b] {
+                        edge(m, n);
+                    }
+                }
+            }
+        }
         let order = sparse::minimum_degree_order(nf, &edges);
         let mut new = vec![0; self.nets.len()];
         for (k, &v) in order.iter().enumerate() {
@@ -284,6 +309,9 @@ impl Circuit {
         for l in &mut self.links {
             map(&mut l.a);
             map(&mut l.b);
+            if let LinkLaw::Counterbalance { pilot, .. } = &mut l.law {
+                map(pilot);
+            }
         }
         for p in &mut self.pumps {
             map(&mut p.inlet);
@@ -308,7 +336,7 @@ impl Circuit {
         self.links = variable;
         self.links.extend(constant);
         for e in &mut self.elements {
-            if matches!(e.kind, "orifice" | "relief" | "check")
+            if matches!(e.kind, "orifice" | "relief" | "check" | "counterbalance")
                 && let Some(i) = self.links.iter().position(|l| l.name == e.name)
             {
                 e.index = i;
@@ -406,6 +434,11 @@ impl Circuit {
 
     pub fn pump(&self, name: &str) -> Option<usize> {
         self.pumps.iter().position(|c| c.name == name)
+    }
+
+    /// The signal line valve `v` reports on.
+    pub fn valve_signal(&self, v: usize) -> Option<usize> {
+        self.signals.iter().position(|s| s.sources.contains(&v))
     }
 
     pub fn valve(&self, name: &str) -> Option<usize> {
@@ -506,6 +539,8 @@ pub(crate) enum PumpMode {
     Empty,
     /// A load-sensing pump regulating.
     Regulating,
+    /// Held by its torque limiter on the power hyperbola (see [`pump::TorqueControl`]).
+    Limited,
 }
 
 /// Scratch of the step, sized once.
@@ -536,6 +571,12 @@ pub(crate) struct Scratch {
     pub link_g: Vec<f64>,
     pub link_q: Vec<f64>,
     pub link_open: Vec<bool>,
+    /// The net whose pressure drives a post-compensated meter-in edge instead of its own
+    /// downstream port (the LS net of its signal; `usize::MAX`: none).
+    pub link_ctrl: Vec<usize>,
+    /// Per signal line, the net of the highest loaded work port at the start of the step
+    /// (the vented line when no section is open; `usize::MAX`: none).
+    pub signal_ls: Vec<usize>,
     pub pump_mode: Vec<PumpMode>,
     /// Pump flow `q0 − c p_out + c p_ls` as linearized.
     pub pump_q0: Vec<f64>,
@@ -544,6 +585,8 @@ pub(crate) struct Scratch {
     pub pump_ls: Vec<usize>,
     pub pump_target: Vec<f64>,
     pub pump_speed: Vec<f64>,
+    /// The torque limiter's hydraulic power limit `Π` of each pump, W (infinite: none).
+    pub pump_power_cap: Vec<f64>,
     /// Actuators at the start of the step: stroke, velocity, line direction, pins.
     pub x0: Vec<f64>,
     pub u0: Vec<f64>,
@@ -651,12 +694,15 @@ impl State {
                 .collect(),
             link_q: vec![0.0; nl],
             link_open: vec![false; nl],
+            link_ctrl: vec![usize::MAX; nl],
+            signal_ls: vec![usize::MAX; c.signals.len()],
             pump_mode: vec![PumpMode::Full; np],
             pump_q0: vec![0.0; np],
             pump_c: vec![0.0; np],
             pump_ls: vec![usize::MAX; np],
             pump_target: vec![0.0; np],
             pump_speed: vec![0.0; np],
+            pump_power_cap: vec![f64::INFINITY; np],
             x0: vec![0.0; na],
             u0: vec![0.0; na],
             line: vec![Vector3::zeros(); nc],
@@ -713,10 +759,10 @@ impl State {
         self.link_flow.fill(0.0);
         self.stroke_rate.fill(0.0);
         self.force.fill(0.0);
-        self.engine = EngineState {
-            speed: c.engine.as_ref().map_or(0.0, |e| e.params.idle_speed),
-            ..EngineState::default()
-        };
+        self.engine = c
+            .engine
+            .as_ref()
+            .map_or_else(EngineState::default, Engine::initial_state);
         self.oil = OilBalance::default();
         self.warnings = HydraulicWarnings::default();
         self.net_cavitation.fill(NetCavitation::default());

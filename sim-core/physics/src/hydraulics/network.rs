@@ -24,7 +24,20 @@ fn linearize(c: &Circuit, law: &LinkLaw, cv: f64, dp: f64, open: bool) -> (f64, 
     let p_tr = c.fluid.laminar_pressure;
     match *law {
         LinkLaw::Valve { valve, path } => {
-            let margin = c.valves[valve].params.compensator_margin;
+            let v = &c.valves[valve].params;
+            let margin = if v.post_compensated {
+                None
+            } else {
+                v.compensator_margin
+            };
+            if v.post_compensated && matches!(path, Path::PA | Path::PB) {
+                // `dp` is p_P − p_LS,max here; the load check (the branch) blocks reverse flow.
+                return if open && cv > 0.0 && dp > 0.0 {
+                    (cv * chord(dp, p_tr), 0.0)
+                } else {
+                    (0.0, 0.0)
+                };
+            }
             match (path, margin) {
                 (Path::PA | Path::PB, Some(m)) => {
                     if open && cv > 0.0 {
@@ -50,6 +63,13 @@ fn linearize(c: &Circuit, law: &LinkLaw, cv: f64, dp: f64, open: bool) -> (f64, 
             if open {
                 let g = k.cv * chord((dp - k.cracking_pressure).max(0.0), p_tr);
                 (g, -g * k.cracking_pressure)
+            } else {
+                (0.0, 0.0)
+            }
+        }
+        LinkLaw::Counterbalance { .. } => {
+            if open && cv > 0.0 {
+                (cv * chord(dp, p_tr), 0.0)
             } else {
                 (0.0, 0.0)
             }
@@ -90,6 +110,16 @@ fn set_pump(c: &Circuit, s: &mut State, k: usize, mode: PumpMode, h: f64) {
             }
             Control::Fixed => (dw, 0.0),
         },
+        PumpMode::Limited => {
+            // The tangent of Q = Π/Δp at Δp_lin (the start-of-step pressure, or the corner).
+            let pump = &c.pumps[k];
+            let p_in = s.pressure[pump.inlet];
+            let dp_n = s.pressure[pump.outlet] - p_in;
+            let cap = sc.pump_power_cap[k];
+            let dp_lin = dp_n.max(cap / dw.max(f64::MIN_POSITIVE));
+            let qc = cap / dp_lin;
+            (qc * (2.0 + p_in / dp_lin), qc / dp_lin)
+        }
     };
     sc.pump_q0[k] = q0;
     sc.pump_c[k] = cc;
@@ -106,6 +136,29 @@ fn desired_displacement(c: &Circuit, s: &State, k: usize, p: &[f64], h: f64) -> 
             s.pump_displacement[k] + h / (margin * tau) * (target - p[c.pumps[k].outlet])
         }
         Control::Fixed => 1.0,
+    }
+}
+
+/// The mode of pump `k` at pressures `p`: the torque limiter's hyperbola if it caps the
+/// flow the displacement control asks (`eps`, clamped to [0, 1]), else `mode_for`.
+fn pump_mode_at(c: &Circuit, s: &State, k: usize, p: &[f64], eps: f64) -> PumpMode {
+    let sc = &s.scratch;
+    let pump = &c.pumps[k];
+    let cap = sc.pump_power_cap[k];
+    let dw = pump.params.displacement * sc.pump_speed[k];
+    let dp = p[pump.outlet] - p[pump.inlet];
+    if cap.is_finite() && dw > 0.0 && dp > 0.0 && cap < eps.clamp(0.0, 1.0) * dw * dp {
+        return PumpMode::Limited;
+    }
+    match pump.params.control {
+        Control::Fixed => PumpMode::Full,
+        Control::LoadSensing { .. } => {
+            let current = match sc.pump_mode[k] {
+                PumpMode::Limited => PumpMode::Regulating,
+                m => m,
+            };
+            mode_for(current, eps)
+        }
     }
 }
 
@@ -135,10 +188,17 @@ fn assemble(c: &Circuit, s: &mut State, h: f64) {
             continue;
         }
         let (a, b) = (link.a, link.b);
+        // Q = g (p_a − p_d) + q with p_d the link's own downstream port, or the control net
+        // of a post-compensated edge.
+        let d = if sc.link_ctrl[l] == usize::MAX {
+            b
+        } else {
+            sc.link_ctrl[l]
+        };
         add(&mut sc.k, &mut sc.r, nf, p, a, a, g);
-        add(&mut sc.k, &mut sc.r, nf, p, a, b, -g);
+        add(&mut sc.k, &mut sc.r, nf, p, a, d, -g);
         add(&mut sc.k, &mut sc.r, nf, p, b, a, -g);
-        add(&mut sc.k, &mut sc.r, nf, p, b, b, g);
+        add(&mut sc.k, &mut sc.r, nf, p, b, d, g);
         if a < nf {
             sc.r[a] -= q;
         }
@@ -152,7 +212,7 @@ fn assemble(c: &Circuit, s: &mut State, h: f64) {
         if cc != 0.0 {
             add(&mut sc.k, &mut sc.r, nf, p, o, o, cc);
             add(&mut sc.k, &mut sc.r, nf, p, i, o, -cc);
-            if ls != usize::MAX {
+            if ls != usize::MAX && sc.pump_mode[k] == PumpMode::Regulating {
                 add(&mut sc.k, &mut sc.r, nf, p, o, ls, -cc);
                 add(&mut sc.k, &mut sc.r, nf, p, i, ls, cc);
             }
@@ -219,6 +279,10 @@ fn update_active_set(c: &Circuit, s: &mut State, h: f64) -> bool {
         let open = dp > crack;
         if open != sc.link_open[l] {
             sc.link_open[l] = open;
+            let dp = match sc.link_ctrl[l] {
+                usize::MAX => dp,
+                d => sc.p_star[link.a] - sc.p_star[d],
+            };
             let (g, q) = linearize(c, &link.law, sc.link_cv[l], dp, open);
             sc.link_g[l] = g;
             sc.link_q[l] = q;
@@ -226,11 +290,16 @@ fn update_active_set(c: &Circuit, s: &mut State, h: f64) -> bool {
         }
     }
     for k in 0..c.pumps.len() {
-        if let Control::Fixed = c.pumps[k].params.control {
+        let fixed = matches!(c.pumps[k].params.control, Control::Fixed);
+        if fixed && !s.scratch.pump_power_cap[k].is_finite() {
             continue;
         }
-        let eps = desired_displacement(c, s, k, &s.scratch.p_star, h);
-        let mode = mode_for(s.scratch.pump_mode[k], eps);
+        let eps = if fixed {
+            1.0
+        } else {
+            desired_displacement(c, s, k, &s.scratch.p_star, h)
+        };
+        let mode = pump_mode_at(c, s, k, &s.scratch.p_star, eps);
         if mode != s.scratch.pump_mode[k] {
             set_pump(c, s, k, mode, h);
             changed = true;
@@ -293,16 +362,55 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                 sc.displacement_flow[mot.b] += q;
             }
         }
+        // The LS signal of each line: the highest loaded work port of its valves, or the
+        // vented line (the first valve's tank port) when none is open.
+        for (si, sig) in c.signals.iter().enumerate() {
+            let mut ls = usize::MAX;
+            for &v in &sig.sources {
+                let valve = &c.valves[v];
+                let port = match valve.params.loaded_port(sc.spool_next[v]) {
+                    Some(true) => valve.a,
+                    Some(false) => valve.b,
+                    None => continue,
+                };
+                if ls == usize::MAX || p[port] > p[ls] {
+                    ls = port;
+                }
+            }
+            if ls == usize::MAX {
+                ls = sig.sources.first().map_or(usize::MAX, |&v| c.valves[v].t);
+            }
+            sc.signal_ls[si] = ls;
+        }
         for (l, link) in c.links[..c.variable_links].iter().enumerate() {
             let cv = match link.law {
                 LinkLaw::Valve { valve, path } => sc.valve_open[valve][path as usize],
+                LinkLaw::Counterbalance { params, pilot } => {
+                    params.cv * params.opening(p[link.a], p[pilot])
+                }
                 _ => 0.0,
             };
             sc.link_cv[l] = cv;
+            sc.link_ctrl[l] = match link.law {
+                LinkLaw::Valve {
+                    valve,
+                    path: Path::PA | Path::PB,
+                } if c.valves[valve].params.post_compensated => c
+                    .valve_signal(valve)
+                    .map_or(usize::MAX, |s| sc.signal_ls[s]),
+                _ => usize::MAX,
+            };
             let dp = p[link.a] - p[link.b];
             let open = link.one_way.is_none_or(|crack| dp > crack);
             sc.link_open[l] = open;
-            let closed_edge = matches!(link.law, LinkLaw::Valve { .. }) && cv == 0.0;
+            let dp = match sc.link_ctrl[l] {
+                usize::MAX => dp,
+                d => p[link.a] - p[d],
+            };
+            let closed_edge = matches!(
+                link.law,
+                LinkLaw::Valve { .. } | LinkLaw::Counterbalance { .. }
+            ) && cv == 0.0;
             let (g, q) = if closed_edge {
                 (0.0, 0.0)
             } else {
@@ -312,14 +420,36 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
             sc.link_q[l] = q;
         }
     }
+    let sensing = c
+        .pumps
+        .iter()
+        .filter(|p| {
+            p.params.torque_control.speed_sensing
+                && matches!(p.params.drive, super::pump::Drive::Engine { .. })
+        })
+        .count()
+        .max(1) as f64;
     for k in 0..c.pumps.len() {
         let pump = &c.pumps[k];
         let sc = &mut s.scratch;
         sc.pump_speed[k] = pump.params.shaft_speed(s.engine.speed);
+        let tc = pump.params.torque_control;
+        sc.pump_power_cap[k] = match pump.params.drive {
+            super::pump::Drive::Engine { .. } if tc.is_active() && c.engine.is_some() => {
+                let mut t_lim = tc.torque_limit.unwrap_or(f64::INFINITY);
+                if tc.speed_sensing {
+                    t_lim = t_lim.min(s.engine.available_torque / sensing);
+                }
+                t_lim * pump.params.efficiency * s.engine.speed.max(0.0)
+            }
+            _ => f64::INFINITY,
+        };
         match pump.params.control {
             Control::Fixed => {
                 sc.pump_ls[k] = usize::MAX;
-                set_pump(c, s, k, PumpMode::Full, h);
+                sc.pump_mode[k] = PumpMode::Full;
+                let mode = pump_mode_at(c, s, k, &s.pressure, 1.0);
+                set_pump(c, s, k, mode, h);
             }
             Control::LoadSensing {
                 margin,
@@ -329,26 +459,7 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                 // The LS signal: the highest loaded work port of the signal's valves, or the
                 // vented line (the first valve's tank port) when none is open.
                 let p = &s.pressure;
-                let mut ls = usize::MAX;
-                if let Some(sig) = pump.signal {
-                    for &v in &c.signals[sig].sources {
-                        let valve = &c.valves[v];
-                        let port = match valve.params.loaded_port(sc.spool_next[v]) {
-                            Some(true) => valve.a,
-                            Some(false) => valve.b,
-                            None => continue,
-                        };
-                        if ls == usize::MAX || p[port] > p[ls] {
-                            ls = port;
-                        }
-                    }
-                    if ls == usize::MAX {
-                        ls = c.signals[sig]
-                            .sources
-                            .first()
-                            .map_or(usize::MAX, |&v| c.valves[v].t);
-                    }
-                }
+                let ls = pump.signal.map_or(usize::MAX, |sig| sc.signal_ls[sig]);
                 let p_ls = if ls == usize::MAX { 0.0 } else { p[ls] };
                 if p_ls + margin > max_pressure || ls == usize::MAX {
                     sc.pump_ls[k] = usize::MAX;
@@ -358,7 +469,8 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                     sc.pump_target[k] = margin;
                 }
                 let eps = desired_displacement(c, s, k, &s.pressure, h);
-                let mode = mode_for(PumpMode::Regulating, eps);
+                s.scratch.pump_mode[k] = PumpMode::Regulating;
+                let mode = pump_mode_at(c, s, k, &s.pressure, eps);
                 set_pump(c, s, k, mode, h);
             }
         }
@@ -458,7 +570,11 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), PressureF
     // Flows at the solution of the linear system, so that every node balances exactly.
     let nvar = c.variable_links;
     for (l, link) in c.links.iter().enumerate() {
-        let q = sc.link_g[l] * (sc.p_new[link.a] - sc.p_new[link.b]) + sc.link_q[l];
+        let d = match sc.link_ctrl.get(l) {
+            Some(&d) if d != usize::MAX => d,
+            _ => link.b,
+        };
+        let q = sc.link_g[l] * (sc.p_new[link.a] - sc.p_new[d]) + sc.link_q[l];
         s.link_flow[l] = q;
         let into_tank = h * q * link.tank_sign;
         if l < nvar {
@@ -471,7 +587,11 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), PressureF
     }
     for (k, pump) in c.pumps.iter().enumerate() {
         let ls = sc.pump_ls[k];
-        let p_ls = if ls == usize::MAX { 0.0 } else { sc.p_new[ls] };
+        let p_ls = if ls == usize::MAX || sc.pump_mode[k] != PumpMode::Regulating {
+            0.0
+        } else {
+            sc.p_new[ls]
+        };
         let q = sc.pump_q0[k] - sc.pump_c[k] * (sc.p_new[pump.outlet] - p_ls);
         s.pump_flow[k] = q;
         if pump.inlet >= nf {
@@ -483,7 +603,7 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), PressureF
         s.pump_displacement[k] = match sc.pump_mode[k] {
             PumpMode::Full => 1.0,
             PumpMode::Empty => 0.0,
-            PumpMode::Regulating => {
+            PumpMode::Regulating | PumpMode::Limited => {
                 let dw = pump.params.displacement * sc.pump_speed[k];
                 if dw > 0.0 {
                     (q / dw).clamp(0.0, 1.0)

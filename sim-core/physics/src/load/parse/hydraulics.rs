@@ -7,8 +7,21 @@ use crate::load::limits::MAX_HYDRAULIC_ELEMENTS;
 use crate::load::spec::*;
 
 const HYDRAULICS_CHILDREN: &[&str] = &[
-    "fluid", "volume", "hose", "tank", "signal", "valve", "orifice", "relief", "check", "pump",
-    "engine", "cylinder", "motor", "connect",
+    "fluid",
+    "volume",
+    "hose",
+    "tank",
+    "signal",
+    "valve",
+    "orifice",
+    "relief",
+    "check",
+    "counterbalance",
+    "pump",
+    "engine",
+    "cylinder",
+    "motor",
+    "connect",
 ];
 
 /// `<hydraulics>`: the circuit's elements and connections, merged into `spec.hydraulics`.
@@ -94,9 +107,47 @@ pub(super) fn read_hydraulics(el: &El<'_>, spec: &mut MachineSpec) -> Result<(),
             }
             "valve" => read_valve(&c)?,
             "orifice" => {
-                c.check(&["name", "cv"], &[])?;
-                HydraulicKind::Orifice(hy::restrictor::Orifice {
+                c.check(
+                    &[
+                        "name",
+                        "cv",
+                        "length",
+                        "inner_diameter",
+                        "friction_factor",
+                        "density",
+                    ],
+                    &[],
+                )?;
+                let line = ["length", "inner_diameter", "friction_factor", "density"]
+                    .into_iter()
+                    .find(|a| c.has(a));
+                let cv = match (c.has("cv"), line) {
+                    (true, Some(a)) => {
+                        return Err(c.attr_invalid(
+                            a,
+                            "give an orifice either 'cv' or a line's 'length' and 'inner_diameter', not both".into(),
+                        ));
+                    }
+                    (true, None) => c.positive("cv")?,
+                    (false, _) => hy::restrictor::line_cv(
+                        c.positive("length")?,
+                        c.positive("inner_diameter")?,
+                        c.positive_or("friction_factor", 0.04)?,
+                        c.positive_or("density", 870.0)?,
+                    ),
+                };
+                HydraulicKind::Orifice(hy::restrictor::Orifice { cv })
+            }
+            "counterbalance" => {
+                c.check(
+                    &["name", "cv", "setting", "pilot_ratio", "opening_range"],
+                    &[],
+                )?;
+                HydraulicKind::Counterbalance(hy::counterbalance::Params {
                     cv: c.positive("cv")?,
+                    setting: c.positive("setting")?,
+                    pilot_ratio: c.positive("pilot_ratio")?,
+                    opening_range: c.positive_or("opening_range", 2e6)?,
                 })
             }
             "relief" => {
@@ -220,6 +271,7 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "cv_centre",
             "deadband",
             "compensated",
+            "compensation",
             "margin",
             "ls",
         ],
@@ -280,7 +332,25 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         }
         (false, None) => None,
     };
+    let post_compensated = match c.opt_str("compensation") {
+        None | Some("pre") => false,
+        Some("post") => true,
+        Some(other) => {
+            return Err(c.attr_invalid(
+                "compensation",
+                format!("compensation '{other}' is not one of pre, post"),
+            ));
+        }
+    };
+    let load_sensing = c.bool_or("ls", false)?;
+    if post_compensated && (compensator_margin.is_none() || !load_sensing) {
+        return Err(c.attr_invalid(
+            "compensation",
+            "compensation=\"post\" (flow sharing) needs compensated=\"true\" and ls=\"true\": the compensator is loaded by the LS line".into(),
+        ));
+    }
     Ok(HydraulicKind::Valve(Params {
+        post_compensated,
         channel: c.channel()?,
         tau: c.positive("tau")?,
         centre,
@@ -291,12 +361,12 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         cv_centre,
         deadband,
         compensator_margin,
-        load_sensing: c.bool_or("ls", false)?,
+        load_sensing,
     }))
 }
 
 fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
-    use crate::hydraulics::pump::{Control, Drive, Params};
+    use crate::hydraulics::pump::{Control, Drive, Params, TorqueControl};
     c.check(
         &[
             "name",
@@ -309,6 +379,8 @@ fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "margin",
             "tau",
             "max_pressure",
+            "torque_limit",
+            "speed_sensing",
         ],
         &[],
     )?;
@@ -343,6 +415,14 @@ fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
                     "a pump with a fixed 'speed' has no engine drive 'ratio'".into(),
                 ));
             }
+            for a in ["torque_limit", "speed_sensing"] {
+                if c.has(a) {
+                    return Err(c.attr_invalid(
+                        a,
+                        format!("'{a}' limits the torque on an engine: a pump with a fixed 'speed' has none"),
+                    ));
+                }
+            }
             Drive::Fixed { speed }
         }
         None => Drive::Engine {
@@ -355,6 +435,10 @@ fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         control,
         leakage: c.nonneg_or("leakage", 0.0)?,
         efficiency: c.fraction_or("efficiency", 1.0)?,
+        torque_control: TorqueControl {
+            torque_limit: c.opt_positive("torque_limit")?,
+            speed_sensing: c.bool_or("speed_sensing", false)?,
+        },
     }))
 }
 
@@ -385,6 +469,16 @@ fn read_engine(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "governor_integral_gain",
             "damping",
             "fuel_density",
+            "droop",
+            "displacement",
+            "stroke",
+            "fmep_constant",
+            "fmep_speed",
+            "fmep_piston_speed",
+            "fan_power",
+            "accessory_torque",
+            "boost_base_fraction",
+            "boost_time_constant",
         ],
         &["torque_curve", "fuel_map"],
     )?;
@@ -437,7 +531,65 @@ fn read_engine(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "every fuel consumption must be > 0".into(),
         ));
     }
+    use crate::hydraulics::engine::{Accessories, Boost, Friction};
+    let friction = match (c.opt_positive("displacement")?, c.opt_positive("stroke")?) {
+        (Some(displacement), Some(stroke)) => Some(Friction {
+            displacement,
+            stroke,
+            constant: c.nonneg_or("fmep_constant", 75e3)?,
+            speed_coefficient: c.nonneg_or("fmep_speed", 48e3)?,
+            piston_speed_coefficient: c.nonneg_or("fmep_piston_speed", 400.0)?,
+        }),
+        (None, None) => {
+            for a in ["fmep_constant", "fmep_speed", "fmep_piston_speed"] {
+                if c.has(a) {
+                    return Err(c.attr_invalid(
+                        a,
+                        format!("'{a}' needs the engine's 'displacement' and 'stroke'"),
+                    ));
+                }
+            }
+            None
+        }
+        (Some(_), None) => return Err(c.err(ErrorKind::MissingAttribute("stroke"))),
+        (None, Some(_)) => return Err(c.err(ErrorKind::MissingAttribute("displacement"))),
+    };
+    let boost = match (
+        c.opt_positive("boost_base_fraction")?,
+        c.opt_positive("boost_time_constant")?,
+    ) {
+        (Some(f), Some(tau)) => {
+            if f > 1.0 {
+                return Err(c.attr_invalid(
+                    "boost_base_fraction",
+                    format!("boost_base_fraction {f} is not in (0, 1]"),
+                ));
+            }
+            Some(Boost {
+                base_fraction: f,
+                time_constant: tau,
+            })
+        }
+        (None, None) => None,
+        (Some(_), None) => {
+            return Err(c.err(ErrorKind::MissingAttribute("boost_time_constant")));
+        }
+        (None, Some(_)) => {
+            return Err(c.err(ErrorKind::MissingAttribute("boost_base_fraction")));
+        }
+    };
+    let droop = c.nonneg_or("droop", 0.0)?;
+    if droop >= 0.5 {
+        return Err(c.attr_invalid("droop", format!("droop {droop} is not below 0.5")));
+    }
     Ok(HydraulicKind::Engine(crate::hydraulics::engine::Params {
+        droop,
+        friction,
+        boost,
+        accessories: Accessories {
+            fan_power: c.nonneg_or("fan_power", 0.0)?,
+            torque: c.nonneg_or("accessory_torque", 0.0)?,
+        },
         inertia: c.positive("inertia")?,
         idle_speed: idle,
         rated_speed: rated,
@@ -448,6 +600,35 @@ fn read_engine(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         fuel_density: c.positive_or("fuel_density", 832.0)?,
         bsfc: Map { x, y, z },
     }))
+}
+
+/// The chamber wall's bulk modulus: `cylinder_bulk_modulus` as given (default 210e9, the
+/// steel modulus of excavator Table 1), or from the tube's `wall_thickness` t: a thin-walled
+/// closed tube of bore D in steel (E = `wall_modulus`, default 210e9; ν = 0.3) swells by
+/// `ΔV/V = (p D / (t E)) (5/4 − ν)` (hoop plus axial strain), so `B_wall = t E / (D (5/4 − ν))`.
+fn cylinder_wall_modulus(c: &El<'_>, bore: f64) -> Result<f64, LoadError> {
+    match c.opt_positive("wall_thickness")? {
+        Some(t) => {
+            if c.has("cylinder_bulk_modulus") {
+                return Err(c.attr_invalid(
+                    "cylinder_bulk_modulus",
+                    "give either 'cylinder_bulk_modulus' or the tube's 'wall_thickness', not both"
+                        .into(),
+                ));
+            }
+            let e = c.positive_or("wall_modulus", 210e9)?;
+            Ok(t * e / (bore * (1.25 - 0.3)))
+        }
+        None => {
+            if c.has("wall_modulus") {
+                return Err(c.attr_invalid(
+                    "wall_modulus",
+                    "'wall_modulus' needs the tube's 'wall_thickness'".into(),
+                ));
+            }
+            c.positive_or("cylinder_bulk_modulus", 210e9)
+        }
+    }
 }
 
 fn read_cylinder(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
@@ -465,6 +646,8 @@ fn read_cylinder(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "stroke_min",
             "stroke_max",
             "cylinder_bulk_modulus",
+            "wall_thickness",
+            "wall_modulus",
             "oil_bulk_modulus",
             "efficiency",
             "leakage",
@@ -574,7 +757,7 @@ fn read_cylinder(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             attachment_length,
             stroke_min,
             stroke_max,
-            cylinder_bulk_modulus: c.positive_or("cylinder_bulk_modulus", 210e9)?,
+            cylinder_bulk_modulus: cylinder_wall_modulus(c, piston)?,
             oil_bulk_modulus: c.opt_positive("oil_bulk_modulus")?,
             efficiency: c.fraction_or("efficiency", 1.0)?,
             leakage,
