@@ -529,11 +529,15 @@ fn only_the_node_counter_segment_is_world_writable() {
     }
     assert!(seen > 0, "no iceoryx2 files found");
     // iceoryx2 0.10 creates its node counter (the global management segment) 0666 on
-    // purpose and offers no setting for it (docs/ipc-layout.md); nothing else may be.
+    // purpose and offers no setting for it (docs/ipc-layout.md); nothing else may be. Other
+    // iceoryx2 roots on the machine (the gateway tests give each side its own prefix,
+    // `iox2<root>_…`) have their own node counter, left behind after they end.
     assert!(
         open_to_others
             .iter()
-            .all(|(n, _)| n.starts_with("/dev/shm/iox2_") && n.ends_with(".global_mgmt")),
+            .all(|(n, _)| n.starts_with("/dev/shm/iox2")
+                && n.contains("_node.")
+                && n.ends_with(".global_mgmt")),
         "writable by others: {open_to_others:?}"
     );
     assert!(solver.terminate().success(), "{}", solver.stderr());
