@@ -8,10 +8,27 @@
      connected crossed, because extending them turns their joints the negative way. -->
 <component name="hydraulics">
   <hydraulics>
-    <fluid bulk_modulus="1.6e9" laminar_pressure="1e5" min_pressure="-1e5"/>
+    <!-- The oil: B_max 1.6 GPa with entrained air (harvester paper, eq. 17: "a function of
+         pressure, the maximum typically 1.6e9 Pa"). -->
+    <fluid bulk_modulus="1.6e9" model="entrained_air" reference_pressure="28e6"
+           laminar_pressure="1e5" min_pressure="-1e5"/>
 
+    <!-- A 6.7 L four-stroke diesel of the 20-t class (bore 107 mm, stroke 124 mm; 123 kW
+         at 2000 rpm = 209 rad/s, the published net rating of e.g. the Komatsu PC210LC-11).
+         Friction: Heywood's fmep correlation (eq. 13.16, C = 75 kPa for direct injection,
+         the defaults of fmep_*). Accessories: a cooling fan of 10 kW at rated speed (about
+         8 % of rated power) and 15 N·m of alternator and pilot pump (a 10 cm³/rev gear pump
+         at 3.9 MPa pilot pressure is 7 N·m at 85 %; a 24 V 80 A alternator ~8 N·m at rated
+         speed). Governor droop 3 % (ISO 8528-5 class G2 allows up to 5 %); turbo lag: half
+         of the full-load torque without boost, boost time constant 0.8 s. The BSFC map is
+         representative of a turbocharged heavy-duty diesel (minimum 210 g/kWh, in the
+         195-225 g/kWh band of truck diesels; van Basshuysen and Schäfer, Handbuch
+         Verbrennungsmotor, 2005), and consistent with the Willans line through Heywood's
+         friction: at 95 rad/s and 100 N·m, 330 g/kWh is an indicated 200 g/kWh. -->
     <engine name="diesel" inertia="1.5" idle_speed="95" rated_speed="209"
-            governor_gain="150" governor_integral_gain="1500" fuel_density="832">
+            governor_gain="150" governor_integral_gain="1500" fuel_density="832"
+            displacement="6.69e-3" stroke="0.124" fan_power="10e3" accessory_torque="15"
+            droop="0.03" boost_base_fraction="0.5" boost_time_constant="0.8">
       <torque_curve speeds="95 120 150 180 209 230" torques="450 560 650 640 590 0"/>
       <fuel_map speeds="95 130 170 209 230" torques="0 100 250 400 550 700"
                 bsfc_g_per_kwh="900 330 245 225 230 240
@@ -23,8 +40,13 @@
 
     <tank name="tank" pressure="0"/>
     <signal name="ls_line"/>
-    <pump name="pump" type="load_sensing" displacement="2.5e-5" ratio="1" margin="2e6"
-          tau="0.05" max_pressure="30e6" leakage="1e-12" efficiency="0.92"/>
+    <!-- The pump's LS margin (2.5 MPa) is set above the sections' compensator margin
+         (2 MPa), as in load-sensing valve blocks, so that every compensator can regulate
+         with the pump at its margin. Horsepower control: the speed-sensing torque limiter
+         holds the pump to the engine's available torque. -->
+    <pump name="pump" type="load_sensing" displacement="2.5e-5" ratio="1" margin="2.5e6"
+          tau="0.05" max_pressure="30e6" leakage="1e-12" efficiency="0.92"
+          speed_sensing="true"/>
     <hose name="supply" volume="1e-3" wall_bulk_modulus="2e9"/>
     <relief name="relief" setting="32e6" rated_flow="5e-3" override="1e6"/>
     <connect from="pump.shaft" to="diesel"/>
@@ -73,16 +95,18 @@
     <connect from="slew_relief_ba.in" to="slew_b"/>
     <connect from="slew_relief_ba.out" to="slew_a"/>
 
-    <!-- Boom: two cylinders in parallel on shared lines. -->
+    <!-- Boom: two cylinders in parallel on shared lines. The chamber walls: a steel tube
+         of 12.5 mm wall (B_wall = t E / (D (5/4 - ν)) = 23 GPa) instead of steel's 210 GPa
+         modulus itself (Table 1's figure is the material, not the swelling tube). -->
     <cylinder name="boom_cyl_left" a="upper.boom_cyl_left" b="boom.boom_cyl_left"
               piston_diameter="0.12" rod_diameter="0.085" piston_length="0.1"
               attachment_length="1.05" stroke_min="0.05" stroke_max="1.5"
-              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              wall_thickness="0.0125" efficiency="0.95"
               leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
     <cylinder name="boom_cyl_right" a="upper.boom_cyl_right" b="boom.boom_cyl_right"
               piston_diameter="0.12" rod_diameter="0.085" piston_length="0.1"
               attachment_length="1.05" stroke_min="0.05" stroke_max="1.5"
-              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              wall_thickness="0.0125" efficiency="0.95"
               leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
     <hose name="boom_a" volume="1.5e-3" wall_bulk_modulus="2e9" initial_pressure="5.5e6"/>
     <hose name="boom_b" volume="1.5e-3" wall_bulk_modulus="2e9"/>
@@ -112,7 +136,7 @@
     <cylinder name="bucket_cyl" a="arm.bucket_cyl" b="rocker.tip"
               piston_diameter="0.115" rod_diameter="0.08" piston_length="0.1"
               attachment_length="1.95" stroke_min="0.12" stroke_max="0.53"
-              cylinder_bulk_modulus="210e9" efficiency="0.95"
+              wall_thickness="0.012" efficiency="0.95"
               leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
     <hose name="bucket_rod" volume="8e-4" wall_bulk_modulus="2e9"/>
     <hose name="bucket_piston" volume="8e-4" wall_bulk_modulus="2e9"/>

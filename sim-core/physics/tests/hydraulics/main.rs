@@ -4,4 +4,6 @@
 mod doc;
 mod errors;
 mod excavator;
+mod power;
 mod validation;
+mod valves;
