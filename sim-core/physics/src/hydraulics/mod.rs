@@ -578,6 +578,9 @@ pub(crate) struct Scratch {
     /// (the vented line when no section is open; `usize::MAX`: none).
     pub signal_ls: Vec<usize>,
     pub pump_mode: Vec<PumpMode>,
+    /// Mode changes of each pump within this step's active-set iterations (see
+    /// `network::update_active_set`: after two the pump stays torque-limited).
+    pub pump_flips: Vec<u8>,
     /// Pump flow `q0 − c p_out + c p_ls` as linearized.
     pub pump_q0: Vec<f64>,
     pub pump_c: Vec<f64>,
@@ -697,6 +700,7 @@ impl State {
             link_ctrl: vec![usize::MAX; nl],
             signal_ls: vec![usize::MAX; c.signals.len()],
             pump_mode: vec![PumpMode::Full; np],
+            pump_flips: vec![0; np],
             pump_q0: vec![0.0; np],
             pump_c: vec![0.0; np],
             pump_ls: vec![usize::MAX; np],

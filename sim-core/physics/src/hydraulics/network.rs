@@ -299,8 +299,18 @@ fn update_active_set(c: &Circuit, s: &mut State, h: f64) -> bool {
         } else {
             desired_displacement(c, s, k, &s.scratch.p_star, h)
         };
-        let mode = pump_mode_at(c, s, k, &s.scratch.p_star, eps);
+        let mut mode = pump_mode_at(c, s, k, &s.scratch.p_star, eps);
+        // Near the torque limiter's corner the regulator's flow and the limiter's hyperbola
+        // differ by less than their linearizations do, and the two modes can each be wrong at
+        // the other's solution (a two-cycle seen at 0.2 % of the cap). After two changes the
+        // pump keeps the limited mode: the flow is the lesser of the two laws (Q = min(Q_reg,
+        // Π/Δp)), which are equal at the corner, and the engine is never asked for more
+        // than the limiter's torque.
+        if s.scratch.pump_flips[k] >= 2 && s.scratch.pump_power_cap[k].is_finite() {
+            mode = PumpMode::Limited;
+        }
         if mode != s.scratch.pump_mode[k] {
+            s.scratch.pump_flips[k] = s.scratch.pump_flips[k].saturating_add(1);
             set_pump(c, s, k, mode, h);
             changed = true;
         }
@@ -475,6 +485,7 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
             }
         }
     }
+    s.scratch.pump_flips.fill(0);
     let mut converged = false;
     for it in 0..MAX_ACTIVE_SET_ITERATIONS {
         assemble(c, s, h);
