@@ -110,8 +110,8 @@
 
     <!-- Bucket: cylinder from the arm to the rocker tip; crossed like the arm. -->
     <cylinder name="bucket_cyl" a="arm.bucket_cyl" b="rocker.tip"
-              piston_diameter="0.115" rod_diameter="0.08" piston_length="0.1"
-              attachment_length="1.95" stroke_min="0.12" stroke_max="0.53"
+              piston_diameter="0.12" rod_diameter="0.08" piston_length="0.1"
+              attachment_length="1.34" stroke_min="0.1" stroke_max="1.204"
               cylinder_bulk_modulus="210e9" efficiency="0.95"
               leakage="1e-7" leakage_pressure="30e6" end_stiffness="8.2e7" end_damping="3e5"/>
     <hose name="bucket_rod" volume="8e-4" wall_bulk_modulus="2e9"/>

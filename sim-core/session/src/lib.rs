@@ -8,12 +8,14 @@
 //! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
 //! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`)
 //! - [`trench`]: the open-loop trenching lever timeline
+//! - [`iso6015`]: ISO 6015 bucket digging and arm crowd forces calculated from a model
 //! - [`loading`]: model loading for the processes, with [`sim_physics::load::LoadError`]
 //!   kept typed
 
 #![allow(clippy::result_large_err)]
 
 pub mod command;
+pub mod iso6015;
 pub mod loading;
 pub mod operator;
 pub mod state;

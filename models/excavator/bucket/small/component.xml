@@ -3,13 +3,13 @@
 <component name="bucket">
   <body name="bucket">
     <inertial mass="431" com="0.6 0 -0.2" inertia="36.4 80.8 59.0"/>
-    <marker name="link_pin" xyz="0.144943 0 0.372816"/>
+    <marker name="link_pin" xyz="0.256 0 0.281"/>
     <marker name="cutting_edge" xyz="1.35 0 -0.55"/>
     <visual shape="box" size="1.2 0.45 0.9" xyz="0.7 0 -0.2" rgba="0.35 0.35 0.35 1"/>
     <collision shape="box" size="1.2 0.45 0.9" xyz="0.7 0 -0.2"/>
   </body>
   <joint name="bucket_pin" type="revolute" parent="arm.tip" child="bucket" axis="0 -1 0" q0="0">
-    <limit lower="-2.0" upper="1.2" stiffness="1e7" damping="2e5"/>
+    <limit lower="-2.05" upper="0.88" stiffness="1e7" damping="2e5"/>
   </joint>
   <!-- Spherical, not revolute: in this planar loop the revolute cut's two orientation
        equations are redundant (the tree joints keep the links parallel), so the three point
