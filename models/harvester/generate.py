@@ -393,7 +393,7 @@ c.append('''  <joint name="pedestal_mount" type="fixed" parent="front_frame.cran
   <joint name="outer_pin" type="revolute" parent="boom.tip" child="outer_boom" axis="0 -1 0"/>
   <joint name="fold_mount" type="universal" parent="boom.fold_base" child="fold_barrel" axis="0 1 0" axis2="0 0 1"/>
   <joint name="fold_cylinder" type="prismatic" parent="fold_barrel" child="fold_rod.guide" axis="1 0 0">
-    <limit lower="-0.47" upper="0.17" stiffness="3e7" damping="5e5"/>
+    <limit lower="-0.47" upper="0.27" stiffness="3e7" damping="5e5"/>
   </joint>
   <joint name="rocker_pin" type="revolute" parent="boom.rocker_pivot" child="rocker" axis="0 -1 0"/>
   <joint name="fold_eye" type="spherical" parent="fold_rod" child="rocker.tip" cut="true"/>
@@ -602,7 +602,7 @@ pa, pb = cyl_ports("fold", dL_fold)
 h.append(f'    <!-- Fold (outer boom), the paper\'s Fig. 12 circuit; d(length)/d(angle) = {dL_fold:.3f} m/rad. -->')
 h.append(f'    <cylinder name="fold_cyl" a="boom.fold_base" b="rocker.tip"\n'
          f'              piston_diameter="0.14" rod_diameter="0.08" piston_length="0.08"\n'
-         f'              attachment_length="{R(fold_att)}" stroke_min="0.03" stroke_max="0.66"\n'
+         f'              attachment_length="{R(fold_att)}" stroke_min="0.03" stroke_max="0.75"\n'
          f'              efficiency="0.95" leakage="1e-7" leakage_pressure="30e6"\n'
          f'              end_stiffness="5e7" end_damping="3e5" viscous_damping="2000"/>')
 function(h, "fold", None, {"a": [f"fold_cyl.{pa}"], "b": [f"fold_cyl.{pb}"]}, relief=27e6)

@@ -78,7 +78,7 @@
   <joint name="outer_pin" type="revolute" parent="boom.tip" child="outer_boom" axis="0 -1 0"/>
   <joint name="fold_mount" type="universal" parent="boom.fold_base" child="fold_barrel" axis="0 1 0" axis2="0 0 1"/>
   <joint name="fold_cylinder" type="prismatic" parent="fold_barrel" child="fold_rod.guide" axis="1 0 0">
-    <limit lower="-0.47" upper="0.17" stiffness="3e7" damping="5e5"/>
+    <limit lower="-0.47" upper="0.27" stiffness="3e7" damping="5e5"/>
   </joint>
   <joint name="rocker_pin" type="revolute" parent="boom.rocker_pivot" child="rocker" axis="0 -1 0"/>
   <joint name="fold_eye" type="spherical" parent="fold_rod" child="rocker.tip" cut="true"/>

@@ -118,7 +118,7 @@
     <!-- Fold (outer boom), the paper's Fig. 12 circuit; d(length)/d(angle) = -0.497 m/rad. -->
     <cylinder name="fold_cyl" a="boom.fold_base" b="rocker.tip"
               piston_diameter="0.14" rod_diameter="0.08" piston_length="0.08"
-              attachment_length="1.638966886" stroke_min="0.03" stroke_max="0.66"
+              attachment_length="1.638966886" stroke_min="0.03" stroke_max="0.75"
               efficiency="0.95" leakage="1e-7" leakage_pressure="30e6"
               end_stiffness="5e7" end_damping="3e5" viscous_damping="2000"/>
     <hose name="fold_a" volume="8e-4" wall_bulk_modulus="2e9" initial_pressure="16400000"/>

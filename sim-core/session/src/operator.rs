@@ -52,10 +52,10 @@ pub struct Waypoint {
     pub dwell: f64,
     /// Seconds after which the phase ends wherever the machine is.
     pub timeout: f64,
-    /// Added to the target of the cycle's second joint (the excavator's boom) per completed
-    /// cycle: each pass cuts deeper into the trench instead of sweeping the hole the last
-    /// one left.
-    pub boom_per_cycle: f64,
+    /// A pose at the dig face: the cycle's [`Face`] moves its first joint's target (the
+    /// excavator's slew) to the pass's lane and its second's (the boom) down by the pass's
+    /// layer, so each pass cuts fresh soil.
+    pub face: bool,
 }
 
 const fn wp(
@@ -69,42 +69,69 @@ const fn wp(
         target,
         dwell,
         timeout,
-        boom_per_cycle: 0.0,
+        face: false,
     }
 }
 
 const fn dig(name: &'static str, target: &'static [Option<f64>], timeout: f64) -> Waypoint {
     Waypoint {
-        boom_per_cycle: -0.03,
+        face: true,
         ..wp(name, target, 0.0, timeout)
     }
 }
 
-/// Passes that cut deeper; later ones repeat the deepest.
-const DEEPEST_PASS: u32 = 5;
+/// Where each pass cuts: a fresh face every pass, so that a long run measures a steady cut
+/// and not a hole the path re-sweeps. Pass `n` cuts lane `n % lanes.len()` (an offset of
+/// the first joint, the slew, rad) in layer `n / lanes.len()` (the boom lowered by
+/// `layer_boom` rad per layer, about one cut's depth); past `layers` layers it repeats the
+/// deepest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Face {
+    pub lanes: Vec<f64>,
+    pub layer_boom: f64,
+    pub layers: u32,
+}
 
-/// The trenching cycle of `models/excavator` (the excavator paper's Fig. 9b movement):
-/// penetrate the sand pit in front, fill by curling the bucket, lift out, swing left to the
-/// hopper, dump, clear the rim, swing back, lower to the start pose. Each of the first
-/// passes digs a little deeper (`boom_per_cycle`). Joints as [`JOINTS`].
-pub const TRENCH: [Waypoint; 8] = [
-    dig(
-        "penetrate",
-        &[None, Some(0.30), Some(-1.62), Some(0.0)],
-        3.0,
-    ),
-    dig("fill", &[None, Some(0.30), Some(-1.45), Some(-0.93)], 3.0),
-    wp("lift", &[None, Some(0.55), None, None], 0.0, 2.5),
+impl Face {
+    /// (slew offset, boom offset) of pass `n`.
+    pub fn offsets(&self, n: u32) -> (f64, f64) {
+        let k = self.lanes.len().max(1) as u32;
+        let lane = self.lanes.get((n % k) as usize).copied().unwrap_or(0.0);
+        let layer = (n / k).min(self.layers.saturating_sub(1));
+        (lane, self.layer_boom * f64::from(layer))
+    }
+}
+
+/// The excavator's lanes: three slew offsets 0.14 rad apart, 1.1 m at the 8 m the cut
+/// is from the slew axis, wider than the largest bucket (1.05 m), so no lane overlaps
+/// another; the outer lanes' edges stay inside the sand pit's ±2 m.
+pub const TRENCH_LANES: [f64; 3] = [0.0, 0.14, -0.14];
+
+/// The boom lowered per layer: ~0.27 m at the lip, 8 m from the boom foot, about the cut's
+/// depth.
+pub const TRENCH_LAYER_BOOM: f64 = -0.034;
+
+/// The trenching cycle of `models/excavator` (the excavator paper's Fig. 9b movement), a
+/// backhoe's dig: swing back to the pass's lane; reach out with the arm and the bucket open over the far end of the
+/// cut; penetrate mouth first (boom down, the lip leading, the opening facing down and
+/// back, the way it moves); drag the lip back at constant depth by crowding the arm in
+/// while the bucket turns to face the cut; fill by curling the bucket closed; lift out,
+/// swing left to the hopper, dump, clear the rim. Joints as
+/// [`JOINTS`]; the poses were solved for the lip's path (0.3 m deep, from 8.7 m to 5.8 m
+/// ahead of the slew axis, the sand pit's x 5-10 m) by inverse kinematics of the model's
+/// boom (5.7 m), arm (2.9 m) and bucket lip (1.35, -0.55) m.
+pub const TRENCH: [Waypoint; 11] = [
+    dig("return", &[Some(0.0), None, None, None], 4.0),
+    dig("reach", &[Some(0.0), Some(0.32), Some(-1.0), Some(0.2)], 4.0),
+    dig("penetrate", &[None, Some(0.215), Some(-1.05), Some(0.3)], 2.0),
+    dig("drag", &[None, Some(0.30), Some(-1.36), Some(0.1)], 3.0),
+    dig("crowd", &[None, Some(0.37), Some(-1.62), Some(-0.1)], 3.0),
+    dig("fill", &[None, Some(0.30), None, Some(-1.3)], 3.0),
+    wp("close", &[None, Some(0.36), None, Some(-1.8)], 0.0, 2.0),
+    wp("lift", &[None, Some(0.62), None, None], 0.0, 2.5),
     wp("swing", &[Some(0.87), Some(0.62), None, None], 0.0, 4.0),
-    wp("dump", &[None, None, None, Some(0.0)], 1.0, 3.5),
+    wp("dump", &[None, None, None, Some(0.3)], 1.0, 3.5),
     wp("clear", &[None, Some(0.68), None, None], 0.0, 1.5),
-    wp("return", &[Some(0.0), None, None, None], 0.0, 4.0),
-    wp(
-        "lower",
-        &[Some(0.0), Some(0.6), Some(-2.0), Some(0.0)],
-        0.0,
-        3.0,
-    ),
 ];
 
 /// The excavator's levers: the slew is gentler and eased most, its upper structure has the
@@ -256,6 +283,8 @@ pub struct Cycle {
     pub name: &'static str,
     pub levers: Vec<Lever>,
     pub waypoints: Vec<Waypoint>,
+    /// Where the [`Waypoint::face`] poses of each pass are.
+    pub face: Face,
 }
 
 impl Cycle {
@@ -265,6 +294,11 @@ impl Cycle {
             name: "trench",
             levers: TRENCH_LEVERS.to_vec(),
             waypoints: TRENCH.to_vec(),
+            face: Face {
+                lanes: TRENCH_LANES.to_vec(),
+                layer_boom: TRENCH_LAYER_BOOM,
+                layers: 5,
+            },
         }
     }
 
@@ -274,6 +308,11 @@ impl Cycle {
             name: "crane",
             levers: CRANE_LEVERS.to_vec(),
             waypoints: crane_waypoints(),
+            face: Face {
+                lanes: Vec::new(),
+                layer_boom: 0.0,
+                layers: 1,
+            },
         }
     }
 
@@ -488,13 +527,12 @@ impl Operator {
         }
         self.last = Some((t, now));
         let mut there = true;
+        let (lane, layer) = self.cycle.face.offsets(self.cycles);
         for (k, l) in self.cycle.levers.iter().enumerate() {
             let qk = now[k];
             let (target, listed) = match wp.target[k] {
-                Some(x) if k == 1 => (
-                    x + wp.boom_per_cycle * f64::from(self.cycles.min(DEEPEST_PASS)),
-                    true,
-                ),
+                Some(x) if wp.face && k == 0 => (x + lane, true),
+                Some(x) if wp.face && k == 1 => (x + layer, true),
                 Some(x) => (x, true),
                 None => (self.hold[k], false),
             };
@@ -542,7 +580,17 @@ mod tests {
             if let Some(l) = m.joint_limits.iter().find(|l| l.dof == dof) {
                 for w in &TRENCH {
                     if let Some(x) = w.target[k] {
-                        assert!(x > l.lower && x < l.upper, "{} {name} {x}", w.name);
+                        // Every lane and layer of the face too.
+                        let face = Cycle::trench().face;
+                        for n in 0..20 {
+                            let (lane, layer) = face.offsets(n);
+                            let x = match (w.face, k) {
+                                (true, 0) => x + lane,
+                                (true, 1) => x + layer,
+                                _ => x,
+                            };
+                            assert!(x > l.lower && x < l.upper, "{} {name} {x}", w.name);
+                        }
                     }
                 }
             }
@@ -558,22 +606,24 @@ mod tests {
         .unwrap();
         let mut op = Operator::trench(&m).unwrap();
         let mut q = m.q0.clone();
-        let c = op.command(&q, 0.0);
-        // Penetrate: boom down (0.6 -> 0.30), arm in (-2.0 -> -1.62).
+        op.command(&q, 0.0);
+        // Return: at the start the machine is in the first lane already.
+        let c = op.command(&q, 0.001);
+        // Reach: boom down (0.6 -> 0.32), arm out (-2.0 -> -1.0), bucket open (0 -> 0.2).
         assert!(
-            c.channels[1] < -0.9 && c.channels[2] > 0.9,
+            c.channels[1] < -0.9 && c.channels[2] > 0.9 && c.channels[3] > 0.5,
             "{:?}",
             c.channels
         );
-        assert_eq!(op.phase().name, "penetrate");
-        for (k, x) in [(1, 0.30), (2, -1.62), (3, 0.0)] {
+        assert_eq!(op.phase().name, "reach");
+        for (k, x) in [(1, 0.32), (2, -1.0), (3, 0.2)] {
             q[op.q_index[k]] = x;
         }
         op.command(&q, 0.5);
-        assert_eq!(op.phase().name, "fill");
+        assert_eq!(op.phase().name, "penetrate");
         // Time limit.
         op.command(&q, 10.0);
-        assert_eq!(op.phase().name, "lift");
+        assert_eq!(op.phase().name, "drag");
         assert_eq!(op.timeouts, 1);
     }
 }

@@ -42,7 +42,7 @@ fn run(bucket: &str, arm: &str) -> Run {
         zigzags.record(d.v(), true);
         peak_payload = peak_payload.max(d.contact.soil.as_ref().unwrap().payload_mass);
         // The pick force: the arm cylinder's pull while the bucket is in the soil.
-        if matches!(op.phase().name, "penetrate" | "fill") {
+        if matches!(op.phase().name, "penetrate" | "drag" | "crowd" | "fill") {
             peak_arm_force = peak_arm_force.max(d.hydraulics.force[arm_cyl].abs());
         }
     }

@@ -295,3 +295,56 @@ fn the_crane_cycle_file_moves_the_log_from_a_to_b_and_back_open_loop() {
     assert!(p.z < 0.3, "the log is back on the ground: z {}", p.z);
     assert_eq!(d.contact.count(&m.contact, "head-ground"), Some(0));
 }
+
+/// The end-stop force of every cylinder (its end spring's `k × penetration` past
+/// `stroke_min` or `stroke_max`) stays at zero over the shipped crane cycle: the cycle, the
+/// strokes and the joint limits agree, so no cylinder is driven into its end stop at port
+/// relief (issue 16 item 5: the fold cylinder saw 539 kN, 258 kN of it end-stop force).
+#[test]
+fn no_cylinder_is_driven_into_its_end_stop_over_the_crane_cycle() {
+    let m = load("spruce");
+    let mut d = Data::new(&m);
+    let mut op = Operator::new(&m, Cycle::crane()).unwrap();
+    let cyl = &m.hydraulics.cylinders;
+    let mut worst = vec![(0.0f64, 0.0f64, ""); cyl.len()];
+    let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); cyl.len()];
+    let steps = (70.0 / m.timestep).round() as usize;
+    for _ in 0..steps {
+        let c = op.command(d.q(), d.time);
+        step(&m, &mut d, &c);
+        assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+        for (k, cy) in cyl.iter().enumerate() {
+            let x = d.hydraulics.stroke[k];
+            let p = &cy.params;
+            let pen = (p.stroke_min - x).max(x - p.stroke_max).max(0.0);
+            let f = p.end_stiffness * pen;
+            range[k] = (range[k].0.min(x), range[k].1.max(x));
+            if f > worst[k].0 {
+                worst[k] = (f, d.time, op.phase().name);
+            }
+        }
+    }
+    for (k, cy) in cyl.iter().enumerate() {
+        println!(
+            "{}: stroke {:.4}..{:.4} of [{}, {}], end-stop force {:.1} kN at {:.1} s ({})",
+            cy.name,
+            range[k].0,
+            range[k].1,
+            cy.params.stroke_min,
+            cy.params.stroke_max,
+            worst[k].0 / 1e3,
+            worst[k].1,
+            worst[k].2
+        );
+    }
+    for (k, cy) in cyl.iter().enumerate() {
+        assert!(
+            worst[k].0 < 1e3,
+            "{}: end-stop force {:.1} kN at {:.1} s ({})",
+            cy.name,
+            worst[k].0 / 1e3,
+            worst[k].1,
+            worst[k].2
+        );
+    }
+}
