@@ -20,7 +20,7 @@
     <visual shape="box" size="0.75 0.35 0.08" xyz="0.375 0 0" rgba="0.3 0.3 0.3 1"/>
   </body>
   <joint name="arm_pin" type="revolute" parent="boom.tip" child="arm" axis="0 -1 0" q0="-2.0">
-    <limit lower="-2.65" upper="-0.8" stiffness="3e7" damping="5e5"/>
+    <limit lower="-2.65" upper="-1.0" stiffness="3e7" damping="5e5"/>
   </joint>
   <joint name="rocker_pin" type="revolute" parent="arm.rocker_pivot" child="rocker" axis="0 -1 0" q0="1.733351"/>
   <joint name="connector_pin" type="revolute" parent="rocker.tip" child="connector" axis="0 -1 0" q0="-2.377791"/>

@@ -41,8 +41,12 @@
            cv_pa="3.2e-6" cv_pb="2.2e-6" cv_at="2.4e-6" cv_bt="4e-6"/>
     <valve name="valve_arm" channel="2" tau="0.05" compensated="true" margin="2e6" ls="true"
            cv_pa="2.1e-6" cv_pb="2.1e-6" cv_at="4e-6" cv_bt="4e-6"/>
+    <!-- Bucket: sized for the 1104 mm stroke cylinder (models/excavator/README.md): full
+         lever passes 204 L/min to curl and 153 L/min to open at the 2 MPa margin, within
+         one pump of a Cat 320 (214.5 L/min), so the bucket turns about as fast as with
+         the old 410 mm stroke and 2.7 times less oil. -->
     <valve name="valve_bucket" channel="3" tau="0.05" compensated="true" margin="2e6" ls="true"
-           cv_pa="0.8e-6" cv_pb="1.1e-6" cv_at="3e-6" cv_bt="3e-6"/>
+           cv_pa="1.8e-6" cv_pb="2.4e-6" cv_at="4e-6" cv_bt="4e-6"/>
     <connect from="valve_slew.P" to="supply"/>
     <connect from="valve_boom.P" to="supply"/>
     <connect from="valve_arm.P" to="supply"/>

@@ -73,10 +73,15 @@ const fn wp(
     }
 }
 
-const fn dig(name: &'static str, target: &'static [Option<f64>], timeout: f64) -> Waypoint {
+const fn dig(
+    name: &'static str,
+    target: &'static [Option<f64>],
+    dwell: f64,
+    timeout: f64,
+) -> Waypoint {
     Waypoint {
         face: true,
-        ..wp(name, target, 0.0, timeout)
+        ..wp(name, target, dwell, timeout)
     }
 }
 
@@ -121,16 +126,16 @@ pub const TRENCH_LAYER_BOOM: f64 = -0.034;
 /// ahead of the slew axis, the sand pit's x 5-10 m) by inverse kinematics of the model's
 /// boom (5.7 m), arm (2.9 m) and bucket lip (1.35, -0.55) m.
 pub const TRENCH: [Waypoint; 11] = [
-    dig("return", &[Some(0.0), None, None, None], 4.0),
-    dig("reach", &[Some(0.0), Some(0.32), Some(-1.0), Some(0.2)], 4.0),
-    dig("penetrate", &[None, Some(0.215), Some(-1.05), Some(0.3)], 2.0),
-    dig("drag", &[None, Some(0.30), Some(-1.36), Some(0.1)], 3.0),
-    dig("crowd", &[None, Some(0.37), Some(-1.62), Some(-0.1)], 3.0),
-    dig("fill", &[None, Some(0.30), None, Some(-1.3)], 3.0),
-    wp("close", &[None, Some(0.36), None, Some(-1.8)], 0.0, 2.0),
+    dig("return", &[Some(0.0), None, None, None], 0.0, 4.0),
+    dig("reach", &[Some(0.0), Some(0.32), Some(-1.07), Some(0.2)], 0.3, 6.0),
+    dig("penetrate", &[None, Some(0.205), Some(-1.1), Some(0.3)], 0.4, 2.5),
+    dig("drag", &[None, Some(0.29), Some(-1.36), Some(0.1)], 0.0, 3.0),
+    dig("crowd", &[None, Some(0.36), Some(-1.62), Some(-0.1)], 0.0, 3.0),
+    dig("fill", &[None, None, None, Some(-1.3)], 0.0, 3.0),
+    wp("close", &[None, None, None, Some(-1.7)], 0.0, 2.0),
     wp("lift", &[None, Some(0.62), None, None], 0.0, 2.5),
     wp("swing", &[Some(0.87), Some(0.62), None, None], 0.0, 4.0),
-    wp("dump", &[None, None, None, Some(0.3)], 1.0, 3.5),
+    wp("dump", &[None, None, None, Some(0.15)], 1.0, 3.5),
     wp("clear", &[None, Some(0.68), None, None], 0.0, 1.5),
 ];
 
@@ -609,17 +614,20 @@ mod tests {
         op.command(&q, 0.0);
         // Return: at the start the machine is in the first lane already.
         let c = op.command(&q, 0.001);
-        // Reach: boom down (0.6 -> 0.32), arm out (-2.0 -> -1.0), bucket open (0 -> 0.2).
+        // Reach: boom down (0.6 -> 0.32), arm out (-2.0 -> -1.07), bucket open (0 -> 0.2).
         assert!(
             c.channels[1] < -0.9 && c.channels[2] > 0.9 && c.channels[3] > 0.5,
             "{:?}",
             c.channels
         );
         assert_eq!(op.phase().name, "reach");
-        for (k, x) in [(1, 0.32), (2, -1.0), (3, 0.2)] {
+        for (k, x) in [(1, 0.32), (2, -1.07), (3, 0.2)] {
             q[op.q_index[k]] = x;
         }
+        // There, and the dwell (0.3 s) passes.
         op.command(&q, 0.5);
+        assert_eq!(op.phase().name, "reach");
+        op.command(&q, 0.85);
         assert_eq!(op.phase().name, "penetrate");
         // Time limit.
         op.command(&q, 10.0);

@@ -30,8 +30,13 @@ fn ten_cycles_carry_a_steady_payload_each() {
     let mut crowd = vec![0.0f64];
     let mut curl = vec![0.0f64];
     let mut last = 0;
+    let mut timed_out: Vec<(u32, &str)> = Vec::new();
     while op.cycles < 10 && d.time < 250.0 {
+        let (before, phase) = (op.timeouts, op.phase().name);
         let c = op.command(d.q(), d.time);
+        if op.timeouts > before {
+            timed_out.push((op.cycles, phase));
+        }
         step(&m, &mut d, &c);
         assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
         let s = d.contact.soil.as_ref().unwrap();
@@ -69,7 +74,7 @@ fn ten_cycles_carry_a_steady_payload_each() {
         );
     }
     println!(
-        "{:.1} s, {} timeouts, collisions {:?}",
+        "{:.1} s, {} timeouts {timed_out:?}, collisions {:?}",
         d.time, op.timeouts, d.contact.counts
     );
     let mean = per.iter().sum::<f64>() / per.len() as f64;
