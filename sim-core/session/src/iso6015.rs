@@ -115,7 +115,10 @@ pub enum Iso6015Error {
     /// Fewer than three poses inside both the joint's limits and the cylinder's stroke.
     NoRange(String),
     /// The loop could not be closed at a pose.
-    Assembly { joint: String, angle: f64 },
+    Assembly {
+        joint: String,
+        angle: f64,
+    },
 }
 
 impl std::fmt::Display for Iso6015Error {
@@ -311,7 +314,9 @@ fn sweep(
     pressure: f64,
 ) -> Result<(ToolForce, Vec<f64>), Iso6015Error> {
     let j = joint(model, jn)?;
-    let body = model.joint_body(jn).ok_or(Iso6015Error::MissingJoint(jn.into()))?;
+    let body = model
+        .joint_body(jn)
+        .ok_or(Iso6015Error::MissingJoint(jn.into()))?;
     let params = &model.hydraulics.cylinders[cyl].params;
     let free = loop_coordinates(model, j.q);
     // (angle, stroke, radius, q)
@@ -384,15 +389,18 @@ fn sweep(
         .find(|x| x.0 == pose.angle)
         .map(|x| x.3.clone())
         .unwrap_or_else(|| q_start.to_vec());
-    Ok((ToolForce {
-        force: pose.force,
-        pose,
-        cylinder_force,
-        limits: (j.lower, j.upper),
-        closed,
-        stroke_limits: (params.stroke_min, params.stroke_max),
-        curve,
-    }, q_max))
+    Ok((
+        ToolForce {
+            force: pose.force,
+            pose,
+            cylinder_force,
+            limits: (j.lower, j.upper),
+            closed,
+            stroke_limits: (params.stroke_min, params.stroke_max),
+            curve,
+        },
+        q_max,
+    ))
 }
 
 /// Both tool forces at `pressure` (Pa) on the piston areas.
@@ -566,7 +574,10 @@ mod tests {
         assert!(arm[0].1 < arm[1].1 && arm[1].1 < arm[2].1, "{arm:?}");
         for &(d, f) in &arm {
             let expect = arm[1].1 * (d / arm[1].0).powi(2);
-            assert!((f - expect).abs() < 0.01 * expect, "{d}: {f} against {expect}");
+            assert!(
+                (f - expect).abs() < 0.01 * expect,
+                "{d}: {f} against {expect}"
+            );
         }
         // The medium (the paper's Table 1) is in the class; small and large bracket it.
         assert!((ARM_CLASS.0..=ARM_CLASS.1).contains(&arm[1].1));

@@ -127,10 +127,30 @@ pub const TRENCH_LAYER_BOOM: f64 = -0.034;
 /// boom (5.7 m), arm (2.9 m) and bucket lip (1.35, -0.55) m.
 pub const TRENCH: [Waypoint; 11] = [
     dig("return", &[Some(0.0), None, None, None], 0.0, 4.0),
-    dig("reach", &[Some(0.0), Some(0.32), Some(-1.07), Some(0.2)], 0.3, 6.0),
-    dig("penetrate", &[None, Some(0.205), Some(-1.1), Some(0.3)], 0.4, 2.5),
-    dig("drag", &[None, Some(0.29), Some(-1.36), Some(0.1)], 0.0, 3.0),
-    dig("crowd", &[None, Some(0.36), Some(-1.62), Some(-0.1)], 0.0, 3.0),
+    dig(
+        "reach",
+        &[Some(0.0), Some(0.32), Some(-1.07), Some(0.2)],
+        0.3,
+        6.0,
+    ),
+    dig(
+        "penetrate",
+        &[None, Some(0.205), Some(-1.1), Some(0.3)],
+        0.4,
+        2.5,
+    ),
+    dig(
+        "drag",
+        &[None, Some(0.29), Some(-1.36), Some(0.1)],
+        0.0,
+        3.0,
+    ),
+    dig(
+        "crowd",
+        &[None, Some(0.36), Some(-1.62), Some(-0.1)],
+        0.0,
+        3.0,
+    ),
     dig("fill", &[None, None, None, Some(-1.3)], 0.0, 3.0),
     wp("close", &[None, None, None, Some(-1.7)], 0.0, 2.0),
     wp("lift", &[None, Some(0.62), None, None], 0.0, 2.5),

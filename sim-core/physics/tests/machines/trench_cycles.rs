@@ -49,10 +49,7 @@ fn ten_cycles_carry_a_steady_payload_each() {
         }
         let n = op.cycles as usize;
         peak_payload[n] = peak_payload[n].max(s.payload_mass);
-        if matches!(
-            op.phase().name,
-            "penetrate" | "drag" | "crowd" | "fill"
-        ) {
+        if matches!(op.phase().name, "penetrate" | "drag" | "crowd" | "fill") {
             crowd[n] = crowd[n].max(d.hydraulics.pressure[arm.a]);
             curl[n] = curl[n].max(d.hydraulics.pressure[bucket.a]);
         }
