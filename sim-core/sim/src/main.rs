@@ -87,8 +87,8 @@ OPTIONS:
 const SCRIPT_HELP: &str = "\
 sim script - the scripted input client
 
-Publishes commands on {prefix}/command: the trenching cycle (penetrate, fill, lift, swing
-to the hopper, dump, swing back, lower; each pass deeper) steered by the joint angles in
+Publishes commands on {prefix}/command: the trenching cycle (reach, penetrate, drag, fill,
+lift, swing to the hopper, dump; each pass at a fresh face) steered by the joint angles in
 {prefix}/state, the open-loop lever timeline (12.3 s), or constant channel values; then a
 neutral command.
 
