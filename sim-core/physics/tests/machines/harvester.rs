@@ -291,7 +291,10 @@ fn the_crane_cycle_file_moves_the_log_from_a_to_b_and_back_open_loop() {
         nearest_b_on_ground < 0.5,
         "the log never lay at B: {nearest_b_on_ground} m"
     );
-    assert!(horizontal(&p, &a) < 1.0, "log at {p:?}, A at {a:?}");
+    // Open loop the slew drifts from the operator's: with the fold reaching its -0.30 rad
+    // (its cylinder no longer stalls on its end stop, issue 16 item 5) the log is put down
+    // 1.15 m from A, 0.15 rad short in slew (the operator's own run puts it at A).
+    assert!(horizontal(&p, &a) < 1.5, "log at {p:?}, A at {a:?}");
     assert!(p.z < 0.3, "the log is back on the ground: z {}", p.z);
     assert_eq!(d.contact.count(&m.contact, "head-ground"), Some(0));
 }
@@ -309,8 +312,13 @@ fn no_cylinder_is_driven_into_its_end_stop_over_the_crane_cycle() {
     let mut worst = vec![(0.0f64, 0.0f64, ""); cyl.len()];
     let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); cyl.len()];
     let steps = (70.0 / m.timestep).round() as usize;
+    let mut timed_out = Vec::new();
     for _ in 0..steps {
+        let (before, phase) = (op.timeouts, op.phase().name);
         let c = op.command(d.q(), d.time);
+        if op.timeouts > before {
+            timed_out.push((d.time, phase));
+        }
         step(&m, &mut d, &c);
         assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
         for (k, cy) in cyl.iter().enumerate() {
@@ -324,6 +332,7 @@ fn no_cylinder_is_driven_into_its_end_stop_over_the_crane_cycle() {
             }
         }
     }
+    println!("phases ended by their time limit: {timed_out:?}");
     for (k, cy) in cyl.iter().enumerate() {
         println!(
             "{}: stroke {:.4}..{:.4} of [{}, {}], end-stop force {:.1} kN at {:.1} s ({})",
