@@ -341,7 +341,7 @@ fn the_trenching_cycle_file_delivers_to_the_hopper_open_loop() {
         s.delivered_mass,
         s.payload_mass
     );
-    // The operator's own run of this cycle delivers 405 kg (README).
+    // The operator's own run of this cycle delivers 1050 kg (README).
     assert!(
         s.delivered_mass > 300.0,
         "delivered {} kg",
