@@ -8,6 +8,7 @@
 //! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
 //! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`)
 //! - [`trench`]: the open-loop trenching lever timeline
+//! - [`iso6015`]: ISO 6015 bucket digging and arm crowd forces calculated from a model
 //! - [`variability`]: a seeded model of operator variability (reaction delay, target
 //!   scatter, lever rate) around the scripted operator
 //! - [`loading`]: model loading for the processes, with [`sim_physics::load::LoadError`]
@@ -16,6 +17,7 @@
 #![allow(clippy::result_large_err)]
 
 pub mod command;
+pub mod iso6015;
 pub mod loading;
 pub mod operator;
 pub mod state;
