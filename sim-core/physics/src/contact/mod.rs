@@ -646,6 +646,7 @@ pub fn step(
                 &bodies.pos[b],
                 &bodies.twist[b],
                 &model.gravity,
+                model.ground.as_ref(),
                 h,
                 &mut body_force[b],
             );

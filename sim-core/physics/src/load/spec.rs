@@ -417,6 +417,8 @@ pub struct SoilSpec {
     pub params: crate::terrain::soil::SoilParams,
     pub max_depth: f64,
     pub engage_speed: Option<f64>,
+    /// Thickness of the bucket's cutting edge with teeth, m.
+    pub lip_thickness: Option<f64>,
     pub bed: crate::terrain::heightfield::HeightGrid,
     pub hopper: Option<crate::terrain::bucket::Hopper>,
     pub source: Source,

@@ -4,36 +4,44 @@ use crate::data::Data;
 use crate::math::linalg::cholesky_solve;
 use crate::model::Model;
 
-/// Stage 4b: the soil resists the bucket's cutting edge but never pushes it back. With the
-/// resistance `F` (draft and vertical) along the unit `u` and the edge's velocity `w = J ż`
-/// along `u`
-/// (`J` from the joint axes on the bucket's path), the step predicts `w⁺ = J (ż + h z̈)`;
-/// `w⁺ > 0` means the force would reverse the edge's motion within the step, so the draft
-/// is reduced by `ΔF = min(F, w⁺ / (h J A⁻¹ Jᵀ))` and `z̈ -= A⁻¹ Jᵀ ΔF` (one
-/// back-substitution with the factor of eq. 10 in `lhs`). The failure force is a reaction:
-/// it can stop the tool, it does no positive work on it. This plastic limit of the
-/// regularized resistance is what keeps deep cuts stable at h = 1 ms.
-/// (vdot, lhs factor, soil force) => (vdot, soil_draft_relief)
+/// Stage 4b: the soil resists the bucket but never pushes it back. The soil's resistive
+/// wrench `W` on the bucket (cutting edge and body bearing, about the world origin; not the
+/// payload's weight) has the magnitude `F = |W.force|` (or `|W.torque|` for a pure couple)
+/// and the unit `Ŵ = W / F`; with `J_l = s_l · Ŵ` over the joint axes `s_l` on the bucket's
+/// path, `w = J ż` is the rate at which `Ŵ` does work. The step predicts `w⁺ = J (ż + h z̈)`;
+/// `w⁺ > 0` means the wrench would drive the bucket along itself within the step (reverse
+/// its motion), so it is reduced by `ΔF = min(F, w⁺ / (h J A⁻¹ Jᵀ))` and
+/// `z̈ -= A⁻¹ Jᵀ ΔF` (one back-substitution with the factor of eq. 10 in `lhs`). The
+/// failure and bearing forces are reactions: they can stop the tool, they do no positive
+/// work on it. This plastic limit of the regularized resistance is what keeps deep cuts and
+/// MN-scale bearing stable at h = 1 ms. For a single force at a point this is the point's
+/// velocity along the force, as before.
+/// (vdot, lhs factor, soil wrench) => (vdot, soil_draft_relief)
 pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
     data.soil_draft_relief = 0.0;
     let (Some(sm), Some(sd)) = (&model.contact.soil, &data.contact.soil) else {
         return;
     };
-    let f = sd.force.norm();
+    let w = sd.resist;
+    let mut f = w.lin.norm();
+    if !(f > 1e-12) {
+        f = w.ang.norm();
+    }
     if !(f > 0.0 && f.is_finite()) {
         return;
     }
-    let u = sd.force / f;
+    let unit = crate::math::spatial::Force {
+        ang: w.ang / f,
+        lin: w.lin / f,
+    };
     let b = sm.bucket.body;
-    let mid = (sm.bucket.edge_a + sm.bucket.edge_b) * 0.5;
-    let m = data.body_pos[b] + data.body_rot[b] * mid;
     let h = model.timestep;
     data.soil_jac.fill(0.0);
     let mut i = b;
     while i != 0 {
         let j = &model.bodies[i].joint;
         for l in j.v_adr..j.v_adr + j.kind.nv() {
-            data.soil_jac[l] = data.dof_axis[l].point_velocity(&m).dot(&u);
+            data.soil_jac[l] = data.dof_axis[l].dot(&unit);
         }
         i = model.bodies[i].parent;
     }

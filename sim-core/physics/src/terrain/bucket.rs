@@ -1,39 +1,59 @@
-//! The bucket in the soil: excavation resistance on its cutting edge, fill by swept volume,
-//! payload, dumping, delivery into the hopper, and the mass ledger.
+//! The bucket in the soil: cutting resistance on its edge, bearing on its body, fill,
+//! payload, spill, dumping, delivery into the hopper, and the mass ledger.
 //!
-//! (bucket pose and twist, soil bed) => (wrench on the bucket, bed heights, payload, ledger)
+//! (bucket pose and twist, soil bed, ground) => (wrench on the bucket, bed, payload, ledger)
 //!
 //! Each step:
-//! 1. The cutting edge (a segment on the bucket body) and its velocity give the cutting
-//!    direction (horizontal, across the edge), the rake angle of the blade against it and
-//!    the depth below the undisturbed surface two bed cells ahead of the edge.
-//! 2. Moving forward below the surface, the edge meets the resistance of
-//!    [`super::soil::Soil::resistance`] (Reece / McKyes), applied at the edge midpoint
-//!    against the motion and vertically. It is blended in over the engagement speed
-//!    (`tanh(v / v_e)`) so that it is continuous when the bucket stops: a force law cannot
-//!    hold a tool at rest in soil without a state, and the machine's hydraulics hold it
-//!    anyway. The soil resists; it never pushes the tool back: in the step, after the
-//!    dynamics solve, the resistance is cut to what stops the edge within the step if it
-//!    would reverse the edge's motion along it (`sim::limit_soil`, one back-substitution with the factor
-//!    of eq. 10), which keeps the MN-scale failure forces of deep cuts stable at h = 1 ms.
-//!    The cut depth that loads the edge is capped at the soil's `max_depth`, and off the
-//!    bed there is nothing to cut.
-//! 3. Every bed sample the edge passes over (within half a cell across the edge, between
-//!    its ends) is lowered to the edge height: the swept volume. Its mass `ρ ΔV` goes into
-//!    the bucket up to the heaped capacity; what does not fit is counted as spilled.
-//! 4. Past the dump angle (the tilt of the bucket's mouth normal from world up) the payload
-//!    pours out over the edge at up to `ρ V_heaped / release_time`; it is delivered if the
-//!    edge is over the hopper, spilled otherwise.
-//! 5. The payload's weight acts at its centre of mass on the bucket body. Its inertia is
+//! 1. The cutting edge (a segment on the bucket body) and its velocity across the edge give
+//!    the cutting direction `u` (the edge midpoint's velocity without its component along
+//!    the edge, any direction, not only horizontal), the blade's rake against it (measured
+//!    from `-u` towards the side of the soil surface) and the depth of the edge below the
+//!    surface two bed cells ahead.
+//! 2. The edge *cuts* only when it leads (the motion is not more than 20° behind the blade's
+//!    normal plane: `-blade · u > -sin 20°`) and the mouth faces the motion (`mouth · u >
+//!    sin 10°`). Cutting, it meets [`super::soil::Soil::resistance_at`]: Reece's equation
+//!    with McKyes' factors, with cohesion, adhesion, the inertial term at the cutting speed
+//!    and a surcharge of the site's own plus the payload's weight spread over the bucket's
+//!    floor (`γ V_payload / (w L)`): the fill resistance grows with the load, and a full
+//!    bucket pushes the soil it cannot take as a heap ahead of the edge, which deepens the
+//!    cut. The force acts at the edge midpoint against the motion and towards the soil,
+//!    blended in over the engagement speed (`tanh(v / v_e)`).
+//! 3. Not cutting (a plunge, a push back first, a sideways drag), the edge meets the
+//!    bearing resistance of its thickness, and at every step the body's floor and back wall
+//!    meet the bearing resistance of [`super::shell`] where they move into the bed or the
+//!    ground. All of it is one resistive wrench on the bucket body ([`SoilData::resist`]),
+//!    so the curl and crowd cylinders carry it. The soil resists, it never pushes the tool
+//!    back: after the dynamics solve the step cuts the wrench to what stops the bucket along
+//!    it (`step::soil_limit`, one back-substitution with the factor of eq. 10).
+//! 4. Every bed sample the edge passes over (within half a cell across the edge, between
+//!    its ends) is cut down to the edge ([`super::bed::take_to`], loose soil first, then bank:
+//!    exact mass). Cutting, the mass goes into the bucket up to its heaped capacity at the
+//!    loose density `ρ / (1 + swell)`; the rest, and everything the edge displaces when not
+//!    cutting, is put down as loose soil ahead of the edge.
+//! 5. Out of the soil (edge above the surface), the bucket holds its heaped load up to a tilt of the mouth 45° short
+//!    of the dump angle, then less in proportion, nothing past the dump angle; the excess
+//!    pours over the edge at up to `ρ_loose V_heaped / release_time`: into the hopper if the
+//!    edge is over it, onto the bed under the edge if it is over the bed (a spill), else off
+//!    the site.
+//! 6. The bed slumps towards the angle of repose, a bounded number of samples per step
+//!    ([`super::bed::slump`]).
+//! 7. The payload's weight acts at its centre of mass on the bucket body. Its inertia is
 //!    added to the bucket's by the kinematics, as a point mass of
 //!    [`SoilData::payload_mass`] at [`BucketSpec::payload_com`] (`add_payload` at the end
 //!    of [`crate::mbs::kinematics::positions`]), so the dynamics see the loaded bucket.
 //!
-//! Mass is conserved by construction: `removed = in bucket + delivered + spilled`, and
-//! `removed = ρ (V_bed,0 - V_bed)` because removal is counted from the bed's own heights.
-//! Spilled material leaves the ledger's world; it is not deposited back on the bed.
+//! # Mass ledger
+//!
+//! `removed = in bucket + delivered + spilled` by construction (every kg cut from the bed is
+//! counted once into one of them), `respread` is the part of `spilled` that landed back on
+//! the bed, and the bed's own mass ([`SoilData::bed_mass`], exact per column) closes
+//! `bed + bucket + hopper + (spilled - respread) = initial bed` ([`SoilData::mass_error`]).
+//! Soil that a full bucket pushes ahead is cut again as the edge advances, so `removed`
+//! counts the soil that passed the edge, which can exceed what left the bed.
 
+use super::bed::{self, BedParams, Footprint, SlumpState, deposit, slump, take_to};
 use super::heightfield::HeightGrid;
+use super::shell::{Shell, bear};
 use super::soil::{Resistance, Soil};
 use crate::math::spatial::{Force, Motion};
 use nalgebra::{Matrix3, Vector3};
@@ -102,7 +122,21 @@ pub struct SoilModel {
     pub hopper: Option<Hopper>,
     /// v_e, the cutting speed over which the resistance is blended in, m/s.
     pub engage_speed: f64,
+    /// The bucket body as bearing patches (from the bucket and [`SoilModel::lip_thickness`]).
+    pub shell: Shell,
+    /// Thickness of the cutting edge with its teeth, m (default 0.05: a 20-t class
+    /// bucket's base edge is 30-50 mm thick).
+    pub lip_thickness: f64,
+    /// The bed's material constants.
+    pub bed_params: BedParams,
+    /// The bed's mass at the start, kg (above `bed_params.base`).
+    pub initial_bed_mass: f64,
 }
+
+/// The edge leads when the motion is at most this far behind the blade's normal plane.
+const LEAD_SIN: f64 = 0.342; // sin 20°
+/// The mouth faces the motion when `mouth · u` exceeds this.
+const FACE_SIN: f64 = 0.174; // sin 10°
 
 impl SoilModel {
     /// Checks the bucket and normalizes its directions.
@@ -147,37 +181,97 @@ impl SoilModel {
                 bucket.release_time
             ));
         }
+        let p = &soil.params;
+        let kp = (std::f64::consts::FRAC_PI_4 + 0.5 * p.friction_angle).tan();
+        let (lo, _) = bed.height_range();
+        let bed_params = BedParams {
+            rho_bank: p.density,
+            rho_loose: p.loose_density(),
+            tan_repose: p.repose_angle.tan(),
+            stand_height: 4.0 * p.cohesion / soil.unit_weight * kp,
+            base: lo - 1.0,
+        };
+        let lip_thickness = 0.05;
+        let shell = Shell::new(
+            &bucket.edge_a,
+            &bucket.edge_b,
+            &bucket.blade,
+            &bucket.mouth,
+            bucket.heaped_capacity,
+            lip_thickness,
+        );
+        let initial_bed_mass = bed::mass(&bed, &vec![0.0; bed.heights.len()], &bed_params);
         Ok(SoilModel {
             soil,
             bed,
             bucket,
             hopper,
             engage_speed: 0.02,
+            shell,
+            lip_thickness,
+            bed_params,
+            initial_bed_mass,
         })
+    }
+
+    /// Sets the lip thickness (and rebuilds the shell's lip).
+    pub fn set_lip_thickness(&mut self, t: f64) {
+        self.lip_thickness = t;
+        let b = &self.bucket;
+        self.shell = Shell::new(
+            &b.edge_a,
+            &b.edge_b,
+            &b.blade,
+            &b.mouth,
+            b.heaped_capacity,
+            t,
+        );
+    }
+
+    /// Mass of a heaped bucket of loose soil, kg.
+    pub fn heaped_mass(&self) -> f64 {
+        self.bed_params.rho_loose * self.bucket.heaped_capacity
     }
 }
 
 /// Mutable soil state and the ledger.
 #[derive(Debug, Clone)]
 pub struct SoilData {
-    /// The bed now (its heights are lowered by digging).
+    /// The bed now: its surface heights (cut down, raised by deposits, slumped). Read API
+    /// for the viewer's terrain service: `bed.nx`, `bed.ny`, `bed.dx`, `bed.dy`,
+    /// `bed.origin`, `bed.at(i, j)`, `bed.heights`.
     pub bed: HeightGrid,
+    /// Thickness of loose soil on top of each bed sample, m (same layout as the heights).
+    pub loose: Vec<f64>,
+    /// Where the bed still slumps.
+    pub slump: SlumpState,
     /// Mass in the bucket, kg.
     pub payload_mass: f64,
     /// Its centre of mass, world.
     pub payload_com: Vector3<f64>,
-    /// Mass taken out of the bed, kg.
+    /// Mass cut from the bed by the edge, kg (soil pushed ahead and cut again counts again).
     pub removed_mass: f64,
     /// Mass poured into the hopper, kg.
     pub delivered_mass: f64,
-    /// Mass that did not fit, or was poured outside the hopper, kg.
+    /// Mass that did not go into the bucket or left it outside the hopper, kg: pushed
+    /// ahead of a full bucket, displaced by an edge that does not cut, spilled when tilted
+    /// or dumped beside the hopper.
     pub spilled_mass: f64,
+    /// The part of `spilled_mass` put back on the bed, kg.
+    pub respread_mass: f64,
     /// The last cut: depth (m), rake (rad), resistance.
     pub cut_depth: f64,
     pub rake: f64,
     pub resistance: Resistance,
-    /// Soil force on the bucket this step (resistance only), world, N.
+    /// Whether the edge cut this step (edge leading, mouth facing the motion, in the soil).
+    pub cutting: bool,
+    /// Cutting-edge force this step (the earthmoving equation), world, N.
     pub force: Vector3<f64>,
+    /// Bearing and friction force on the bucket body this step, world, N.
+    pub body_force: Vector3<f64>,
+    /// The whole resistive wrench on the bucket (edge and body, not the payload's weight),
+    /// about the world origin: what the step's soil limit may cut.
+    pub resist: Force,
     /// Tilt of the mouth normal from world up, rad.
     pub tilt: f64,
 }
@@ -186,15 +280,21 @@ impl SoilData {
     pub fn new(model: &SoilModel) -> SoilData {
         SoilData {
             bed: model.bed.clone(),
+            loose: vec![0.0; model.bed.heights.len()],
+            slump: SlumpState::default(),
             payload_mass: 0.0,
             payload_com: Vector3::zeros(),
             removed_mass: 0.0,
             delivered_mass: 0.0,
             spilled_mass: 0.0,
+            respread_mass: 0.0,
             cut_depth: 0.0,
             rake: 0.0,
             resistance: Resistance::default(),
+            cutting: false,
             force: Vector3::zeros(),
+            body_force: Vector3::zeros(),
+            resist: Force::ZERO,
             tilt: 0.0,
         }
     }
@@ -202,28 +302,58 @@ impl SoilData {
     /// Back to the initial bed and an empty bucket, without allocating.
     pub fn reset(&mut self, model: &SoilModel) {
         self.bed.heights.copy_from_slice(&model.bed.heights);
+        self.loose.fill(0.0);
+        self.slump = SlumpState::default();
         self.payload_mass = 0.0;
         self.removed_mass = 0.0;
         self.delivered_mass = 0.0;
         self.spilled_mass = 0.0;
+        self.respread_mass = 0.0;
+        self.cutting = false;
         self.force = Vector3::zeros();
+        self.body_force = Vector3::zeros();
+        self.resist = Force::ZERO;
     }
 
     /// `removed - (in bucket + delivered + spilled)`, kg: zero up to rounding.
     pub fn ledger_error(&self) -> f64 {
         self.removed_mass - (self.payload_mass + self.delivered_mass + self.spilled_mass)
     }
+
+    /// The bed's mass now, kg (above the model's `bed_params.base`; O(samples)).
+    pub fn bed_mass(&self, model: &SoilModel) -> f64 {
+        bed::mass(&self.bed, &self.loose, &model.bed_params)
+    }
+
+    /// Soil off the site: spilled and not put back on the bed, kg.
+    pub fn lost_mass(&self) -> f64 {
+        self.spilled_mass - self.respread_mass
+    }
+
+    /// `initial bed - (bed + bucket + hopper + off the site)`, kg: zero up to rounding.
+    pub fn mass_error(&self, model: &SoilModel) -> f64 {
+        model.initial_bed_mass
+            - (self.bed_mass(model) + self.payload_mass + self.delivered_mass + self.lost_mass())
+    }
 }
 
-/// Lowers the bed under the edge `a`-`b` towards the edge; returns the volume removed, m³.
+/// Cuts the bed under the edge `a`-`b` down to the edge; returns the mass removed, kg.
 ///
 /// A sample stands for a `dx x dy` column. The columns the edge passes over (within half a
 /// cell across it) are lowered to the edge height. A column at an end of the edge, only
 /// partly between its ends, is lowered by that fraction of the cut below the undisturbed
 /// `surface` (so passing it again does not take more), which makes the swept volume
-/// `d w L` without a one-cell error in the width. The removed volume is exactly the bed's
-/// loss either way.
-fn sweep(bed: &mut HeightGrid, a: &Vector3<f64>, b: &Vector3<f64>, surface: f64) -> f64 {
+/// `d w L` without a one-cell error in the width. The mass is the bed's own loss, column by
+/// column.
+fn sweep(
+    bed: &mut HeightGrid,
+    loose: &mut [f64],
+    slump: &mut SlumpState,
+    p: &BedParams,
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    surface: f64,
+) -> f64 {
     let reach = 0.5 * bed.dx.max(bed.dy);
     let (ex, ey) = (b.x - a.x, b.y - a.y);
     let len = (ex * ex + ey * ey).sqrt();
@@ -266,14 +396,41 @@ fn sweep(bed: &mut HeightGrid, a: &Vector3<f64>, b: &Vector3<f64>, surface: f64)
             } else {
                 z_edge + (1.0 - covered) * (surface - z_edge).max(0.0)
             };
-            let h = &mut bed.heights[j * bed.nx + i];
-            if *h > target {
-                removed += *h - target;
-                *h = target;
+            let m = take_to(bed, loose, p, j * bed.nx + i, target);
+            if m > 0.0 {
+                removed += m;
+                slump.touch(bed, i, j);
             }
         }
     }
-    removed * bed.dx * bed.dy
+    removed
+}
+
+/// Where soil goes that leaves the bucket or is pushed by the edge: the hopper, the bed
+/// around `(x, y)`, or off the site. Updates the ledger.
+#[inline]
+fn put_down(model: &SoilModel, data: &mut SoilData, at: &Vector3<f64>, mass: f64, to_hopper: bool) {
+    if mass <= 0.0 {
+        return;
+    }
+    if to_hopper
+        && let Some(hp) = &model.hopper
+        && hp.receives(at)
+    {
+        data.delivered_mass += mass;
+        return;
+    }
+    data.spilled_mass += mass;
+    data.respread_mass += deposit(
+        &mut data.bed,
+        &mut data.loose,
+        &mut data.slump,
+        &model.bed_params,
+        at.x,
+        at.y,
+        1,
+        mass,
+    );
 }
 
 /// One step of the soil stage; adds the soil and payload wrenches to `bucket_force`.
@@ -285,11 +442,12 @@ pub fn step(
     pos: &Vector3<f64>,
     twist: &Motion,
     gravity: &Vector3<f64>,
+    ground: Option<&HeightGrid>,
     h: f64,
     bucket_force: &mut Force,
 ) {
     let bk = &model.bucket;
-    let rho = model.soil.params.density;
+    let soil = &model.soil;
     let a = rot * bk.edge_a + pos;
     let b = rot * bk.edge_b + pos;
     let m = (a + b) * 0.5;
@@ -297,24 +455,31 @@ pub fn step(
     let edge = (b - a) / width;
     let up = Vector3::z();
     let blade = rot * bk.blade;
+    let mouth = rot * bk.mouth;
 
     // 1. Cutting direction, rake, depth.
     let v = twist.point_velocity(&m);
-    let mut across = v - edge * edge.dot(&v);
-    across -= up * up.dot(&across);
+    let across = v - edge * edge.dot(&v);
     let speed = across.norm();
-    let forward = if speed > 1e-9 {
+    let dir = if speed > 1e-9 {
         across / speed
     } else {
-        let mut f = -blade;
-        f -= up * up.dot(&f);
+        let f = -blade - edge * edge.dot(&blade);
         let n = f.norm();
         if n > 1e-9 { f / n } else { Vector3::x() }
     };
-    let cut_speed = v.dot(&forward).max(0.0);
-    let rake = blade.dot(&up).atan2(-blade.dot(&forward));
-    // Two cells ahead: the samples the bilinear surface uses there are not swept yet.
-    let probe = m + forward * (2.0 * data.bed.dx.max(data.bed.dy));
+    // The side of the soil surface, normal to the motion and the edge.
+    let mut side = edge.cross(&dir);
+    if side.dot(&up) < 0.0 || (side.dot(&up).abs() < 1e-9 && side.dot(&mouth) < 0.0) {
+        side = -side;
+    }
+    let rake = blade.dot(&side).atan2(-blade.dot(&dir));
+    // Two cells ahead (horizontally): the samples the bilinear surface uses there are not
+    // swept yet.
+    let mut ahead = dir - up * up.dot(&dir);
+    let an = ahead.norm();
+    ahead = if an > 1e-6 { ahead / an } else { Vector3::zeros() };
+    let probe = m + ahead * (2.0 * data.bed.dx.max(data.bed.dy));
     let surface = data.bed.height_at(probe.x, probe.y);
     // Off the bed there is no soil to cut (the bed's heights are clamped at its border).
     let depth = if data.bed.contains(m.x, m.y) {
@@ -324,71 +489,121 @@ pub fn step(
     };
     data.cut_depth = depth.max(0.0);
     data.rake = rake;
+    let lead = -blade.dot(&dir);
+    let facing = mouth.dot(&dir);
+    let cutting = depth > 0.0
+        && speed > 1e-9
+        && lead > -LEAD_SIN
+        && facing > FACE_SIN
+        && rake > 0.0
+        && rake < 150f64.to_radians();
+    data.cutting = cutting;
 
-    // 2. Resistance.
+    // 2. Cutting resistance, with the payload as surcharge and the inertial term.
+    let blend = (speed / model.engage_speed).tanh();
     data.force = Vector3::zeros();
     data.resistance = Resistance::default();
-    if depth > 0.0 && rake > 0.0 && rake < 150f64.to_radians() && cut_speed > 0.0 {
-        // The edge is loaded by at most `max_depth` of soil: deeper, the material above the
-        // bucket flows over it instead of failing in front of the blade.
-        let r = model
-            .soil
-            .resistance(rake, depth.min(model.soil.max_depth), width);
-        let blend = (cut_speed / model.engage_speed).tanh();
-        let f = (-forward * r.draft - up * r.vertical) * blend;
-        bucket_force.add(&Force::at_point(f, &m));
+    data.resist = Force::ZERO;
+    let rho_l = model.bed_params.rho_loose;
+    if cutting {
+        let fill_height = data.payload_mass / rho_l / (width * model.shell.floor_length);
+        let q = soil.params.surcharge + soil.unit_weight * fill_height;
+        let r = soil.resistance_at(rake, depth.min(soil.max_depth), width, q, speed);
+        let f = (-dir * r.draft - side * r.vertical) * blend;
+        data.resist.add(&Force::at_point(f, &m));
         data.force = f;
         data.resistance = r;
     }
 
-    // 3. Swept volume into the bucket.
-    let removed = rho * sweep(&mut data.bed, &a, &b, surface);
+    // 3. The body (and the lip when it does not cut) against the bed and the ground.
+    let mut body = Force::ZERO;
+    let mut fb = Vector3::zeros();
+    for patch in [&model.shell.floor, &model.shell.back] {
+        fb += bear(patch, soil, &data.bed, ground, rot, pos, twist, model.engage_speed, &mut body);
+    }
+    if !cutting {
+        fb += bear(&model.shell.lip, soil, &data.bed, ground, rot, pos, twist, model.engage_speed, &mut body);
+    }
+    data.body_force = fb;
+    data.resist.add(&body);
+    bucket_force.add(&data.resist);
+
+    // 4. The edge cuts the bed; into the bucket when cutting, else pushed ahead.
+    // An edge that trails (the bucket moves back first) cuts nothing; an edge that leads
+    // but does not cut (mouth away from the motion) pushes the soil ahead, if the motion
+    // has a horizontal part to push it along.
+    let sweeps = cutting || (depth > 0.0 && speed > 1e-9 && lead > -LEAD_SIN && an > 0.1);
+    let removed = if sweeps {
+        sweep(
+            &mut data.bed,
+            &mut data.loose,
+            &mut data.slump,
+            &model.bed_params,
+            &a,
+            &b,
+            surface,
+        )
+    } else {
+        0.0
+    };
+    let capacity = model.heaped_mass();
     if removed > 0.0 {
-        let space = (rho * bk.heaped_capacity - data.payload_mass).max(0.0);
-        let taken = removed.min(space);
-        data.payload_mass += taken;
-        data.spilled_mass += removed - taken;
         data.removed_mass += removed;
+        let taken = if cutting {
+            removed.min((capacity - data.payload_mass).max(0.0))
+        } else {
+            0.0
+        };
+        data.payload_mass += taken;
+        put_down(model, data, &probe, removed - taken, false);
     }
 
-    // 4. Dumping.
-    let mouth = rot * bk.mouth;
+    // 5. Out of the cut, what the tilted bucket cannot hold pours over the edge.
     data.tilt = mouth.dot(&up).clamp(-1.0, 1.0).acos();
-    let mut poured = 0.0;
-    if data.tilt > bk.dump_angle && data.payload_mass > 0.0 {
-        let full_tilt = 15f64.to_radians();
-        let rate = rho * bk.heaped_capacity / bk.release_time
-            * ((data.tilt - bk.dump_angle) / full_tilt).min(1.0);
-        poured = (rate * h).min(data.payload_mass);
-        data.payload_mass -= poured;
-        if data.payload_mass < 1e-12 * rho * bk.heaped_capacity {
-            // The rounding residue goes too, so that an empty bucket is exactly empty.
-            poured += data.payload_mass;
-            data.payload_mass = 0.0;
+    // (Below the surface the soil around the bucket holds the load in.)
+    if depth <= 0.0 && data.payload_mass > 0.0 {
+        let hold = (bk.dump_angle - std::f64::consts::FRAC_PI_4).max(0.0);
+        let keep = ((bk.dump_angle - data.tilt) / (bk.dump_angle - hold)).clamp(0.0, 1.0);
+        let excess = data.payload_mass - capacity * keep;
+        if excess > 0.0 {
+            let mut poured = excess.min(capacity / bk.release_time * h);
+            data.payload_mass -= poured;
+            if data.payload_mass < 1e-12 * capacity {
+                // The rounding residue goes too, so that an empty bucket is exactly empty.
+                poured += data.payload_mass;
+                data.payload_mass = 0.0;
+            }
+            put_down(model, data, &m, poured, true);
         }
     }
-    finish(model, data, rot, pos, gravity, bucket_force, poured, &m);
-}
 
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn finish(
-    model: &SoilModel,
-    data: &mut SoilData,
-    rot: &Matrix3<f64>,
-    pos: &Vector3<f64>,
-    gravity: &Vector3<f64>,
-    bucket_force: &mut Force,
-    poured: f64,
-    lip: &Vector3<f64>,
-) {
-    if poured > 0.0 {
-        match &model.hopper {
-            Some(hp) if hp.receives(lip) => data.delivered_mass += poured,
-            _ => data.spilled_mass += poured,
-        }
+    // 6. Slumping, bounded, except where the bucket holds the soil.
+    let mut fwd = up.cross(&edge);
+    if fwd.dot(&blade) > 0.0 {
+        fwd = -fwd;
     }
-    // 5. Payload weight.
+    let fw = fwd.norm();
+    let in_soil = data.bed.contains(m.x, m.y) && depth > -0.05;
+    let hold = (in_soil && fw > 1e-6).then(|| {
+        let cell = data.bed.dx.max(data.bed.dy);
+        Footprint {
+            center: [m.x, m.y],
+            along: [edge.x / (1.0 - edge.z * edge.z).sqrt(), edge.y / (1.0 - edge.z * edge.z).sqrt()],
+            ahead: [fwd.x / fw, fwd.y / fw],
+            half_width: 0.5 * width + cell,
+            behind: model.shell.floor_length + cell,
+            front: 3.0 * cell,
+        }
+    });
+    slump(
+        &mut data.bed,
+        &mut data.loose,
+        &mut data.slump,
+        &model.bed_params,
+        hold.as_ref(),
+    );
+
+    // 7. Payload weight.
     data.payload_com = rot * model.bucket.payload_com + pos;
     if data.payload_mass > 0.0 {
         bucket_force.add(&Force::at_point(

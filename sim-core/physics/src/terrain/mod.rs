@@ -5,13 +5,18 @@
 //! - [`tire`]: disc tires on the grid with longitudinal and lateral LuGre (Fig. 9)
 //! - [`soil`]: soil parameters and the excavation resistance of a cutting edge (Reece's
 //!   fundamental earthmoving equation with McKyes' wedge factors)
-//! - [`bucket`]: bucket fill by swept volume, payload, dumping, delivery to the hopper, and
-//!   the mass ledger
+//! - [`bucket`]: the bucket in the soil: cutting only with the edge leading and the mouth
+//!   facing the motion, fill, spill, dumping, delivery to the hopper, the mass ledger
+//! - [`bed`]: the soil bed as a mass-keeping heightfield with a loose layer: cut, deposit,
+//!   slump to the angle of repose
+//! - [`shell`]: the bucket body's bearing resistance against the bed and the ground
 //!
 //! The stages run inside [`crate::contact::step`], which owns their state.
 
+pub mod bed;
 pub mod bucket;
 pub mod heightfield;
 pub mod lugre;
+pub mod shell;
 pub mod soil;
 pub mod tire;

@@ -56,6 +56,97 @@ pub struct SoilParams {
     pub adhesion: f64,
     /// q, surcharge on the soil surface in front of the blade, Pa.
     pub surcharge: f64,
+    /// Swell: loose volume / bank volume - 1 (the loose density is `density / (1 + swell)`).
+    pub swell: f64,
+    /// Angle of repose of the loose soil, rad: heaps and cut faces slump to it.
+    pub repose_angle: f64,
+}
+
+/// The soil types a site can name (`<soil type="…">`), each with cited parameters; see
+/// `models/excavator/README.md` ("Soil types") for the sources and ranges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SoilKind {
+    DrySand,
+    Loam,
+    Clay,
+    Gravel,
+}
+
+impl SoilKind {
+    /// Every kind with its name in the model files.
+    pub const ALL: [(&'static str, SoilKind); 4] = [
+        ("dry_sand", SoilKind::DrySand),
+        ("loam", SoilKind::Loam),
+        ("clay", SoilKind::Clay),
+        ("gravel", SoilKind::Gravel),
+    ];
+
+    /// The kind named `name` in a model file.
+    pub fn from_name(name: &str) -> Option<SoilKind> {
+        SoilKind::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|&(_, k)| k)
+    }
+
+    /// The parameters of this kind.
+    ///
+    /// Bank density and swell: Caterpillar Performance Handbook, "Weights of materials"
+    /// (sand dry 1600 kg/m³ bank, 12 % swell; earth/loam dry packed 1900, 25 %; clay
+    /// natural bed 2020, 22 %; gravel dry 1900, 12 %). Friction angles: Das, *Principles of
+    /// Geotechnical Engineering*, typical drained values (dense sand 35-38°, gravel
+    /// 37-45°, silty/loamy soils 27-33°, clay in undrained digging ~ 0-20° with
+    /// c = 10-50 kPa). Soil-tool friction δ ≈ ⅔ φ for steel (Miedema, *The Delft Sand,
+    /// Clay and Rock Cutting Model*, 2014, §5 after Hatamura & Chijiiwa: δ = 26.6° for φ =
+    /// 38°), adhesion ≈ ½ c for clays (McKyes, *Soil Cutting and Tillage*, 1985, ch. 4).
+    /// Angles of repose of the loose material: dry sand 34°, loam 35°, clay 40°, gravel 40°
+    /// (within the ranges of the bulk-handling tables, e.g. CEMA, *Belt Conveyors for Bulk
+    /// Materials*, material characteristics table).
+    pub fn params(self) -> SoilParams {
+        let deg = |d: f64| d.to_radians();
+        match self {
+            SoilKind::DrySand => SoilParams {
+                density: 1600.0,
+                cohesion: 0.0,
+                friction_angle: deg(35.0),
+                tool_friction_angle: deg(23.0),
+                adhesion: 0.0,
+                surcharge: 0.0,
+                swell: 0.12,
+                repose_angle: deg(34.0),
+            },
+            SoilKind::Loam => SoilParams {
+                density: 1900.0,
+                cohesion: 10e3,
+                friction_angle: deg(30.0),
+                tool_friction_angle: deg(20.0),
+                adhesion: 5e3,
+                surcharge: 0.0,
+                swell: 0.25,
+                repose_angle: deg(35.0),
+            },
+            SoilKind::Clay => SoilParams {
+                density: 2020.0,
+                cohesion: 30e3,
+                friction_angle: deg(15.0),
+                tool_friction_angle: deg(10.0),
+                adhesion: 15e3,
+                surcharge: 0.0,
+                swell: 0.22,
+                repose_angle: deg(40.0),
+            },
+            SoilKind::Gravel => SoilParams {
+                density: 1900.0,
+                cohesion: 0.0,
+                friction_angle: deg(40.0),
+                tool_friction_angle: deg(27.0),
+                adhesion: 0.0,
+                surcharge: 0.0,
+                swell: 0.12,
+                repose_angle: deg(40.0),
+            },
+        }
+    }
 }
 
 impl SoilParams {
@@ -68,7 +159,14 @@ impl SoilParams {
             tool_friction_angle: 22f64.to_radians(),
             adhesion: 0.0,
             surcharge: 0.0,
+            swell: 0.12,
+            repose_angle: 34f64.to_radians(),
         }
+    }
+
+    /// ρ_loose = ρ / (1 + swell), kg/m³: the density of cut, carried and dumped soil.
+    pub fn loose_density(&self) -> f64 {
+        self.density / (1.0 + self.swell)
     }
 
     /// Every value checked; the error names the parameter.
@@ -80,6 +178,8 @@ impl SoilParams {
             ("tool_friction_angle", self.tool_friction_angle),
             ("adhesion", self.adhesion),
             ("surcharge", self.surcharge),
+            ("swell", self.swell),
+            ("repose_angle", self.repose_angle),
         ];
         for (name, v) in all {
             if !v.is_finite() {
@@ -93,6 +193,7 @@ impl SoilParams {
             ("cohesion", self.cohesion),
             ("adhesion", self.adhesion),
             ("surcharge", self.surcharge),
+            ("swell", self.swell),
         ] {
             if v < 0.0 {
                 return Err(SoilError::new(name, v, "must be >= 0"));
@@ -106,6 +207,16 @@ impl SoilParams {
             if !(0.0..=max).contains(&v) {
                 return Err(SoilError::new(name, v, "must lie in [0, 60°] (radians)"));
             }
+        }
+        if self.swell > 1.0 {
+            return Err(SoilError::new("swell", self.swell, "must be <= 1 (100 %)"));
+        }
+        if !(self.repose_angle > 0.0 && self.repose_angle < 80f64.to_radians()) {
+            return Err(SoilError::new(
+                "repose_angle",
+                self.repose_angle,
+                "must lie in (0, 80°) (radians)",
+            ));
         }
         Ok(())
     }
@@ -148,6 +259,8 @@ pub struct NFactors {
     pub n_c: f64,
     pub n_q: f64,
     pub n_ca: f64,
+    /// McKyes' acceleration factor: the inertial term is `(γ v² / g) d N_a w`.
+    pub n_a: f64,
 }
 
 /// The N-factors for rake `alpha`, failure angle `beta`, friction `phi`, tool friction
@@ -165,6 +278,7 @@ pub fn n_factors(alpha: f64, beta: f64, phi: f64, delta: f64) -> Option<NFactors
         n_c: (1.0 + cb * cbp) / d,
         n_q: (ca + cb) / d,
         n_ca: (1.0 - ca * cbp) / d,
+        n_a: (beta.tan() + cbp) / (d * (1.0 + beta.tan() * ca)),
     })
 }
 
@@ -195,7 +309,24 @@ pub struct Soil {
     pub unit_weight: f64,
     /// Deepest cut the table covers, m (deeper cuts use its last row).
     pub max_depth: f64,
+    /// Bearing capacity factors `(N_c, N_q, N_γ)` of the soil: Prandtl-Reissner
+    /// `N_q = e^(π tan φ) tan²(45° + φ/2)`, `N_c = (N_q - 1) cot φ` (`2 + π` at φ = 0),
+    /// Vesić `N_γ = 2 (N_q + 1) tan φ` (Das, *Principles of Foundation Engineering*, ch. 3).
+    pub bearing: [f64; 3],
     beta_table: Vec<f64>,
+}
+
+/// Bearing capacity factors `(N_c, N_q, N_γ)` at friction angle `phi`.
+pub fn bearing_factors(phi: f64) -> [f64; 3] {
+    let t = phi.tan();
+    let nq = (std::f64::consts::PI * t).exp()
+        * (std::f64::consts::FRAC_PI_4 + 0.5 * phi).tan().powi(2);
+    let nc = if phi > 1e-6 {
+        (nq - 1.0) / t
+    } else {
+        2.0 + std::f64::consts::PI
+    };
+    [nc, nq, 2.0 * (nq + 1.0) * t]
 }
 
 impl Soil {
@@ -212,6 +343,7 @@ impl Soil {
             params,
             unit_weight: params.density * gravity,
             max_depth,
+            bearing: bearing_factors(params.friction_angle),
             beta_table: vec![0.0; RAKE_STEPS * DEPTH_STEPS],
         };
         for i in 0..RAKE_STEPS {
@@ -284,9 +416,25 @@ impl Soil {
     }
 
     /// Reece's equation with McKyes' factors for a blade of `width` at `rake` (clamped to
-    /// the table's range) cutting at `depth`.
+    /// the table's range) cutting at `depth`, quasi-static, with the soil's own surcharge.
     #[inline]
     pub fn resistance(&self, rake: f64, depth: f64, width: f64) -> Resistance {
+        self.resistance_at(rake, depth, width, self.params.surcharge, 0.0)
+    }
+
+    /// The full equation: surcharge `q` (Pa) on the surface ahead and cutting speed `v`
+    /// (m/s) for McKyes' inertial term `(γ v² / g) d N_a w` (the momentum given to the soil
+    /// that moves up the blade). The failure angle is the table's (minimizing at the soil's
+    /// own surcharge and at rest); `P` is flat at its minimum, so this is second order.
+    #[inline]
+    pub fn resistance_at(
+        &self,
+        rake: f64,
+        depth: f64,
+        width: f64,
+        surcharge: f64,
+        speed: f64,
+    ) -> Resistance {
         if depth <= 0.0 || width <= 0.0 {
             return Resistance::default();
         }
@@ -296,10 +444,12 @@ impl Soil {
         let Some(n) = n_factors(alpha, beta, s.friction_angle, s.tool_friction_angle) else {
             return Resistance::default();
         };
+        let inertial = s.density * speed * speed;
         let p = (self.unit_weight * depth * depth * n.n_gamma
             + s.cohesion * depth * n.n_c
-            + s.surcharge * depth * n.n_q
-            + s.adhesion * depth * n.n_ca)
+            + surcharge * depth * n.n_q
+            + s.adhesion * depth * n.n_ca
+            + inertial * depth * n.n_a)
             * width;
         let ca = s.adhesion * depth * width / alpha.sin();
         let ad = alpha + s.tool_friction_angle;
@@ -349,6 +499,8 @@ mod tests {
             tool_friction_angle: 0.0,
             adhesion: 0.0,
             surcharge: 0.0,
+            swell: 0.0,
+            repose_angle: 0.6,
         };
         let soil = Soil::new(params, 9.81, 1.0).unwrap();
         let d = 0.4;

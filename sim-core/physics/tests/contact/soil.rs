@@ -14,7 +14,7 @@ const H: f64 = 1e-3;
 /// The wedge of McKyes' method solved as a 2 x 2 force balance (blade force P at δ from the
 /// blade normal, failure-plane force R at φ from its normal), minimized over the failure
 /// angle β by a fine scan. Returns (draft H, vertical V).
-fn wedge_reference(s: &SoilParams, alpha: f64, d: f64, w: f64) -> (f64, f64) {
+fn wedge_reference(s: &SoilParams, alpha: f64, d: f64, w: f64, v: f64) -> (f64, f64) {
     let gamma = s.density * G;
     let mut best = (f64::INFINITY, 0.0);
     let mut beta = 0.1f64.to_radians();
@@ -25,6 +25,9 @@ fn wedge_reference(s: &SoilParams, alpha: f64, d: f64, w: f64) -> (f64, f64) {
         let surcharge = s.surcharge * w * d * (ca / sa + cb / sb);
         let adhesion = s.adhesion * d * w / sa;
         let cohesion = s.cohesion * d * w / sb;
+        // McKyes' inertial force: the soil entering the wedge at the cutting speed is
+        // accelerated along the failure plane, `ρ v² d w sin α / sin(α + β)` along it.
+        let accel = s.density * v * v * d * w * sa / (alpha + beta).sin();
         // Blade on soil: P (sin(α+δ), cos(α+δ)) - C_a t_b, t_b = (-cos α, sin α).
         // Plane on soil: R (-sin(β+φ), cos(β+φ)) - C t_f, t_f = (cos β, sin β).
         let (a11, a12) = (
@@ -35,8 +38,8 @@ fn wedge_reference(s: &SoilParams, alpha: f64, d: f64, w: f64) -> (f64, f64) {
             (alpha + s.tool_friction_angle).cos(),
             (beta + s.friction_angle).cos(),
         );
-        let b1 = -(adhesion * ca) + cohesion * cb;
-        let b2 = weight + surcharge + adhesion * sa + cohesion * sb;
+        let b1 = -(adhesion * ca) + (cohesion + accel) * cb;
+        let b2 = weight + surcharge + adhesion * sa + (cohesion + accel) * sb;
         let det = a11 * a22 - a12 * a21;
         let p = (b1 * a22 - a12 * b2) / det;
         let r = (a11 * b2 - b1 * a21) / det;
@@ -57,7 +60,8 @@ fn bucket(alpha: f64, width: f64, capacity: f64) -> BucketSpec {
         edge_a: Vector3::new(0.0, -0.5 * width, 0.0),
         edge_b: Vector3::new(0.0, 0.5 * width, 0.0),
         blade: Vector3::new(-alpha.cos(), 0.0, alpha.sin()),
-        mouth: Vector3::z(),
+        // The opening faces forward and a little up: a drag along +x cuts.
+        mouth: Vector3::new(1.0, 0.0, 0.3).normalize(),
         heaped_capacity: capacity,
         payload_com: Vector3::new(-0.4, 0.0, 0.3),
         dump_angle: 100f64.to_radians(),
@@ -126,6 +130,7 @@ fn straight_cut_at_constant_depth_and_speed_matches_the_earthmoving_equation_wit
                 tool_friction_angle: 10f64.to_radians(),
                 adhesion: 8e3,
                 surcharge: 0.0,
+                ..SoilParams::sand()
             },
             75.0,
             0.15,
@@ -142,7 +147,9 @@ fn straight_cut_at_constant_depth_and_speed_matches_the_earthmoving_equation_wit
         let mut data = ContactData::new(&model);
         let speed = 0.5;
         let start = Vector3::new(-1.0, 0.0, -depth);
-        let (mut sum_h, mut sum_v, mut n) = (0.0, 0.0, 0);
+        let (mut sum_h, mut sum_v, mut sum_q, mut n) = (0.0, 0.0, 0.0, 0);
+        let sm = model.soil.as_ref().unwrap();
+        let floor = sm.shell.floor_length;
         let steps = 6000;
         for i in 0..steps {
             let t = i as f64 * H;
@@ -158,11 +165,23 @@ fn straight_cut_at_constant_depth_and_speed_matches_the_earthmoving_equation_wit
                 let f = data.soil.as_ref().unwrap().force;
                 sum_h += -f.x;
                 sum_v += -f.z;
+                // The payload's surcharge on the wedge, as the stage applies it.
+                let sd = data.soil.as_ref().unwrap();
+                sum_q += sm.soil.unit_weight * sd.payload_mass
+                    / sm.bed_params.rho_loose
+                    / (width * floor);
                 n += 1;
             }
         }
         let (h_sim, v_sim) = (sum_h / n as f64, sum_v / n as f64);
-        let (h_ref, v_ref) = wedge_reference(&params, alpha, depth, width);
+        // The force is linear in the surcharge at a given failure angle and the angle is
+        // flat at the minimum, so the mean force is the force at the mean surcharge. The
+        // cut is slow (0.5 m/s): the inertial term is in the reference too, below 1 %.
+        let with_fill = SoilParams {
+            surcharge: params.surcharge + sum_q / n as f64,
+            ..params
+        };
+        let (h_ref, v_ref) = wedge_reference(&with_fill, alpha, depth, width, speed);
         let err = (h_sim - h_ref) / h_ref;
         let sd = data.soil.as_ref().unwrap();
         let travelled = speed * steps as f64 * H;
@@ -222,13 +241,17 @@ fn dig_dump_cycle_conserves_mass_within_0_1_percent_and_delivers_into_the_hopper
     b.soil(sm);
     let model = b.build().unwrap();
     let mut data = ContactData::new(&model);
-    let tilt = 150f64.to_radians();
+    // The mouth faces forward while digging (θ = 0); curled to face up (θ = -73°) it
+    // carries a heaped load; tilted to θ = 80° (the mouth 153° from up) it dumps. The
+    // edge lies on the body's rotation axis, so curling does not move it.
+    let (curl, tilt) = (-73f64.to_radians(), 80f64.to_radians());
     let keys = [
         (0.0, -1.0, 0.1, 0.0),
         (1.0, -0.7, -0.25, 0.0),
         (4.0, 0.5, -0.25, 0.0),
-        (5.0, 0.5, 1.5, 0.0),
-        (7.0, 6.75, 1.5, 0.0),
+        (4.5, 0.5, -0.25, curl),
+        (5.0, 0.5, 1.5, curl),
+        (7.0, 6.75, 1.5, curl),
         (9.0, 6.75, 1.5, tilt),
         (11.0, 6.75, 1.5, tilt),
         (12.0, 6.75, 1.5, 0.0),
@@ -255,20 +278,25 @@ fn dig_dump_cycle_conserves_mass_within_0_1_percent_and_delivers_into_the_hopper
         }
     }
     let sd = data.soil.as_ref().unwrap();
-    let removed_bed = params.density * (v0 - sd.bed.column_volume(-1.0));
+    let sm = model.soil.as_ref().unwrap();
     let accounted = sd.payload_mass + sd.delivered_mass + sd.spilled_mass;
+    let lost_bed = sm.initial_bed_mass - sd.bed_mass(sm);
     println!(
-        "removed {:.3} kg (bed says {removed_bed:.3}), in bucket {:.3}, delivered {:.3} (after first dump {delivered_after_first:.3}), spilled {:.3}; ledger error {:.3e} kg",
+        "removed {:.3} kg (the bed lost {lost_bed:.3}), in bucket {:.3}, delivered {:.3} (after first dump {delivered_after_first:.3}), spilled {:.3} ({:.3} back on the bed); ledger error {:.3e} kg, mass error {:.3e} kg",
         sd.removed_mass,
         sd.payload_mass,
         sd.delivered_mass,
         sd.spilled_mass,
-        sd.ledger_error()
+        sd.respread_mass,
+        sd.ledger_error(),
+        sd.mass_error(sm)
     );
+    let _ = v0;
     assert!(((sd.removed_mass - accounted) / sd.removed_mass).abs() < 1e-3);
-    assert!(((removed_bed - sd.removed_mass) / sd.removed_mass).abs() < 1e-3);
-    // The first pass overfills the bucket: a full heaped load reaches the hopper.
-    let full = params.density * capacity;
+    assert!(sd.mass_error(sm).abs() < 1e-3 * sd.delivered_mass);
+    // The first pass overfills the bucket: a full heaped load (loose density) reaches the
+    // hopper.
+    let full = sm.heaped_mass();
     assert!(((delivered_after_first - full) / full).abs() < 1e-3);
     assert!(sd.spilled_mass > 0.0 && sd.payload_mass.abs() < 1e-9);
 }

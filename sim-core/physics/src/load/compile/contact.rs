@@ -212,6 +212,9 @@ pub fn compile(spec: &MachineSpec, bodies: &[Body]) -> Result<ContactModel, Load
         if let Some(v) = s.engage_speed {
             sm.engage_speed = v;
         }
+        if let Some(t) = s.lip_thickness {
+            sm.set_lip_thickness(t);
+        }
         b.soil(sm);
     }
     b.build().map_err(|e| match cs.tires.first() {

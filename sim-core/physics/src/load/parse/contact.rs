@@ -11,7 +11,7 @@ use crate::load::spec::*;
 use crate::terrain::bucket::Hopper;
 use crate::terrain::heightfield::{HeightGrid, HeightGridError};
 use crate::terrain::lugre::LuGre;
-use crate::terrain::soil::SoilParams;
+use crate::terrain::soil::{SoilKind, SoilParams};
 use crate::terrain::tire::TireSpec;
 use nalgebra::Vector3;
 use std::path::Path;
@@ -378,6 +378,10 @@ const SOIL_ATTRS: &[&str] = &[
     "tool_friction_angle",
     "adhesion",
     "surcharge",
+    "swell",
+    "repose_angle",
+    "type",
+    "lip_thickness",
     "max_depth",
     "engage_speed",
     "nx",
@@ -400,14 +404,32 @@ pub(super) fn read_soil(c: &El<'_>, spec: &mut MachineSpec) -> Result<(), LoadEr
             first.source.at()
         ))));
     }
-    let sand = SoilParams::sand();
+    // A named soil type gives every default; attributes override single values.
+    let base = match c.opt_str("type") {
+        None => SoilParams::sand(),
+        Some(name) => match SoilKind::from_name(name) {
+            Some(k) => k.params(),
+            None => {
+                let known: Vec<&str> = SoilKind::ALL.iter().map(|(n, _)| *n).collect();
+                return Err(c.attr_invalid(
+                    "type",
+                    format!(
+                        "unknown soil type '{name}'; known types: {}",
+                        known.join(", ")
+                    ),
+                ));
+            }
+        },
+    };
     let params = SoilParams {
-        density: c.f64_or("density", sand.density)?,
-        cohesion: c.f64_or("cohesion", sand.cohesion)?,
-        friction_angle: c.f64_or("friction_angle", sand.friction_angle)?,
-        tool_friction_angle: c.f64_or("tool_friction_angle", sand.tool_friction_angle)?,
-        adhesion: c.f64_or("adhesion", sand.adhesion)?,
-        surcharge: c.f64_or("surcharge", sand.surcharge)?,
+        density: c.f64_or("density", base.density)?,
+        cohesion: c.f64_or("cohesion", base.cohesion)?,
+        friction_angle: c.f64_or("friction_angle", base.friction_angle)?,
+        tool_friction_angle: c.f64_or("tool_friction_angle", base.tool_friction_angle)?,
+        adhesion: c.f64_or("adhesion", base.adhesion)?,
+        surcharge: c.f64_or("surcharge", base.surcharge)?,
+        swell: c.f64_or("swell", base.swell)?,
+        repose_angle: c.f64_or("repose_angle", base.repose_angle)?,
     };
     params
         .check()
@@ -430,6 +452,7 @@ pub(super) fn read_soil(c: &El<'_>, spec: &mut MachineSpec) -> Result<(), LoadEr
         params,
         max_depth: c.opt_positive("max_depth")?.unwrap_or(1.0),
         engage_speed: c.opt_positive("engage_speed")?,
+        lip_thickness: c.opt_positive("lip_thickness")?,
         bed: read_grid(c)?,
         hopper,
         source: c.source(),

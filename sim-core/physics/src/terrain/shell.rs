@@ -1,0 +1,186 @@
+//! The bucket body against the soil bed and the ground: bearing (penetration) resistance
+//! on the outside of the floor, the back wall and the lip.
+//!
+//! (bucket pose and twist, bed, ground) => (wrench on the bucket)
+//!
+//! The cutting edge meets the fundamental earthmoving equation only while it *cuts*: edge
+//! leading, mouth facing the motion ([`super::bucket`]). Every other motion into the soil
+//! (a plunge, a push back first, the heel pressed into the trench floor) loads the body.
+//! The body is three plane patches built from the bucket description (vectors in the
+//! bucket frame): the floor, from the edge along `blade` for `L = √(V_heaped / w)`, its
+//! outside facing away from the mouth; the back wall at the heel, `L` high, its outside
+//! along `blade`; and the lip, the edge's thickness `t` facing `-blade`. Each patch is
+//! sampled at a few points; a point below the surface (the bed where it lies over the bed,
+//! else the ground) moving into the soil along the patch's outward normal `n` meets the
+//! ultimate bearing pressure of a strip footing at that depth (Terzaghi with Vesić's
+//! `N_γ`; Das, *Principles of Foundation Engineering*, ch. 3):
+//!
+//! `q_u = (c N_c + ½ γ B N_γ) min(z / z_m, 1) + γ z N_q`
+//!
+//! with the patch's short side `B` and the depth `z` of the point, the cohesion and width
+//! terms mobilized over the first `z_m` = 50 mm of penetration (so that the force is
+//! continuous at first touch). The normal force on the point's share of the area is
+//! blended in over the engagement speed like the cutting resistance, with soil-tool
+//! friction `tan δ` against the sliding velocity. Like the cutting resistance it is a
+//! plastic reaction: it stops the body, never pushes it out (the step's soil limit).
+//!
+//! The ground outside the pit is taken as the same soil, undisturbed; the boom and the arm
+//! are not sampled (follow-up: they reach the ground only in poses the trench cycle does
+//! not use).
+
+use super::heightfield::HeightGrid;
+use super::soil::Soil;
+use crate::math::spatial::{Force, Motion};
+use nalgebra::{Matrix3, Vector3};
+
+/// Points per patch at most.
+const POINTS: usize = 6;
+
+/// Penetration over which cohesion and the width term are mobilized, m.
+const MOBILIZE_DEPTH: f64 = 0.05;
+
+/// One plane patch of the bucket body. Bucket frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Patch {
+    pub points: [Vector3<f64>; POINTS],
+    pub count: usize,
+    /// Outward unit normal.
+    pub normal: Vector3<f64>,
+    /// Area per point, m².
+    pub area: f64,
+    /// Short side, m (the footing width of the bearing formula).
+    pub width: f64,
+}
+
+impl Patch {
+    fn new(corner: Vector3<f64>, u: Vector3<f64>, v: Vector3<f64>, nu: usize, nv: usize, normal: Vector3<f64>) -> Patch {
+        let mut points = [Vector3::zeros(); POINTS];
+        let mut count = 0;
+        for a in 0..nu {
+            for b in 0..nv {
+                let fu = (a as f64 + 0.5) / nu as f64;
+                let fv = (b as f64 + 0.5) / nv as f64;
+                points[count] = corner + u * fu + v * fv;
+                count += 1;
+            }
+        }
+        let (lu, lv) = (u.norm(), v.norm());
+        Patch {
+            points,
+            count,
+            normal,
+            area: lu * lv / count as f64,
+            width: lu.min(lv),
+        }
+    }
+}
+
+/// The bucket body: floor, back wall, lip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shell {
+    pub floor: Patch,
+    pub back: Patch,
+    pub lip: Patch,
+    /// Floor length `L`, m.
+    pub floor_length: f64,
+}
+
+impl Shell {
+    /// From the edge ends, the unit blade and mouth directions, the heaped capacity and the
+    /// lip thickness (bucket frame).
+    pub fn new(
+        edge_a: &Vector3<f64>,
+        edge_b: &Vector3<f64>,
+        blade: &Vector3<f64>,
+        mouth: &Vector3<f64>,
+        capacity: f64,
+        lip_thickness: f64,
+    ) -> Shell {
+        let e = edge_b - edge_a;
+        let w = e.norm();
+        let u = e / w;
+        let l = (capacity / w).sqrt();
+        // The mouth plane's ray from the lip over the bucket, and the floor's inside normal
+        // towards it; the outside is the opposite side.
+        let mut r = u.cross(mouth);
+        if r.dot(blade) < 0.0 {
+            r = -r;
+        }
+        let mut inside = r - blade * r.dot(blade);
+        inside -= u * u.dot(&inside);
+        let inside = if inside.norm() > 1e-6 {
+            inside.normalize()
+        } else {
+            // Mouth plane along the floor: the inside is towards the mouth.
+            let m = mouth - blade * mouth.dot(blade) - u * u.dot(mouth);
+            if m.norm() > 1e-6 { m.normalize() } else { u.cross(blade) }
+        };
+        let heel_a = edge_a + blade * l;
+        Shell {
+            floor: Patch::new(*edge_a, e, blade * l, 3, 2, -inside),
+            back: Patch::new(heel_a, e, inside * l, 3, 2, *blade),
+            lip: Patch::new(*edge_a - blade * (0.5 * lip_thickness), e, blade * lip_thickness, 3, 1, -blade),
+            floor_length: l,
+        }
+    }
+}
+
+/// The soil surface under world `(x, y)`: the bed over the bed, else the ground, else none.
+#[inline]
+pub fn surface(bed: &HeightGrid, ground: Option<&HeightGrid>, x: f64, y: f64) -> Option<f64> {
+    if bed.contains(x, y) {
+        Some(bed.height_at(x, y))
+    } else {
+        ground.map(|g| g.height_at(x, y))
+    }
+}
+
+/// Bearing and friction of one patch; adds to `out` (about the world origin) and returns
+/// the resultant force, world.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn bear(
+    patch: &Patch,
+    soil: &Soil,
+    bed: &HeightGrid,
+    ground: Option<&HeightGrid>,
+    rot: &Matrix3<f64>,
+    pos: &Vector3<f64>,
+    twist: &Motion,
+    engage_speed: f64,
+    out: &mut Force,
+) -> Vector3<f64> {
+    let s = &soil.params;
+    let [nc, nq, ng] = soil.bearing;
+    let gamma = soil.unit_weight;
+    let mu = s.tool_friction_angle.tan();
+    let n = rot * patch.normal;
+    let mut total = Vector3::zeros();
+    for p in &patch.points[..patch.count] {
+        let pw = rot * p + pos;
+        let Some(top) = surface(bed, ground, pw.x, pw.y) else {
+            continue;
+        };
+        let z = top - pw.z;
+        if z <= 0.0 {
+            continue;
+        }
+        let v = twist.point_velocity(&pw);
+        let vn = v.dot(&n);
+        if vn <= 0.0 {
+            continue;
+        }
+        let q = (s.cohesion * nc + 0.5 * gamma * patch.width * ng) * (z / MOBILIZE_DEPTH).min(1.0)
+            + gamma * z.min(soil.max_depth) * nq;
+        let fn_ = q * patch.area * (vn / engage_speed).tanh();
+        let mut f = -n * fn_;
+        let vt = v - n * vn;
+        let st = vt.norm();
+        if st > 1e-9 {
+            f -= vt / st * (mu * fn_ * (st / engage_speed).tanh());
+        }
+        out.add(&Force::at_point(f, &pw));
+        total += f;
+    }
+    total
+}
