@@ -35,7 +35,7 @@
 
 use super::heightfield::HeightGrid;
 
-/// Samples the slump visits per step at most (each: two neighbour pairs).
+/// Samples the slump visits per step at most (each: its four neighbour pairs).
 pub const SLUMP_BUDGET: usize = 256;
 
 /// Drops below this are left alone, m (no endless creeping by rounding).
@@ -245,6 +245,7 @@ pub fn slump(
             state.moved = true;
             continue;
         }
+        // All four neighbours: the region's border samples pair with samples outside it.
         let mut moved = false;
         if i + 1 < nx && !held(i + 1, j) {
             moved |= relax(bed, loose, p, k, k + 1, dx);
@@ -252,20 +253,28 @@ pub fn slump(
         if j + 1 < bed.ny && !held(i, j + 1) {
             moved |= relax(bed, loose, p, k, k + nx, dy);
         }
+        if i > 0 && !held(i - 1, j) {
+            moved |= relax(bed, loose, p, k, k - 1, dx);
+        }
+        if j > 0 && !held(i, j - 1) {
+            moved |= relax(bed, loose, p, k, k - nx, dy);
+        }
         if moved {
             state.moved = true;
             // A move at the region's border can steepen the drop just outside it.
-            if i <= i0 || i + 1 >= i1 || j <= j0 || j + 1 >= j1 {
+            if i <= i0 + 1 || i + 2 >= i1 || j <= j0 + 1 || j + 2 >= j1 {
                 let g = [
-                    i.saturating_sub(1),
+                    i.saturating_sub(2),
                     (i + 2).min(nx - 1),
-                    j.saturating_sub(1),
+                    j.saturating_sub(2),
                     (j + 2).min(bed.ny - 1),
                 ];
                 grow = Some(match grow {
                     None => g,
                     Some([a, b, c, d]) => [a.min(g[0]), b.max(g[1]), c.min(g[2]), d.max(g[3])],
                 });
+                // The region grows: the rest of this step's budget waits for it.
+                break;
             }
         }
     }

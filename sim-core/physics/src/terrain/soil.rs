@@ -29,15 +29,20 @@
 //! studies use for a bucket's cutting edge; it takes exactly the parameters the excavator
 //! paper names for the environment (density, cohesion, internal friction, soil-tool
 //! friction, surcharge) and nothing that has to be fitted, and it costs one table look-up
-//! and a few trigonometric functions per step. Its limits: quasi-static (no inertia or rate
-//! term), a flat blade in plane strain (the bucket's side plates are not counted), and no
-//! soil state beyond the surface height. The Balovnev and Zelenin models need fitted
+//! and a few trigonometric functions per step. Its limits: no rate term beyond McKyes'
+//! inertial one, a flat blade in plane strain (the bucket's side plates are not counted),
+//! and no soil state beyond the surface height and the loose layer of the bed. The Balovnev and Zelenin models need fitted
 //! coefficients for the bucket shape; the discrete-element route is far beyond 5 µs.
 //!
 //! `β` is found at set-up: a table over rake angle (1° steps) and depth holds the
-//! minimizing `β` (golden section) for this soil; at run time it is interpolated and the
-//! factors are evaluated at that `β`. `P` is flat at its minimum, so the interpolated `β`
-//! changes `P` only to second order.
+//! minimizing `β` (golden section) for this soil; at run time it is interpolated, refined by
+//! one parabolic step for the surcharge and speed of the moment, and the factors are
+//! evaluated at that `β`. `P` is flat at its minimum, so the remaining error in `β` changes
+//! `P` only to second order.
+//!
+//! McKyes' inertial term adds `(γ v² / g) d N_a w` with
+//! `N_a = (tan β + cot(β+φ)) / (D (1 + tan β cot α))`: the force that accelerates the soil
+//! entering the wedge to the tool's speed along the failure plane.
 
 use std::fmt;
 
@@ -439,12 +444,37 @@ impl Soil {
             return Resistance::default();
         }
         let alpha = rake.clamp(RAKE_MIN, RAKE_MAX);
-        let beta = self.table_beta(alpha, depth);
         let s = &self.params;
-        let Some(n) = n_factors(alpha, beta, s.friction_angle, s.tool_friction_angle) else {
-            return Resistance::default();
-        };
         let inertial = s.density * speed * speed;
+        let beta0 = self.table_beta(alpha, depth);
+        // The table's β minimizes P at the soil's own surcharge and at rest; a surcharge
+        // from the payload or a fast cut moves the minimum. One parabolic step through
+        // three points 2° apart puts β back on it (P is smooth and convex near there).
+        let per_area = |b: f64| match n_factors(alpha, b, s.friction_angle, s.tool_friction_angle) {
+            Some(n) => {
+                self.unit_weight * depth * n.n_gamma
+                    + s.cohesion * n.n_c
+                    + surcharge * n.n_q
+                    + s.adhesion * n.n_ca
+                    + inertial * n.n_a
+            }
+            None => f64::INFINITY,
+        };
+        let step = 2f64.to_radians();
+        let (fm, f0, fp) = (per_area(beta0 - step), per_area(beta0), per_area(beta0 + step));
+        let curv = fp - 2.0 * f0 + fm;
+        let beta = if curv.is_finite() && curv > 0.0 {
+            (beta0 - 0.5 * step * (fp - fm) / curv).clamp(beta0 - 2.0 * step, beta0 + 2.0 * step)
+        } else {
+            beta0
+        };
+        let (beta, n) = match n_factors(alpha, beta, s.friction_angle, s.tool_friction_angle) {
+            Some(n) if per_area(beta) <= f0 => (beta, n),
+            _ => match n_factors(alpha, beta0, s.friction_angle, s.tool_friction_angle) {
+                Some(n) => (beta0, n),
+                None => return Resistance::default(),
+            },
+        };
         let p = (self.unit_weight * depth * depth * n.n_gamma
             + s.cohesion * depth * n.n_c
             + surcharge * depth * n.n_q

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 /// A folder with `machine.xml` (the `env` lines at line 4, the `body` lines at line 9)
 /// and the given extra files.
-fn write(tag: &str, env: &str, body: &str, files: &[(&str, &str)]) -> PathBuf {
+pub(crate) fn write(tag: &str, env: &str, body: &str, files: &[(&str, &str)]) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("contact_bad_{tag}_{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     for (name, text) in files {
@@ -32,7 +32,7 @@ fn write(tag: &str, env: &str, body: &str, files: &[(&str, &str)]) -> PathBuf {
     dir
 }
 
-fn load_err(dir: &PathBuf) -> String {
+pub(crate) fn load_err(dir: &PathBuf) -> String {
     let e = match Model::load(dir) {
         Ok(_) => panic!("{} loaded", dir.display()),
         Err(e) => e.to_string(),

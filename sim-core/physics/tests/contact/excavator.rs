@@ -114,10 +114,14 @@ fn one_trenching_cycle_digs_sand_and_delivers_it_to_the_hopper_conserving_mass()
         s.ledger_error(),
         s.removed_mass
     );
-    // The bed lost what the ledger says was removed.
-    let bed0 = m.contact.soil.as_ref().unwrap().bed.column_volume(0.0);
-    let removed = (bed0 - s.bed.column_volume(0.0)) * 2000.0;
-    assert!((removed - s.removed_mass).abs() <= 1e-6 * s.removed_mass.max(1.0));
+    // The bed lost what the ledger says left it: bed + bucket + hopper + off the site =
+    // the initial bed (soil put back on the bed, loose, is counted in the bed's mass).
+    let sm = m.contact.soil.as_ref().unwrap();
+    assert!(
+        s.mass_error(sm).abs() <= 1e-6 * s.removed_mass.max(1.0),
+        "mass error {} kg",
+        s.mass_error(sm)
+    );
     // The operator's cycle touches neither the hopper nor the pole.
     assert_eq!(d.contact.counts, [0, 0, 0]);
     assert_eq!(d.warnings.projection_not_converged, 0);

@@ -10,3 +10,4 @@ mod ground;
 mod lugre;
 mod model_errors;
 mod soil;
+mod soil_validation;

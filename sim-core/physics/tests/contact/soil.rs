@@ -8,13 +8,13 @@ use sim_physics::terrain::bucket::{BucketSpec, Hopper, SoilModel};
 use sim_physics::terrain::heightfield::HeightGrid;
 use sim_physics::terrain::soil::{Soil, SoilParams};
 
-const G: f64 = 9.81;
-const H: f64 = 1e-3;
+pub(crate) const G: f64 = 9.81;
+pub(crate) const H: f64 = 1e-3;
 
 /// The wedge of McKyes' method solved as a 2 x 2 force balance (blade force P at δ from the
 /// blade normal, failure-plane force R at φ from its normal), minimized over the failure
 /// angle β by a fine scan. Returns (draft H, vertical V).
-fn wedge_reference(s: &SoilParams, alpha: f64, d: f64, w: f64, v: f64) -> (f64, f64) {
+pub(crate) fn wedge_reference(s: &SoilParams, alpha: f64, d: f64, w: f64, v: f64) -> (f64, f64) {
     let gamma = s.density * G;
     let mut best = (f64::INFINITY, 0.0);
     let mut beta = 0.1f64.to_radians();
@@ -69,11 +69,11 @@ fn bucket(alpha: f64, width: f64, capacity: f64) -> BucketSpec {
     }
 }
 
-fn bed() -> HeightGrid {
+pub(crate) fn bed() -> HeightGrid {
     HeightGrid::flat(241, 61, 0.05, 0.05, [-2.0, -1.5], 0.0).unwrap()
 }
 
-fn run(
+pub(crate) fn run(
     model: &contact::ContactModel,
     data: &mut ContactData,
     t: f64,
@@ -198,7 +198,7 @@ fn straight_cut_at_constant_depth_and_speed_matches_the_earthmoving_equation_wit
 }
 
 /// Piecewise-linear key frames of (time, x, z, θ).
-fn keyframe(keys: &[(f64, f64, f64, f64)], t: f64) -> (Vector3<f64>, f64) {
+pub(crate) fn keyframe(keys: &[(f64, f64, f64, f64)], t: f64) -> (Vector3<f64>, f64) {
     let k = keys
         .windows(2)
         .find(|w| t < w[1].0)
