@@ -20,9 +20,11 @@
   <visual name="pole" shape="cylinder" radius="0.15" length="9" xyz="1.25 7.09 4.5" rgba="0.5 0.35 0.2 1"/>
 
   <!-- The sand pit: x 5-10 m, y -2-2 m, 0.1 m cells, surface at z = 0. Dry sand after
-       the excavator paper (2000 kg/m³) with the friction angles of SoilParams::sand. -->
-  <soil name="sand" density="2000" cohesion="0" friction_angle="0.6109" tool_friction_angle="0.384"
-        adhesion="0" surcharge="0" max_depth="1.0" engage_speed="0.05"
+       the excavator paper (2000 kg/m³) with the friction angles of SoilParams::sand, the
+       swell and repose of type dry_sand (README, "Soil types"). Another soil: change
+       type (loam, clay, gravel) and drop the overrides. -->
+  <soil name="sand" type="dry_sand" density="2000" friction_angle="0.6109" tool_friction_angle="0.384"
+        max_depth="1.0" engage_speed="0.05"
         nx="51" ny="41" dx="0.1" dy="0.1" origin="5 -2" height="0">
     <hopper min="4.2 4.8 0.0" max="6.6 7.2 1.0"/>
   </soil>

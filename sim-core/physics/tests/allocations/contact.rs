@@ -194,7 +194,10 @@ fn contact_step_allocates_nothing_with_every_pair_kind_tires_and_soil_active() {
                 edge_a: Vector3::new(0.8, -0.4, -0.45),
                 edge_b: Vector3::new(0.8, 0.4, -0.45),
                 blade: Vector3::new(-a.cos(), 0.0, a.sin()),
-                mouth: Vector3::z(),
+                // Facing the digging motion (+x), so the edge cuts and fills; out of the soil
+                // the mouth is 73° from up, past the hold angle: part of the load spills
+                // on the bed on the way to the hopper.
+                mouth: Vector3::new(1.0, 0.0, 0.3),
                 heaped_capacity: 0.1,
                 payload_com: Vector3::zeros(),
                 dump_angle: 100f64.to_radians(),
@@ -271,6 +274,20 @@ fn contact_step_allocates_nothing_with_every_pair_kind_tires_and_soil_active() {
     run(300, &mut data, 0);
     let ((), allocations) = watched(|| run(6000, &mut data, 300));
     let sd = data.soil.as_ref().unwrap();
+    let sm = model.soil.as_ref().unwrap();
+    println!(
+        "cut {:.1} kg, spilled {:.1} kg ({:.1} kg back on the bed), slumping {:?}, mass error {:.2e} kg",
+        sd.removed_mass,
+        sd.spilled_mass,
+        sd.respread_mass,
+        sd.slump.region,
+        sd.mass_error(sm)
+    );
+    // The cycle cut, spilled on the bed and dumped into the hopper (below), and the bed
+    // moved under the slump.
+    assert!(sd.respread_mass > 0.0 && sd.spilled_mass > sd.respread_mass * 0.999);
+    assert!(sd.loose.iter().any(|&l| l > 0.0));
+    assert!(sd.mass_error(sm).abs() < 1e-3 * sd.removed_mass);
     println!(
         "{allocations} allocations in 6000 steps; events {}, counts {:?}, removed {:.1} kg, delivered {:.1} kg, disc normal force {:.0} N",
         data.events.total,

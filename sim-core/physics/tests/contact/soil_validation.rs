@@ -390,3 +390,78 @@ fn site_files_choose_the_soil_type_and_a_bad_type_names_the_line() {
     let e = load_err(&dir);
     assert!(e.contains("machine.xml:4:") && e.contains("swell"), "{e}");
 }
+
+/// The trench cycle of the scripted operator on the default excavator in the dry sand of
+/// the site, reported phase by phase: how long, the highest piston- and rod-side pressures
+/// of the arm and bucket cylinders, the payload and the fill factor (payload over a heaped
+/// bucket at the loose density). The issue's targets (chambers ≥ 15 MPa during the fill,
+/// first-pass fill factor ≥ 85 %) need the operator and the linkage of issue 15 items 4
+/// and 5; this test asserts what the soil stage owns: no fault, and the mass ledger closing
+/// to 0.1 % of the soil cut over the whole run.
+#[test]
+fn trench_cycle_in_dry_sand_reports_pressures_and_fill_and_closes_the_ledger() {
+    use sim_physics::model::Loader;
+    use sim_physics::sim::{Data, step};
+    use sim_session::operator::Operator;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/excavator");
+    let m = Loader::new(path).load().expect("loads");
+    let cyl = |name: &str| {
+        m.hydraulics
+            .cylinders
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| (c.a, c.b))
+            .expect("cylinder")
+    };
+    let (arm, bucket) = (cyl("arm_cyl"), cyl("bucket_cyl"));
+    let sm = m.contact.soil.as_ref().unwrap();
+    let mut d = Data::new(&m);
+    let mut op = Operator::trench(&m).unwrap();
+    let mut phase = String::new();
+    let mut rows: Vec<(String, f64, [f64; 4], f64, f64)> = Vec::new();
+    while op.cycles == 0 && d.time < 40.0 && d.fault.is_none() {
+        let cmd = op.command(d.q(), d.time);
+        step(&m, &mut d, &cmd);
+        let name = op.phase().name;
+        if name != phase {
+            rows.push((name.to_string(), d.time, [0.0; 4], 0.0, 0.0));
+            phase = name.to_string();
+        }
+        let p = &d.hydraulics.pressure;
+        let row = rows.last_mut().unwrap();
+        for (k, v) in [p[arm.0], p[arm.1], p[bucket.0], p[bucket.1]].into_iter().enumerate() {
+            row.2[k] = row.2[k].max(v);
+        }
+        let s = d.contact.soil.as_ref().unwrap();
+        row.3 = row.3.max(s.payload_mass);
+        row.4 = row.4.max(s.resist.lin.norm());
+    }
+    let end = d.time;
+    for (k, (name, t0, p, payload, force)) in rows.iter().enumerate() {
+        let t1 = rows.get(k + 1).map_or(end, |r| r.1);
+        println!(
+            "{name:>10}: {t0:6.2}-{t1:6.2} s; arm cylinder {:5.1}/{:5.1} MPa, bucket cylinder {:5.1}/{:5.1} MPa (piston/rod side); payload {payload:6.0} kg (fill factor {:5.1} %); soil force up to {:6.1} kN",
+            p[0] / 1e6,
+            p[1] / 1e6,
+            p[2] / 1e6,
+            p[3] / 1e6,
+            payload / sm.heaped_mass() * 100.0,
+            force / 1e3
+        );
+    }
+    let s = d.contact.soil.as_ref().unwrap();
+    println!(
+        "cycles {}, timeouts {}, t = {end:.1} s; cut {:.0} kg, delivered {:.0} kg, spilled {:.0} kg ({:.0} kg back on the bed), in the bucket {:.0} kg; mass error {:.2e} kg",
+        op.cycles,
+        op.timeouts,
+        s.removed_mass,
+        s.delivered_mass,
+        s.spilled_mass,
+        s.respread_mass,
+        s.payload_mass,
+        s.mass_error(sm)
+    );
+    assert!(d.fault.is_none(), "{:?}", d.fault_message(&m));
+    assert!(s.mass_error(sm).abs() <= 1e-3 * s.removed_mass.max(1.0));
+    assert!(s.ledger_error().abs() <= 1e-3 * s.removed_mass.max(1.0));
+}
