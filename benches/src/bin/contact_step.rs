@@ -216,7 +216,9 @@ fn site(with_soil: bool) -> ContactModel {
                     edge_a: Vector3::new(0.75, -0.45, -0.5),
                     edge_b: Vector3::new(0.75, 0.45, -0.5),
                     blade: Vector3::new(-a.cos(), 0.0, a.sin()),
-                    mouth: Vector3::z(),
+                    // Facing the cut (+x): the edge cuts and fills (issue 15: only a mouth
+                    // that faces the motion fills).
+                    mouth: Vector3::new(1.0, 0.0, 0.3),
                     heaped_capacity: 1e3,
                     payload_com: Vector3::zeros(),
                     dump_angle: 100f64.to_radians(),

@@ -111,7 +111,13 @@ impl SlumpState {
 
 /// Lowers sample `k` to `target` if it is above; returns the mass taken, kg.
 #[inline]
-pub fn take_to(bed: &mut HeightGrid, loose: &mut [f64], p: &BedParams, k: usize, target: f64) -> f64 {
+pub fn take_to(
+    bed: &mut HeightGrid,
+    loose: &mut [f64],
+    p: &BedParams,
+    k: usize,
+    target: f64,
+) -> f64 {
     let h = bed.heights[k];
     if h <= target {
         return 0.0;
@@ -181,7 +187,14 @@ pub fn deposit(
 /// Moves soil from the higher of samples `a`, `b` (spacing `s`) to the lower where the drop
 /// is steeper than allowed. Returns whether it moved anything.
 #[inline]
-fn relax(bed: &mut HeightGrid, loose: &mut [f64], p: &BedParams, a: usize, b: usize, s: f64) -> bool {
+fn relax(
+    bed: &mut HeightGrid,
+    loose: &mut [f64],
+    p: &BedParams,
+    a: usize,
+    b: usize,
+    s: f64,
+) -> bool {
     let (hi, lo) = if bed.heights[a] >= bed.heights[b] {
         (a, b)
     } else {

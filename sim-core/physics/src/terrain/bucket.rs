@@ -478,7 +478,11 @@ pub fn step(
     // swept yet.
     let mut ahead = dir - up * up.dot(&dir);
     let an = ahead.norm();
-    ahead = if an > 1e-6 { ahead / an } else { Vector3::zeros() };
+    ahead = if an > 1e-6 {
+        ahead / an
+    } else {
+        Vector3::zeros()
+    };
     let probe = m + ahead * (2.0 * data.bed.dx.max(data.bed.dy));
     let surface = data.bed.height_at(probe.x, probe.y);
     // Off the bed there is no soil to cut (the bed's heights are clamped at its border).
@@ -519,10 +523,30 @@ pub fn step(
     let mut body = Force::ZERO;
     let mut fb = Vector3::zeros();
     for patch in [&model.shell.floor, &model.shell.back] {
-        fb += bear(patch, soil, &data.bed, ground, rot, pos, twist, model.engage_speed, &mut body);
+        fb += bear(
+            patch,
+            soil,
+            &data.bed,
+            ground,
+            rot,
+            pos,
+            twist,
+            model.engage_speed,
+            &mut body,
+        );
     }
     if !cutting {
-        fb += bear(&model.shell.lip, soil, &data.bed, ground, rot, pos, twist, model.engage_speed, &mut body);
+        fb += bear(
+            &model.shell.lip,
+            soil,
+            &data.bed,
+            ground,
+            rot,
+            pos,
+            twist,
+            model.engage_speed,
+            &mut body,
+        );
     }
     data.body_force = fb;
     data.resist.add(&body);
@@ -588,7 +612,10 @@ pub fn step(
         let cell = data.bed.dx.max(data.bed.dy);
         Footprint {
             center: [m.x, m.y],
-            along: [edge.x / (1.0 - edge.z * edge.z).sqrt(), edge.y / (1.0 - edge.z * edge.z).sqrt()],
+            along: [
+                edge.x / (1.0 - edge.z * edge.z).sqrt(),
+                edge.y / (1.0 - edge.z * edge.z).sqrt(),
+            ],
             ahead: [fwd.x / fw, fwd.y / fw],
             half_width: 0.5 * width + cell,
             behind: model.shell.floor_length + cell,

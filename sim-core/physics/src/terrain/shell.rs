@@ -53,7 +53,14 @@ pub struct Patch {
 }
 
 impl Patch {
-    fn new(corner: Vector3<f64>, u: Vector3<f64>, v: Vector3<f64>, nu: usize, nv: usize, normal: Vector3<f64>) -> Patch {
+    fn new(
+        corner: Vector3<f64>,
+        u: Vector3<f64>,
+        v: Vector3<f64>,
+        nu: usize,
+        nv: usize,
+        normal: Vector3<f64>,
+    ) -> Patch {
         let mut points = [Vector3::zeros(); POINTS];
         let mut count = 0;
         for a in 0..nu {
@@ -113,13 +120,24 @@ impl Shell {
         } else {
             // Mouth plane along the floor: the inside is towards the mouth.
             let m = mouth - blade * mouth.dot(blade) - u * u.dot(mouth);
-            if m.norm() > 1e-6 { m.normalize() } else { u.cross(blade) }
+            if m.norm() > 1e-6 {
+                m.normalize()
+            } else {
+                u.cross(blade)
+            }
         };
         let heel_a = edge_a + blade * l;
         Shell {
             floor: Patch::new(*edge_a, e, blade * l, 3, 2, -inside),
             back: Patch::new(heel_a, e, inside * l, 3, 2, *blade),
-            lip: Patch::new(*edge_a - blade * (0.5 * lip_thickness), e, blade * lip_thickness, 3, 1, -blade),
+            lip: Patch::new(
+                *edge_a - blade * (0.5 * lip_thickness),
+                e,
+                blade * lip_thickness,
+                3,
+                1,
+                -blade,
+            ),
             floor_length: l,
         }
     }

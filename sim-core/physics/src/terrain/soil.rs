@@ -324,8 +324,8 @@ pub struct Soil {
 /// Bearing capacity factors `(N_c, N_q, N_γ)` at friction angle `phi`.
 pub fn bearing_factors(phi: f64) -> [f64; 3] {
     let t = phi.tan();
-    let nq = (std::f64::consts::PI * t).exp()
-        * (std::f64::consts::FRAC_PI_4 + 0.5 * phi).tan().powi(2);
+    let nq =
+        (std::f64::consts::PI * t).exp() * (std::f64::consts::FRAC_PI_4 + 0.5 * phi).tan().powi(2);
     let nc = if phi > 1e-6 {
         (nq - 1.0) / t
     } else {
@@ -461,7 +461,11 @@ impl Soil {
             None => f64::INFINITY,
         };
         let step = 2f64.to_radians();
-        let (fm, f0, fp) = (per_area(beta0 - step), per_area(beta0), per_area(beta0 + step));
+        let (fm, f0, fp) = (
+            per_area(beta0 - step),
+            per_area(beta0),
+            per_area(beta0 + step),
+        );
         let curv = fp - 2.0 * f0 + fm;
         let beta = if curv.is_finite() && curv > 0.0 {
             (beta0 - 0.5 * step * (fp - fm) / curv).clamp(beta0 - 2.0 * step, beta0 + 2.0 * step)

@@ -41,7 +41,10 @@ fn earthmoving_equation_matches_rankine_passive_with_cohesion_and_surcharge_with
         r.beta.to_degrees()
     );
     assert!(err.abs() < 0.02);
-    assert!(r.vertical.abs() < 0.02 * worked, "a smooth wall takes no shear");
+    assert!(
+        r.vertical.abs() < 0.02 * worked,
+        "a smooth wall takes no shear"
+    );
 }
 
 /// McKyes' inertial term (1985, eq. 4.14: the soil entering the wedge is accelerated to
@@ -55,7 +58,9 @@ fn inertial_term_matches_the_wedge_with_the_acceleration_force_within_2_percent(
         let alpha = rake.to_radians();
         let r = soil.resistance_at(alpha, d, 0.8, params.surcharge, v);
         let (h, _) = wedge_reference(&params, alpha, d, 0.8, v);
-        let still = soil.resistance_at(alpha, d, 0.8, params.surcharge, 0.0).draft;
+        let still = soil
+            .resistance_at(alpha, d, 0.8, params.surcharge, 0.0)
+            .draft;
         println!(
             "α = {rake}°, d = {d} m, v = {v} m/s: draft {:.1} N vs wedge {h:.1} N (at rest {still:.1} N)",
             r.draft
@@ -156,8 +161,7 @@ fn a_push_back_first_and_a_vertical_plunge_are_resisted_and_do_not_fill() {
         + (rot * (-sm.shell.floor.normal)) * (0.5 * l);
     // The back wall's centre 0.3 m below the surface, 0.5 m before the bed's middle.
     let start = Vector3::new(1.0, 0.0, -0.3) - back_mid;
-    let (back_force, back_fill, back_cut, _) =
-        drive(&model, theta, start, -Vector3::x(), 0.2, 3.0);
+    let (back_force, back_fill, back_cut, _) = drive(&model, theta, start, -Vector3::x(), 0.2, 3.0);
     let expected_back = q_u(0.3, w.min(l)) * w * l;
     println!(
         "back first: resisted by {:.1} kN (strip footing at 0.3 m: {:.1} kN), payload {back_fill} kg, cut {back_cut} kg; heel at {:?}",
@@ -173,12 +177,12 @@ fn a_push_back_first_and_a_vertical_plunge_are_resisted_and_do_not_fill() {
     let rot = *nalgebra::Rotation3::from_euler_angles(0.0, theta, 0.0).matrix();
     let floor_n = rot * sm.shell.floor.normal;
     assert!(floor_n.z < -0.5, "the floor faces down: {floor_n:?}");
-    let lowest = [lip_mid, lip_mid + blade * l]
-        .iter()
-        .map(|p| rot * p)
-        .fold(Vector3::new(0.0, 0.0, f64::INFINITY), |a, p| {
+    let lowest = [lip_mid, lip_mid + blade * l].iter().map(|p| rot * p).fold(
+        Vector3::new(0.0, 0.0, f64::INFINITY),
+        |a, p| {
             if p.z < a.z { p } else { a }
-        });
+        },
+    );
     let start = Vector3::new(1.0, 0.0, 0.05) - lowest;
     let (plunge_force, plunge_fill, plunge_cut, data) =
         drive(&model, theta, start, -Vector3::z(), 0.1, 3.5);
@@ -217,11 +221,18 @@ fn steepest_loose_drop(sd: &sim_physics::terrain::bucket::SoilData) -> f64 {
     for j in 0..b.ny {
         for i in 0..b.nx {
             let k = j * b.nx + i;
-            for n in [(i + 1 < b.nx).then(|| k + 1), (j + 1 < b.ny).then(|| k + b.nx)]
-                .into_iter()
-                .flatten()
+            for n in [
+                (i + 1 < b.nx).then(|| k + 1),
+                (j + 1 < b.ny).then(|| k + b.nx),
+            ]
+            .into_iter()
+            .flatten()
             {
-                let (hi, lo) = if b.heights[k] > b.heights[n] { (k, n) } else { (n, k) };
+                let (hi, lo) = if b.heights[k] > b.heights[n] {
+                    (k, n)
+                } else {
+                    (n, k)
+                };
                 if sd.loose[hi] > 1e-3 {
                     worst = worst.max(b.heights[hi] - b.heights[lo]);
                 }
@@ -260,11 +271,7 @@ fn cut_dump_spill_sequence_keeps_mass_to_0_1_percent_and_the_bed_deforms_and_slu
     let mut data = ContactData::new(&model);
     // θ = 0 digs (mouth forward), -73° carries (mouth up), -5° spills part of the load
     // (mouth 68° from up: past the hold angle of 55°, short of the dump angle), 80° dumps.
-    let (carry, spill, dump) = (
-        -73f64.to_radians(),
-        -5f64.to_radians(),
-        80f64.to_radians(),
-    );
+    let (carry, spill, dump) = (-73f64.to_radians(), -5f64.to_radians(), 80f64.to_radians());
     let keys = [
         (0.0, -1.0, 0.1, 0.0),
         (1.0, -0.7, -0.3, 0.0),
@@ -293,7 +300,13 @@ fn cut_dump_spill_sequence_keeps_mass_to_0_1_percent_and_the_bed_deforms_and_slu
     let steps = 60_000;
     for i in 0..steps {
         let t = i as f64 * H;
-        run(&model, &mut data, t, keyframe(&keys, t), keyframe(&keys, t + H));
+        run(
+            &model,
+            &mut data,
+            t,
+            keyframe(&keys, t),
+            keyframe(&keys, t + H),
+        );
         let sd = data.soil.as_ref().unwrap();
         if i == 8_500 {
             spilled_on_bed_at_8_5 = sd.respread_mass;
@@ -379,7 +392,10 @@ fn site_files_choose_the_soil_type_and_a_bad_type_names_the_line() {
     );
     let e = load_err(&dir);
     assert!(e.contains("machine.xml:4:"), "{e}");
-    assert!(e.contains("peat") && e.contains("dry_sand, loam, clay, gravel"), "{e}");
+    assert!(
+        e.contains("peat") && e.contains("dry_sand, loam, clay, gravel"),
+        "{e}"
+    );
 
     let dir = write(
         "swell_bad",
@@ -429,7 +445,10 @@ fn trench_cycle_in_dry_sand_reports_pressures_and_fill_and_closes_the_ledger() {
         }
         let p = &d.hydraulics.pressure;
         let row = rows.last_mut().unwrap();
-        for (k, v) in [p[arm.0], p[arm.1], p[bucket.0], p[bucket.1]].into_iter().enumerate() {
+        for (k, v) in [p[arm.0], p[arm.1], p[bucket.0], p[bucket.1]]
+            .into_iter()
+            .enumerate()
+        {
             row.2[k] = row.2[k].max(v);
         }
         let s = d.contact.soil.as_ref().unwrap();
