@@ -24,7 +24,7 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
     };
     let w = sd.resist;
     let mut f = w.lin.norm();
-    if !(f > 1e-12) {
+    if f.is_nan() || f <= 1e-12 {
         f = w.ang.norm();
     }
     if !(f > 0.0 && f.is_finite()) {

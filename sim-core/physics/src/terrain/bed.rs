@@ -156,6 +156,7 @@ pub fn put(bed: &mut HeightGrid, loose: &mut [f64], p: &BedParams, k: usize, mas
 /// Deposits `mass` (kg) of loose soil around world `(x, y)`, spread evenly over the
 /// `(2 r + 1)²` samples around the nearest one (clipped to the bed). Returns the mass
 /// deposited: `mass`, or 0 when `(x, y)` is off the bed.
+#[allow(clippy::too_many_arguments)]
 pub fn deposit(
     bed: &mut HeightGrid,
     loose: &mut [f64],
@@ -166,7 +167,7 @@ pub fn deposit(
     r: usize,
     mass: f64,
 ) -> f64 {
-    if !(mass > 0.0) || !bed.contains(x, y) {
+    if mass.is_nan() || mass <= 0.0 || !bed.contains(x, y) {
         return 0.0;
     }
     let ci = (((x - bed.origin[0]) / bed.dx).round() as usize).min(bed.nx - 1);
