@@ -254,29 +254,24 @@ pub fn slump(
         let held = |i: usize, j: usize| {
             hold.is_some_and(|f| f.holds(origin[0] + i as f64 * dx, origin[1] + j as f64 * dy))
         };
-        // All four neighbours (the region's border samples pair with samples outside it);
-        // a drop within the repose slope is skipped before the footprint is asked.
-        let h = bed.heights[k];
-        let (sx, sy) = (dx * p.tan_repose + SLUMP_TOLERANCE, dy * p.tan_repose + SLUMP_TOLERANCE);
+        if hold.is_some() && held(i, j) {
+            // Held now; it slumps once the bucket has gone (the pass repeats).
+            state.moved = true;
+            continue;
+        }
+        // All four neighbours: the region's border samples pair with samples outside it.
         let mut moved = false;
-        let mut k_held = None;
-        for (ok, n, s, ni, nj) in [
-            (i + 1 < nx, k + 1, sx, i + 1, j),
-            (j + 1 < bed.ny, k + nx, sy, i, j + 1),
-            (i > 0, k.wrapping_sub(1), sx, i.wrapping_sub(1), j),
-            (j > 0, k.wrapping_sub(nx), sy, i, j.wrapping_sub(1)),
-        ] {
-            if !ok || (h - bed.heights[n]).abs() <= s {
-                continue;
-            }
-            if *k_held.get_or_insert_with(|| held(i, j)) {
-                // Held now; it slumps once the bucket has gone (the pass repeats).
-                state.moved = true;
-                break;
-            }
-            if !held(ni, nj) {
-                moved |= relax(bed, loose, p, k, n, s - SLUMP_TOLERANCE);
-            }
+        if i + 1 < nx && !held(i + 1, j) {
+            moved |= relax(bed, loose, p, k, k + 1, dx);
+        }
+        if j + 1 < bed.ny && !held(i, j + 1) {
+            moved |= relax(bed, loose, p, k, k + nx, dy);
+        }
+        if i > 0 && !held(i - 1, j) {
+            moved |= relax(bed, loose, p, k, k - 1, dx);
+        }
+        if j > 0 && !held(i, j - 1) {
+            moved |= relax(bed, loose, p, k, k - nx, dy);
         }
         if moved {
             state.moved = true;
