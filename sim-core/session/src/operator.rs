@@ -117,21 +117,29 @@ pub const TRENCH_LANES: [f64; 3] = [0.0, 0.14, -0.14];
 pub const TRENCH_LAYER_BOOM: f64 = -0.034;
 
 /// The trenching cycle of `models/excavator` (the excavator paper's Fig. 9b movement), a
-/// backhoe's dig: swing back to the pass's lane; reach out with the arm and the bucket open over the far end of the
-/// cut; penetrate mouth first (boom down, the lip leading, the opening facing down and
+/// backhoe's dig: swing back to the pass's lane; reach out with the arm and the bucket open,
+/// the boom high, then lower the boom over the far end of the cut; penetrate mouth first (boom down, the lip leading, the opening facing down and
 /// back, the way it moves); drag the lip back at constant depth by crowding the arm in
 /// while the bucket turns to face the cut; fill by curling the bucket closed; lift out,
-/// swing left to the hopper, dump, clear the rim. Joints as
+/// swing left to the hopper with the arm out over its middle, dump, clear the rim. Joints as
 /// [`JOINTS`]; the poses were solved for the lip's path (0.3 m deep, from 8.7 m to 5.8 m
 /// ahead of the slew axis, the sand pit's x 5-10 m) by inverse kinematics of the model's
 /// boom (5.7 m), arm (2.9 m) and bucket lip (1.35, -0.55) m.
-pub const TRENCH: [Waypoint; 11] = [
+pub const TRENCH: [Waypoint; 12] = [
     dig("return", &[Some(0.0), None, None, None], 0.0, 4.0),
+    // Reach out with the boom high, the bucket clear of the bed (the bucket body bears on
+    // the soil, so an arm swung out through the sand stalls at its relief).
     dig(
         "reach",
-        &[Some(0.0), Some(0.32), Some(-1.07), Some(0.2)],
+        &[Some(0.0), Some(0.6), Some(-1.07), Some(0.2)],
         0.3,
         6.0,
+    ),
+    dig(
+        "lower",
+        &[None, Some(0.32), Some(-1.07), Some(0.2)],
+        0.1,
+        3.0,
     ),
     dig(
         "penetrate",
@@ -154,7 +162,8 @@ pub const TRENCH: [Waypoint; 11] = [
     dig("fill", &[None, None, None, Some(-1.3)], 0.0, 3.0),
     wp("close", &[None, None, None, Some(-1.7)], 0.0, 2.0),
     wp("lift", &[None, Some(0.62), None, None], 0.0, 2.5),
-    wp("swing", &[Some(0.87), Some(0.62), None, None], 0.0, 4.0),
+    // Swing with the arm out to the hopper's middle (8.1 m from the slew axis).
+    wp("swing", &[Some(0.87), Some(0.62), Some(-1.2), None], 0.0, 4.0),
     wp("dump", &[None, None, None, Some(0.15)], 1.0, 3.5),
     wp("clear", &[None, Some(0.68), None, None], 0.0, 1.5),
 ];

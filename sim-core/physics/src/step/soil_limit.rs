@@ -15,20 +15,36 @@ use crate::model::Model;
 /// failure and bearing forces are reactions: they can stop the tool, they do no positive
 /// work on it. This plastic limit of the regularized resistance is what keeps deep cuts and
 /// MN-scale bearing stable at h = 1 ms. For a single force at a point this is the point's
-/// velocity along the force, as before.
+/// velocity along the force, as before. The body's sliding friction is then limited the same
+/// way on its own.
 /// (vdot, lhs factor, soil wrench) => (vdot, soil_draft_relief)
 pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
     data.soil_draft_relief = 0.0;
-    let (Some(sm), Some(sd)) = (&model.contact.soil, &data.contact.soil) else {
+    let (Some(_), Some(sd)) = (&model.contact.soil, &data.contact.soil) else {
         return;
     };
-    let w = sd.resist;
+    let (resist, friction) = (sd.resist, sd.friction);
+    // The whole resistive wrench first, then its sliding friction on its own: the body's
+    // friction acts across the bearing direction (sideways along a trench wall, say), where
+    // the first limit does not reach, and at MN-scale bearing its regularized slope would
+    // reverse the slew or the carriage within a step.
+    let relief = limit_along(model, data, &resist);
+    limit_along(model, data, &friction);
+    data.soil_draft_relief = relief;
+}
+
+/// The plastic limit along one resistive wrench `w` on the bucket (module doc); returns the
+/// magnitude taken off, N.
+fn limit_along(model: &Model, data: &mut Data, w: &crate::math::spatial::Force) -> f64 {
+    let Some(sm) = &model.contact.soil else {
+        return 0.0;
+    };
     let mut f = w.lin.norm();
     if f.is_nan() || f <= 1e-12 {
         f = w.ang.norm();
     }
     if !(f > 0.0 && f.is_finite()) {
-        return;
+        return 0.0;
     }
     let unit = crate::math::spatial::Force {
         ang: w.ang / f,
@@ -52,7 +68,7 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
         .map(|(j, (v, a))| j * (v + h * a))
         .sum();
     if w_plus <= 0.0 {
-        return;
+        return 0.0;
     }
     data.soil_y.copy_from_slice(&data.soil_jac);
     cholesky_solve(&data.lhs, model.nv, &mut data.soil_y);
@@ -63,11 +79,11 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
         .map(|(j, y)| j * y)
         .sum();
     if g.is_nan() || g <= 0.0 {
-        return;
+        return 0.0;
     }
     let df = (w_plus / (h * g)).min(f);
     for (a, y) in data.vdot.iter_mut().zip(&data.soil_y) {
         *a -= y * df;
     }
-    data.soil_draft_relief = df;
+    df
 }

@@ -272,6 +272,9 @@ pub struct SoilData {
     /// The whole resistive wrench on the bucket (edge and body, not the payload's weight),
     /// about the world origin: what the step's soil limit may cut.
     pub resist: Force,
+    /// The sliding-friction part of `resist` (the body's patches), about the world origin:
+    /// limited on its own by the step, so that it stops sliding but never reverses it.
+    pub friction: Force,
     /// Tilt of the mouth normal from world up, rad.
     pub tilt: f64,
 }
@@ -295,6 +298,7 @@ impl SoilData {
             force: Vector3::zeros(),
             body_force: Vector3::zeros(),
             resist: Force::ZERO,
+            friction: Force::ZERO,
             tilt: 0.0,
         }
     }
@@ -313,6 +317,7 @@ impl SoilData {
         self.force = Vector3::zeros();
         self.body_force = Vector3::zeros();
         self.resist = Force::ZERO;
+        self.friction = Force::ZERO;
     }
 
     /// `removed - (in bucket + delivered + spilled)`, kg: zero up to rounding.
@@ -508,6 +513,7 @@ pub fn step(
     data.force = Vector3::zeros();
     data.resistance = Resistance::default();
     data.resist = Force::ZERO;
+    data.friction = Force::ZERO;
     let rho_l = model.bed_params.rho_loose;
     if cutting {
         let fill_height = data.payload_mass / rho_l / (width * model.shell.floor_length);
@@ -533,6 +539,7 @@ pub fn step(
             twist,
             model.engage_speed,
             &mut body,
+            &mut data.friction,
         );
     }
     if !cutting {
@@ -546,6 +553,7 @@ pub fn step(
             twist,
             model.engage_speed,
             &mut body,
+            &mut data.friction,
         );
     }
     data.body_force = fb;

@@ -153,8 +153,8 @@ pub fn surface(bed: &HeightGrid, ground: Option<&HeightGrid>, x: f64, y: f64) ->
     }
 }
 
-/// Bearing and friction of one patch; adds to `out` (about the world origin) and returns
-/// the resultant force, world.
+/// Bearing and friction of one patch; adds to `out` (about the world origin), adds the
+/// friction part alone to `friction`, and returns the resultant force, world.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn bear(
@@ -167,6 +167,7 @@ pub fn bear(
     twist: &Motion,
     engage_speed: f64,
     out: &mut Force,
+    friction: &mut Force,
 ) -> Vector3<f64> {
     let s = &soil.params;
     let [nc, nq, ng] = soil.bearing;
@@ -195,7 +196,9 @@ pub fn bear(
         let vt = v - n * vn;
         let st = vt.norm();
         if st > 1e-9 {
-            f -= vt / st * (mu * fn_ * (st / engage_speed).tanh());
+            let ft = vt / st * (-mu * fn_ * (st / engage_speed).tanh());
+            friction.add(&Force::at_point(ft, &pw));
+            f += ft;
         }
         out.add(&Force::at_point(f, &pw));
         total += f;
