@@ -4,3 +4,4 @@
 mod excavator_variants;
 mod harvester;
 mod trench_cycles;
+mod zz_debug;
