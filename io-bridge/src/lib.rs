@@ -19,6 +19,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod can;
+pub mod cli;
 pub mod error;
 pub mod gaps;
 pub mod joystick;

@@ -16,12 +16,10 @@
 
 use crate::BridgeError;
 use crate::publish::{CommandPublisher, CommandSample};
-use sim_ipc::cli::Args;
 use sim_ipc::rt::{OverrunPolicy, PeriodicTimer};
 use sim_ipc::signals;
 use sim_ipc::{self as ipc, CommandSource};
 use sim_session::timeline::{DEFAULT_THROTTLE, Timeline};
-use std::path::Path;
 
 /// The sample `timeline` gives at `t` s (held before the first and after the last
 /// keyframe).
@@ -35,44 +33,12 @@ pub fn sample(timeline: &Timeline, t: f64) -> CommandSample {
     }
 }
 
-const HELP: &str =
-    "io-bridge timeline FILE: a command timeline (docs/timeline.md) -> {prefix}/command
-  --prefix P     service prefix (sim)
-  --rate HZ      publish rate (100)
-  --loops N      play N times (1; 0 forever)
-  --seconds S    stop after S seconds at the latest
-  --quiet";
-
-pub fn main(mut a: Args) -> Result<(), BridgeError> {
-    let mut file = None;
-    let mut prefix = ipc::DEFAULT_PREFIX.to_owned();
-    let mut rate = 100.0;
-    let mut loops = 1u32;
-    let mut seconds = f64::INFINITY;
-    let mut quiet = false;
-    while let Some(flag) = a.next_flag() {
-        match flag.as_str() {
-            "--help" | "-h" => {
-                println!("{HELP}");
-                return Ok(());
-            }
-            "--prefix" => prefix = a.value(&flag)?,
-            "--rate" => rate = a.number(&flag, 1.0, 10_000.0)?,
-            "--loops" => loops = a.parse(&flag)?,
-            "--seconds" => seconds = a.number(&flag, 0.0, 1e9)?,
-            "--quiet" => quiet = true,
-            f if !f.starts_with("--") && file.is_none() => file = Some(f.to_owned()),
-            other => {
-                return Err(BridgeError::UnknownFlag {
-                    command: "io-bridge timeline",
-                    flag: other.to_owned(),
-                    help: HELP,
-                });
-            }
-        }
-    }
-    let file = file.ok_or(BridgeError::Usage(HELP))?;
-    let tl = Timeline::load(Path::new(&file))?;
+/// `io-bridge timeline FILE`.
+pub fn main(a: crate::cli::TimelineArgs) -> Result<(), BridgeError> {
+    let (prefix, rate, loops, quiet) = (a.prefix, a.rate, a.loops, a.quiet);
+    let seconds = a.seconds.unwrap_or(f64::INFINITY);
+    let file = a.file;
+    let tl = Timeline::load(&file)?;
     signals::install()?;
     let mut publisher =
         CommandPublisher::new(&prefix, "io_bridge_timeline", CommandSource::Scripted)?;
@@ -126,7 +92,7 @@ mod tests {
     #[test]
     fn keyframes_become_command_samples() {
         let tl = Timeline::parse(
-            Path::new("a.csv"),
+            std::path::Path::new("a.csv"),
             "# x\nt,boom,ch5,throttle\n0,0,0,0.5\n2,1,-1,1\n",
         )
         .unwrap();
@@ -135,7 +101,7 @@ mod tests {
         assert!((s.throttle - 0.75).abs() < 1e-12);
         assert!(!s.neutral);
         assert_eq!(sample(&tl, 5.0).channels[1], 1.0);
-        let e = Timeline::parse(Path::new("a.csv"), "t,boom\n0,2\n").unwrap_err();
+        let e = Timeline::parse(std::path::Path::new("a.csv"), "t,boom\n0,2\n").unwrap_err();
         assert_eq!(
             e.to_string(),
             "a.csv:2: column 2 'boom': 2 is out of range -1..1"

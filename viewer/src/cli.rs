@@ -1,11 +1,12 @@
-//! The viewer's command line. Every value is checked and every error names the flag; nothing
-//! here panics on what a user types.
+//! The viewer's command line (`clap` derive). Every value is checked and every error names
+//! the flag (exit status 2); nothing here panics on what a user types.
 
-use sim_ipc::cli::ArgError;
-use std::path::PathBuf;
+use clap::Parser;
+use sim_ipc::cli::clap_args::{Meta, number_in, slot_variant};
+use std::path::{Path, PathBuf};
 
 /// Which camera the scene starts with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CameraMode {
     /// Orbit around the machine (drag to turn, wheel to zoom).
     Orbit,
@@ -81,124 +82,122 @@ impl Default for Options {
     }
 }
 
-/// The usage text.
-pub const HELP: &str = "\
-viewer - the simulator's visualization process
-
-Subscribes to {prefix}/state and {prefix}/diagnostics of a running `sim solver` and shows the
-machine, a HUD, live plots and the variant configurator (Apply reloads the solver through
-{prefix}/control). Waits for a solver that is not running yet and follows restarts.
-
-USAGE:
-    viewer [OPTIONS]
-
-OPTIONS:
-    --prefix P            service prefix (default: sim)
-    --model PATH          machine folder the solver runs (default: models/excavator)
-    --variant SLOT=NAME   variant the solver was started with, repeatable
-    --screenshot FILE     render one frame of the newest state off-screen into FILE (PNG), exit
-    --size WxH            window / image size in pixels (default: 1280x720)
-    --camera orbit|seat   starting camera (default: orbit; key C switches)
-    --eye X,Y,Z           orbit camera position, m (world frame)
-    --target X,Y,Z        orbit camera target, m
-    --pick                colour-coded moving bodies, no lighting, site or panels (tests)
-    --site-only           the site and the soil bed only, no machine or panels (tests)
-    --wait S              --screenshot: wait at most S s for a first state (default: 10)
-    --history S           --screenshot: take states for S s before drawing (default: 0.5)
-    --select SLOT=NAME    apply this variant through the configurator at start, repeatable
-    --seconds S           close the window after S s and print the frame rate
-    --no-vsync            do not wait for the display's vertical blank
-    --max-fps F           frame-rate cap, 0 = none (default: 60)
-    --msaa N              window multisampling 0, 2, 4 or 8 (default: 0)
-    --quiet               no banner
-";
-
-/// A command line the viewer refuses (exit status 2).
-#[derive(Debug, Clone, PartialEq)]
-pub enum CliError {
-    /// A flag without its value, or a number out of its range.
-    Arg(ArgError),
-    /// `--prefix ""`.
-    EmptyPrefix,
-    /// A value not of the form the flag takes (`expected`).
-    BadValue {
-        flag: String,
-        value: String,
-        expected: &'static str,
-    },
-    Unknown {
-        arg: String,
-    },
+/// viewer - the simulator's visualization process
+///
+/// Subscribes to {prefix}/state and {prefix}/diagnostics of a running `sim solver` and shows
+/// the machine, a HUD, live plots and the variant configurator (Apply reloads the solver
+/// through {prefix}/control). Waits for a solver that is not running yet and follows
+/// restarts.
+#[derive(Debug, Parser)]
+#[command(name = "viewer", version, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub meta: Option<Meta>,
+    /// Service prefix
+    #[arg(short, long, value_name = "P", default_value = sim_ipc::DEFAULT_PREFIX, value_parser = prefix)]
+    pub prefix: String,
+    /// Machine folder the solver runs [default: models/excavator]
+    #[arg(short, long, value_name = "PATH")]
+    pub model: Option<PathBuf>,
+    /// Variant the solver was started with, repeatable
+    #[arg(long, value_name = "SLOT=NAME", value_parser = slot_variant)]
+    pub variant: Vec<(String, String)>,
+    /// Render one frame of the newest state off-screen into FILE (PNG), exit
+    #[arg(long, value_name = "FILE")]
+    pub screenshot: Option<PathBuf>,
+    /// Window / image size in pixels
+    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = size)]
+    pub size: (u32, u32),
+    /// Starting camera (key C switches)
+    #[arg(long, value_enum, default_value_t = CameraMode::Orbit)]
+    pub camera: CameraMode,
+    /// Orbit camera position, m (world frame)
+    #[arg(long, value_name = "X,Y,Z", value_parser = triple, allow_hyphen_values = true)]
+    pub eye: Option<[f32; 3]>,
+    /// Orbit camera target, m
+    #[arg(long, value_name = "X,Y,Z", value_parser = triple, allow_hyphen_values = true)]
+    pub target: Option<[f32; 3]>,
+    /// Colour-coded moving bodies, no lighting, site or panels (tests)
+    #[arg(long)]
+    pub pick: bool,
+    /// The site and the soil bed only, no machine or panels (tests)
+    #[arg(long)]
+    pub site_only: bool,
+    /// --screenshot: wait at most S s for a first state
+    #[arg(long, value_name = "S", default_value_t = 10.0, value_parser = number_in(0.0, 3600.0))]
+    pub wait: f64,
+    /// --screenshot: take states for S s before drawing
+    #[arg(long, value_name = "S", default_value_t = 0.5, value_parser = number_in(0.0, 3600.0))]
+    pub history: f64,
+    /// Apply this variant through the configurator at start, repeatable
+    #[arg(long, value_name = "SLOT=NAME", value_parser = slot_variant)]
+    pub select: Vec<(String, String)>,
+    /// Close the window after S s and print the frame rate
+    #[arg(short, long, value_name = "S", value_parser = number_in(0.0, 1e7))]
+    pub seconds: Option<f64>,
+    /// Do not wait for the display's vertical blank
+    #[arg(long)]
+    pub no_vsync: bool,
+    /// Frame-rate cap, 0 = none
+    #[arg(long, value_name = "F", default_value_t = 60.0, value_parser = number_in(0.0, 1000.0))]
+    pub max_fps: f64,
+    /// Window multisampling 0, 2, 4 or 8
+    #[arg(long, value_name = "N", default_value = "0", value_parser = ["0", "2", "4", "8"])]
+    pub msaa: String,
+    /// No banner
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
-impl std::fmt::Display for CliError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            CliError::Arg(e) => write!(f, "{e}"),
-            CliError::EmptyPrefix => write!(f, "--prefix: empty"),
-            CliError::BadValue {
-                flag,
-                value,
-                expected,
-            } => write!(f, "{flag}: '{value}' is not {expected}"),
-            CliError::Unknown { arg } => write!(f, "unknown argument '{arg}' (see viewer --help)"),
+impl Cli {
+    pub fn into_options(self) -> Options {
+        Options {
+            prefix: self.prefix,
+            model: self
+                .model
+                .unwrap_or_else(sim_physics::load::default_model),
+            variants: self.variant,
+            screenshot: self.screenshot,
+            size: self.size,
+            camera: self.camera,
+            eye: self.eye,
+            target: self.target,
+            pick: self.pick,
+            site_only: self.site_only,
+            wait_s: self.wait,
+            history_s: self.history,
+            select: self.select,
+            seconds: self.seconds,
+            vsync: !self.no_vsync,
+            max_fps: self.max_fps,
+            msaa: self.msaa.parse().unwrap_or(0),
+            quiet: self.quiet,
         }
     }
 }
 
-impl std::error::Error for CliError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            CliError::Arg(e) => Some(e),
-            _ => None,
-        }
+fn prefix(p: &str) -> Result<String, String> {
+    if p.trim().is_empty() {
+        Err("empty".to_owned())
+    } else {
+        Ok(p.to_owned())
     }
 }
 
-impl From<ArgError> for CliError {
-    fn from(e: ArgError) -> Self {
-        CliError::Arg(e)
-    }
-}
-
-fn bad(flag: &str, value: &str, expected: &'static str) -> CliError {
-    CliError::BadValue {
-        flag: flag.to_owned(),
-        value: value.to_owned(),
-        expected,
-    }
-}
-
-/// The parsed command line, or the help text.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Parsed {
-    Run(Box<Options>),
-    Help,
-}
-
-fn slot_variant(flag: &str, arg: &str) -> Result<(String, String), CliError> {
-    match arg.split_once('=') {
-        Some((s, v)) if !s.trim().is_empty() && !v.trim().is_empty() => {
-            Ok((s.trim().to_owned(), v.trim().to_owned()))
-        }
-        _ => Err(bad(flag, arg, "SLOT=NAME")),
-    }
-}
-
-fn triple(flag: &str, arg: &str) -> Result<[f32; 3], CliError> {
+fn triple(arg: &str) -> Result<[f32; 3], String> {
     let v: Vec<f32> = arg
         .split(',')
         .map(|x| x.trim().parse::<f32>())
         .collect::<Result<_, _>>()
-        .map_err(|_| bad(flag, arg, "X,Y,Z"))?;
+        .map_err(|_| format!("'{arg}' is not X,Y,Z"))?;
     match v.as_slice() {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
-        _ => Err(bad(flag, arg, "three finite numbers X,Y,Z")),
+        _ => Err(format!("'{arg}' is not three finite numbers X,Y,Z")),
     }
 }
 
-fn size(flag: &str, arg: &str) -> Result<(u32, u32), CliError> {
-    let refuse = || bad(flag, arg, "WIDTHxHEIGHT (16..=8192 each)");
+fn size(arg: &str) -> Result<(u32, u32), String> {
+    let refuse = || format!("'{arg}' is not WIDTHxHEIGHT (16..=8192 each)");
     let (w, h) = arg.split_once(['x', 'X']).ok_or_else(refuse)?;
     let w: u32 = w.trim().parse().map_err(|_| refuse())?;
     let h: u32 = h.trim().parse().map_err(|_| refuse())?;
@@ -209,100 +208,54 @@ fn size(flag: &str, arg: &str) -> Result<(u32, u32), CliError> {
     }
 }
 
-fn number(flag: &str, arg: &str, lo: f64, hi: f64) -> Result<f64, CliError> {
-    arg.trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|x| x.is_finite() && *x >= lo && *x <= hi)
-        .ok_or_else(|| {
-            CliError::Arg(ArgError::OutOfRange {
-                flag: flag.to_owned(),
-                value: arg.to_owned(),
-                lo,
-                hi,
-            })
-        })
-}
-
-/// Parses the arguments after the program name.
-pub fn parse(args: &[String]) -> Result<Parsed, CliError> {
-    let mut o = Options::default();
-    let mut it = args.iter();
-    while let Some(flag) = it.next() {
-        let f = flag.as_str();
-        let mut value = || {
-            it.next()
-                .cloned()
-                .ok_or_else(|| CliError::Arg(ArgError::MissingValue { flag: f.to_owned() }))
+/// Checks `--variant` and `--select` choices against the model's slots: `Err` names the
+/// unknown slot or variant and lists the valid ones. A model that does not load is left to
+/// the viewer's own loading (it says why).
+pub fn check_choices(model: &Path, choices: &[(String, String)]) -> Result<(), String> {
+    if choices.is_empty() {
+        return Ok(());
+    }
+    let Ok(spec) = sim_physics::load::Loader::new(model).load_spec() else {
+        return Ok(());
+    };
+    for (slot, variant) in choices {
+        let Some(d) = spec.slots.iter().find(|d| d.name == *slot) else {
+            let known: Vec<&str> = spec.slots.iter().map(|d| d.name.as_str()).collect();
+            return Err(format!(
+                "{slot}={variant}: the model has no slot '{slot}'; slots: {}",
+                known.join(", ")
+            ));
         };
-        match f {
-            "-h" | "--help" => return Ok(Parsed::Help),
-            "--prefix" => {
-                let p = value()?;
-                if p.trim().is_empty() {
-                    return Err(CliError::EmptyPrefix);
-                }
-                o.prefix = p;
-            }
-            "--model" => o.model = PathBuf::from(value()?),
-            "--variant" => o.variants.push(slot_variant(f, &value()?)?),
-            "--screenshot" => o.screenshot = Some(PathBuf::from(value()?)),
-            "--size" => o.size = size(f, &value()?)?,
-            "--camera" => {
-                o.camera = match value()?.as_str() {
-                    "orbit" => CameraMode::Orbit,
-                    "seat" => CameraMode::Seat,
-                    other => return Err(bad(f, other, "orbit or seat")),
-                }
-            }
-            "--eye" => o.eye = Some(triple(f, &value()?)?),
-            "--target" => o.target = Some(triple(f, &value()?)?),
-            "--pick" => o.pick = true,
-            "--site-only" => o.site_only = true,
-            "--wait" => o.wait_s = number(f, &value()?, 0.0, 3600.0)?,
-            "--history" => o.history_s = number(f, &value()?, 0.0, 3600.0)?,
-            "--select" => o.select.push(slot_variant(f, &value()?)?),
-            "--seconds" => o.seconds = Some(number(f, &value()?, 0.0, 1e7)?),
-            "--no-vsync" => o.vsync = false,
-            "--max-fps" => o.max_fps = number(f, &value()?, 0.0, 1000.0)?,
-            "--msaa" => {
-                o.msaa = match value()?.as_str() {
-                    "0" => 0,
-                    "2" => 2,
-                    "4" => 4,
-                    "8" => 8,
-                    other => return Err(bad(f, other, "0, 2, 4 or 8")),
-                }
-            }
-            "--quiet" => o.quiet = true,
-            other => {
-                return Err(CliError::Unknown {
-                    arg: other.to_owned(),
-                });
-            }
+        if !d.variants.iter().any(|(n, _)| n == variant) {
+            let known: Vec<&str> = d.variants.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(format!(
+                "{slot}={variant}: slot '{slot}' has no variant '{variant}'; variants: {}",
+                known.join(", ")
+            ));
         }
     }
-    Ok(Parsed::Run(Box::new(o)))
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn args(s: &str) -> Vec<String> {
-        s.split_whitespace().map(String::from).collect()
+    fn parse(s: &str) -> Result<Options, clap::Error> {
+        Cli::try_parse_from(std::iter::once("viewer").chain(s.split_whitespace()))
+            .map(Cli::into_options)
     }
 
     #[test]
     fn every_flag_parses_and_bad_values_name_the_flag() {
-        let Parsed::Run(o) = parse(&args(
-            "--prefix p1 --variant bucket=large --screenshot a.png --size 640x480 \
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+        let o = parse(
+            "--prefix p1 --variant bucket=large --screenshot a.png --size=640x480 \
              --camera seat --eye 1,2,3 --target 0,0,1 --pick --wait 3 --select bucket=small \
-             --seconds 5 --no-vsync --quiet",
-        ))
-        .unwrap() else {
-            panic!("help")
-        };
+             --seconds 5 --no-vsync -q",
+        )
+        .unwrap();
         assert_eq!(o.prefix, "p1");
         assert_eq!(o.variants, [("bucket".into(), "large".into())]);
         assert_eq!(o.size, (640, 480));
@@ -310,7 +263,8 @@ mod tests {
         assert_eq!(o.eye, Some([1.0, 2.0, 3.0]));
         assert!(o.pick && o.quiet && !o.vsync);
         assert_eq!(o.select, [("bucket".into(), "small".into())]);
-        assert_eq!(parse(&args("-h")).unwrap(), Parsed::Help);
+        assert_eq!(parse("--eye -1,2,3").unwrap().eye, Some([-1.0, 2.0, 3.0]));
+        assert_eq!(parse("-h").unwrap_err().exit_code(), 0);
         for (bad, needle) in [
             ("--size 10x10", "--size"),
             ("--size big", "--size"),
@@ -320,11 +274,18 @@ mod tests {
             ("--variant bucket", "--variant"),
             ("--select =x", "--select"),
             ("--wait -1", "--wait"),
-            ("--prefix", "needs a value"),
-            ("--bogus", "unknown argument"),
+            ("--msaa 3", "--msaa"),
+            ("--prefix", "a value is required"),
+            ("--bogus", "unexpected argument"),
+            ("--scren x.png", "--screenshot"),
         ] {
-            let e = parse(&args(bad)).unwrap_err().to_string();
-            assert!(e.contains(needle), "{bad}: {e}");
+            let e = parse(bad).unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{bad}: {e}");
+            assert!(e.to_string().contains(needle), "{bad}: {e}");
         }
+        let m = sim_physics::load::default_model();
+        assert!(check_choices(&m, &[("bucket".into(), "large".into())]).is_ok());
+        let e = check_choices(&m, &[("bucket".into(), "huge".into())]).unwrap_err();
+        assert!(e.contains("no variant 'huge'") && e.contains("large"), "{e}");
     }
 }

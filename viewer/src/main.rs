@@ -1,21 +1,27 @@
 //! `viewer`: the visualization process (see the crate doc of [`viewer`]).
 
+use clap::{CommandFactory, Parser};
+use sim_ipc::cli::clap_args::{run_meta, usage_error};
 use std::process::ExitCode;
-use viewer::cli::{self, Parsed};
+use viewer::cli::{Cli, check_choices};
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let opts = match cli::parse(&args) {
-        Ok(Parsed::Help) => {
-            print!("{}", cli::HELP);
-            return ExitCode::SUCCESS;
+    let cli = Cli::parse();
+    if let Some(m) = &cli.meta {
+        return match run_meta(Cli::command(), m) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("viewer: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
+    let opts = cli.into_options();
+    for choices in [&opts.variants, &opts.select] {
+        if let Err(e) = check_choices(&opts.model, choices) {
+            usage_error(Cli::command(), e);
         }
-        Ok(Parsed::Run(o)) => *o,
-        Err(e) => {
-            eprintln!("viewer: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    }
     let result = match opts.screenshot.clone() {
         Some(path) => viewer::app::screenshot(opts, &path).map(|shot| {
             let mut line = format!("viewer: screenshot {}", path.display());

@@ -9,27 +9,11 @@ use crate::BridgeError;
 use crate::gaps::{self, GapClock};
 use crate::publish::{CommandPublisher, CommandSample};
 use crate::status::Reporter;
-use sim_ipc::cli::Args;
 use sim_ipc::signals;
-use sim_ipc::{self as ipc, CommandSource};
+use sim_ipc::CommandSource;
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-
-const HELP: &str = "io-bridge joystick: evdev joysticks through a mapping -> {prefix}/command
-  --mapping FILE        the mapping (io-bridge/config/logitech_extreme_3d_pro_pair.toml)
-  --pattern iso|sae     override the mapping's control pattern
-  --recorded ID=FILE    replay a recorded input_event stream as device ID (repeatable)
-  --fast                replay as fast as possible (default: in the recording's timing)
-  --max-gap-s S         a longer gap between recorded events is a stale input: replayed
-                        as 1 s (or S if shorter) of neutral (10)
-  --device ID=PATH      use this device node for device ID (live)
-  --list                list the evdev devices and exit
-  --prefix P            service prefix (sim)
-  --keepalive-hz F      republish the present sample this often while idle (50)
-  --status-s S          seconds between status lines (2; 0 none)
-  --seconds S           stop after S seconds
-  --quiet";
 
 struct Opts {
     mapping: Option<PathBuf>,
@@ -45,72 +29,28 @@ struct Opts {
     quiet: bool,
 }
 
-fn id_path(v: &str, flag: &str) -> Result<(String, PathBuf), BridgeError> {
-    let (id, p) = v.split_once('=').ok_or_else(|| BridgeError::BadValue {
-        flag: flag.to_owned(),
-        value: v.to_owned(),
-        expected: "ID=PATH",
-    })?;
-    Ok((id.to_owned(), PathBuf::from(p)))
-}
-
-pub fn main(mut a: Args) -> Result<(), BridgeError> {
-    let mut o = Opts {
-        mapping: None,
-        pattern: None,
-        recorded: Vec::new(),
-        devices: Vec::new(),
-        fast: false,
-        max_gap_s: gaps::DEFAULT_MAX_GAP_S,
-        prefix: ipc::DEFAULT_PREFIX.to_owned(),
-        keepalive_hz: 50.0,
-        status_s: 2.0,
-        seconds: None,
-        quiet: false,
-    };
-    while let Some(flag) = a.next_flag() {
-        match flag.as_str() {
-            "--help" | "-h" => {
-                println!("{HELP}");
-                return Ok(());
-            }
-            "--list" => return list(),
-            "--mapping" => o.mapping = Some(PathBuf::from(a.value(&flag)?)),
-            "--pattern" => {
-                o.pattern = Some(match a.value(&flag)?.as_str() {
-                    "iso" | "ISO" => Pattern::Iso,
-                    "sae" | "SAE" => Pattern::Sae,
-                    v => {
-                        return Err(BridgeError::BadValue {
-                            flag: flag.clone(),
-                            value: v.to_owned(),
-                            expected: "iso or sae",
-                        });
-                    }
-                })
-            }
-            "--recorded" => o.recorded.push(id_path(&a.value(&flag)?, &flag)?),
-            "--device" => o.devices.push(id_path(&a.value(&flag)?, &flag)?),
-            "--fast" => o.fast = true,
-            "--max-gap-s" => o.max_gap_s = a.number(&flag, 0.01, 3600.0)?,
-            "--prefix" => o.prefix = a.value(&flag)?,
-            "--keepalive-hz" => o.keepalive_hz = a.number(&flag, 0.0, 1000.0)?,
-            "--status-s" => o.status_s = a.number(&flag, 0.0, 3600.0)?,
-            "--seconds" => o.seconds = Some(a.number(&flag, 0.0, 1e9)?),
-            "--quiet" => o.quiet = true,
-            other => {
-                return Err(BridgeError::UnknownFlag {
-                    command: "io-bridge joystick",
-                    flag: other.to_owned(),
-                    help: HELP,
-                });
-            }
-        }
+/// `io-bridge joystick`.
+pub fn main(a: crate::cli::JoystickArgs) -> Result<(), BridgeError> {
+    if a.list {
+        return list();
     }
+    let o = Opts {
+        mapping: a.mapping,
+        pattern: a.pattern,
+        recorded: a.recorded,
+        devices: a.device,
+        fast: a.fast,
+        max_gap_s: a.max_gap_s,
+        prefix: a.prefix,
+        keepalive_hz: a.keepalive_hz,
+        status_s: a.status_s,
+        seconds: a.seconds,
+        quiet: a.quiet,
+    };
     let path = o.mapping.clone().ok_or(BridgeError::Missing {
         command: "io-bridge joystick",
         what: "--mapping is required",
-        help: HELP,
+        help: "io-bridge joystick --help",
     })?;
     let text = gaps::check_regular(&path)
         .and_then(|()| std::fs::read_to_string(&path))

@@ -10,56 +10,16 @@ use super::stewart::Stewart;
 use super::washout::Washout;
 use crate::BridgeError;
 use crate::status::Reporter;
-use sim_ipc::cli::Args;
 use sim_ipc::signals;
 use sim_ipc::{self as ipc, Message, SafetyState};
 use std::net::UdpSocket;
-use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-const HELP: &str = "io-bridge motion: solver state -> washout -> platform IK -> UDP
-  --config FILE     the motion config (io-bridge/config/motion.toml)
-  --prefix P        service prefix (sim)
-  --engage          engage at start (else send 'engage' on stdin)
-  --status-s S      seconds between status lines (2; 0 none)
-  --seconds S       disengage and stop after S seconds
-  --quiet
-stdin: engage | disengage | quit";
-
-pub fn main(mut a: Args) -> Result<(), BridgeError> {
-    let mut config = None;
-    let mut prefix = ipc::DEFAULT_PREFIX.to_owned();
-    let mut engage = false;
-    let mut status_s = 2.0;
-    let mut seconds = None;
-    let mut quiet = false;
-    while let Some(flag) = a.next_flag() {
-        match flag.as_str() {
-            "--help" | "-h" => {
-                println!("{HELP}");
-                return Ok(());
-            }
-            "--config" => config = Some(PathBuf::from(a.value(&flag)?)),
-            "--prefix" => prefix = a.value(&flag)?,
-            "--engage" => engage = true,
-            "--status-s" => status_s = a.number(&flag, 0.0, 3600.0)?,
-            "--seconds" => seconds = Some(a.number(&flag, 0.0, 1e9)?),
-            "--quiet" => quiet = true,
-            other => {
-                return Err(BridgeError::UnknownFlag {
-                    command: "io-bridge motion",
-                    flag: other.to_owned(),
-                    help: HELP,
-                });
-            }
-        }
-    }
-    let path = config.ok_or(BridgeError::Missing {
-        command: "io-bridge motion",
-        what: "--config is required",
-        help: HELP,
-    })?;
+/// `io-bridge motion`.
+pub fn main(a: crate::cli::MotionArgs) -> Result<(), BridgeError> {
+    let (path, prefix, engage, status_s, seconds, quiet) =
+        (a.config, a.prefix, a.engage, a.status_s, a.seconds, a.quiet);
     let cfg = MotionConfig::load(&path)?;
     run(&cfg, &prefix, engage, status_s, seconds, quiet)
 }

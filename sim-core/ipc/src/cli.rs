@@ -162,6 +162,79 @@ pub fn channel_value(arg: &str, channels: usize) -> Result<(usize, f64), Channel
     Ok((ch, val))
 }
 
+/// Value parsers and the completions / man-page subcommand that every binary's `clap`
+/// command line shares (one help style, usage errors exit 2: clap's own convention).
+pub mod clap_args {
+    use clap::{Command, Subcommand};
+    use std::path::PathBuf;
+
+    /// `SLOT=NAME`, both non-empty (trimmed).
+    pub fn slot_variant(arg: &str) -> Result<(String, String), String> {
+        match arg.split_once('=') {
+            Some((s, v)) if !s.trim().is_empty() && !v.trim().is_empty() => {
+                Ok((s.trim().to_owned(), v.trim().to_owned()))
+            }
+            _ => Err(format!("'{arg}' is not SLOT=NAME")),
+        }
+    }
+
+    /// A finite number in `lo..=hi`.
+    pub fn number_in(
+        lo: f64,
+        hi: f64,
+    ) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+        move |s: &str| {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite() && *x >= lo && *x <= hi)
+                .ok_or_else(|| format!("'{s}' is not a number in {lo}..={hi}"))
+        }
+    }
+
+    /// `CH=VALUE` with a channel below [`crate::MAX_CHANNELS`].
+    pub fn channel_value(arg: &str) -> Result<(usize, f64), String> {
+        super::channel_value(arg, crate::MAX_CHANNELS).map_err(|e| e.to_string())
+    }
+
+    /// `<binary> completions SHELL` and `<binary> man --out DIR`.
+    #[derive(Debug, Clone, Subcommand)]
+    pub enum Meta {
+        /// Print a shell completion script to stdout (bash, zsh, fish, elvish, powershell)
+        Completions {
+            #[arg(value_enum)]
+            shell: clap_complete::Shell,
+        },
+        /// Write the man pages (one per subcommand) into DIR
+        Man {
+            /// The folder for the `.1` pages (created if missing)
+            #[arg(short, long, value_name = "DIR")]
+            out: PathBuf,
+        },
+    }
+
+    /// Carries out `meta` for the command `cmd` (the binary's whole `clap::Command`).
+    pub fn run_meta(mut cmd: Command, meta: &Meta) -> std::io::Result<()> {
+        match meta {
+            Meta::Completions { shell } => {
+                let name = cmd.get_name().to_owned();
+                clap_complete::generate(*shell, &mut cmd, name, &mut std::io::stdout());
+                Ok(())
+            }
+            Meta::Man { out } => {
+                std::fs::create_dir_all(out)?;
+                clap_mangen::generate_to(cmd, out)
+            }
+        }
+    }
+
+    /// Exits with clap's usage-error status (2) and message style: `error: MSG`, the usage
+    /// line and the `--help` hint.
+    pub fn usage_error(mut cmd: Command, msg: impl std::fmt::Display) -> ! {
+        cmd.error(clap::error::ErrorKind::ValueValidation, msg).exit()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

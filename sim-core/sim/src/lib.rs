@@ -5,6 +5,7 @@
 #![allow(clippy::result_large_err)]
 
 pub mod app;
+pub mod cli;
 #[cfg(test)]
 mod layering;
 pub mod record;

@@ -23,6 +23,7 @@
 //! are [`sim_ipc`]'s.
 
 pub mod control;
+pub mod ctl;
 pub mod launcher;
 pub mod offline;
 pub mod out;

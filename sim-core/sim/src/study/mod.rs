@@ -20,7 +20,6 @@
 //! only files in the output folder (and, for `refine --write`, variant folders).
 //! docs/study.md has the columns, the cycle format and an example.
 
-pub mod cli;
 pub mod cycle;
 pub mod measures;
 pub mod metrics;

@@ -148,3 +148,75 @@ fn malformed_control_requests_are_rejected_and_counted() {
     let _ = ipc::DEFAULT_PREFIX;
     assert!(solver.terminate().success(), "{}", solver.stderr());
 }
+
+/// `sim ctl ARGS --prefix P` as a process: (exit code, stdout + stderr).
+fn ctl(prefix: &str, args: &[&str]) -> (Option<i32>, String) {
+    let mut a = vec!["ctl"];
+    a.extend_from_slice(args);
+    a.extend_from_slice(&["--prefix", prefix]);
+    let o = run(SIM, &a);
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (o.status.code(), text)
+}
+
+#[test]
+fn sim_ctl_pauses_resumes_resets_and_pings_a_running_solver() {
+    let prefix = prefix("ctl_cli");
+    let client = Client::new(&prefix);
+    let mut solver = Proc::solver(SIM, &prefix, &[]);
+    client.wait_state(
+        "from the solver",
+        || solver.assert_running(),
+        |s| s.sim_time > 0.5,
+    );
+
+    let (code, text) = ctl(&prefix, &["ping"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("ok") && text.contains("excavator"), "{text}");
+
+    // Pause: the time stops while states keep coming.
+    let (code, text) = ctl(&prefix, &["pause"]);
+    assert_eq!(code, Some(0), "{text}");
+    let p = client.wait_state(
+        "paused",
+        || solver.assert_running(),
+        |s| s.safety_state == SafetyState::Paused as u32,
+    );
+    let q = client.wait_state(
+        "paused, 50 states later",
+        || solver.assert_running(),
+        |s| s.seq > p.seq + 50,
+    );
+    assert_eq!(q.sim_time, p.sim_time, "the time moved while paused");
+
+    let (code, text) = ctl(&prefix, &["resume"]);
+    assert_eq!(code, Some(0), "{text}");
+    let r = client.wait_state(
+        "running again",
+        || solver.assert_running(),
+        |s| s.sim_time > p.sim_time + 0.2,
+    );
+
+    // Reset: the time comes back near zero.
+    let (code, text) = ctl(&prefix, &["reset"]);
+    assert_eq!(code, Some(0), "{text}");
+    let z = client.wait_state(
+        "reset",
+        || solver.assert_running(),
+        |s| s.sim_time < 0.1,
+    );
+    assert!(z.sim_time < r.sim_time, "{} !< {}", z.sim_time, r.sim_time);
+
+    // A rate outside the range is a usage error; a variant the solver's model lacks is the
+    // solver's refusal (exit 1, its message).
+    let (code, text) = ctl(&prefix, &["rate", "0"]);
+    assert_eq!(code, Some(2), "{text}");
+    let (code, text) = ctl(&prefix, &["variant", "bucket=golden"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("golden"), "{text}");
+    assert!(solver.terminate().success(), "{}", solver.stderr());
+}

@@ -123,7 +123,8 @@ fn write_cycle_refuses_a_run_too_short_for_a_cycle_and_a_bad_place() {
         text(&o)
     );
     assert!(!text(&o).contains("ran "), "{}", text(&o));
+    // A usage error (clap's message, exit status 2 as in every binary).
     let o = sim(&["offline", "--write-cycle"]);
-    assert!(!o.status.success());
-    assert!(text(&o).contains("needs a value"), "{}", text(&o));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("a value is required"), "{}", text(&o));
 }

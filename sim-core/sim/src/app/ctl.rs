@@ -1,0 +1,89 @@
+//! `sim ctl`: one request to a running solver's control service ({prefix}/control) through
+//! the client of [`sim_ipc::control_request`] (the one the viewer's configurator and the
+//! tests use), its answer as one line.
+
+use crate::cli::{CtlArgs, CtlRequest};
+use sim_ipc::{self as ipc, ControlKind, ControlRequest, ControlStatus, IpcError, decode_str};
+use std::fmt;
+use std::time::{Duration, Instant};
+
+/// Why `sim ctl` did not get an `Ok` answer.
+#[derive(Debug)]
+pub enum CtlError {
+    /// The request could not be built (a string too long for its field).
+    Encode(String),
+    /// No node, no service, no answer in time.
+    Ipc(IpcError),
+    /// The solver answered with another status than `Ok`.
+    Refused { status: String, message: String },
+}
+
+impl fmt::Display for CtlError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CtlError::Encode(e) => write!(f, "cannot build the request: {e}"),
+            CtlError::Ipc(e) => write!(f, "{e}"),
+            CtlError::Refused { status, message } => {
+                write!(f, "the solver answered {status}: {message}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for CtlError {}
+
+impl From<IpcError> for CtlError {
+    fn from(e: IpcError) -> Self {
+        CtlError::Ipc(e)
+    }
+}
+
+/// The request `r` asks for.
+pub fn request(r: &CtlRequest) -> Result<ControlRequest, CtlError> {
+    let select = |choices: &[(String, String)]| {
+        let refs: Vec<(&str, &str)> = choices
+            .iter()
+            .map(|(s, v)| (s.as_str(), v.as_str()))
+            .collect();
+        ControlRequest::select_variants(&refs).map_err(|e| CtlError::Encode(format!("{e:?}")))
+    };
+    Ok(match r {
+        CtlRequest::Ping => ControlRequest::of(ControlKind::Ping),
+        CtlRequest::Reset => ControlRequest::of(ControlKind::Reset),
+        CtlRequest::Pause => ControlRequest::of(ControlKind::Pause),
+        CtlRequest::Resume => ControlRequest::of(ControlKind::Resume),
+        CtlRequest::Rate { hz } => ControlRequest::set_rate(*hz),
+        CtlRequest::Variant { choices } => select(choices)?,
+        CtlRequest::Load { model } => ControlRequest::load_model(&model.to_string_lossy())
+            .map_err(|e| CtlError::Encode(format!("{e:?}")))?,
+    })
+}
+
+/// Sends the request and waits for the answer: `Ok(line)` for an `Ok` answer.
+pub fn run(c: &CtlArgs) -> Result<String, CtlError> {
+    let req = request(&c.request)?;
+    let node = ipc::node("sim_ctl")?;
+    let service = ipc::open_control(&node, &c.prefix)?;
+    let client = ipc::control_client(&service)?;
+    let t0 = Instant::now();
+    let r = ipc::control_request(&client, &req, Duration::from_secs_f64(c.timeout))?;
+    let rtt = t0.elapsed();
+    let status = ControlStatus::from_u32(r.status);
+    let message = decode_str(&r.message).unwrap_or("(undecodable)").to_owned();
+    match status {
+        Some(ControlStatus::Ok) => Ok(format!(
+            "{}: ok ({:.1} ms){}",
+            c.prefix,
+            rtt.as_secs_f64() * 1e3,
+            if message.is_empty() {
+                String::new()
+            } else {
+                format!(": {message}")
+            }
+        )),
+        other => Err(CtlError::Refused {
+            status: other.map_or(format!("status {}", r.status), |s| format!("{s:?}")),
+            message,
+        }),
+    }
+}
