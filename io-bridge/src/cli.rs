@@ -1,9 +1,8 @@
 //! The `io-bridge` command line (`clap` derive): one subcommand per bridge process. Values
 //! are checked by their parsers (the error names the flag; usage errors exit 2).
 
-use crate::joystick::mapping::Pattern;
 use clap::{Args, Parser, Subcommand};
-use sim_ipc::cli::clap_args::{Meta, number_in};
+use sim_ipc::cli::clap_args::{LogArgs, Meta, number_in};
 use std::path::PathBuf;
 
 /// io-bridge - input bridges (CAN, joystick, timeline) and the motion-platform bridge
@@ -12,6 +11,8 @@ use std::path::PathBuf;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -65,12 +66,13 @@ pub fn id_path(v: &str) -> Result<(String, PathBuf), String> {
     Ok((id.to_owned(), PathBuf::from(p)))
 }
 
-fn pattern(v: &str) -> Result<Pattern, String> {
-    match v {
-        "iso" | "ISO" => Ok(Pattern::Iso),
-        "sae" | "SAE" => Ok(Pattern::Sae),
-        _ => Err(format!("'{v}' is not iso or sae")),
-    }
+/// The control pattern of the sticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PatternArg {
+    #[value(alias = "ISO")]
+    Iso,
+    #[value(alias = "SAE")]
+    Sae,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -143,8 +145,8 @@ pub struct JoystickArgs {
     #[arg(long, value_name = "FILE")]
     pub mapping: Option<PathBuf>,
     /// Override the mapping's control pattern (iso or sae)
-    #[arg(long, value_name = "iso|sae", value_parser = pattern)]
-    pub pattern: Option<Pattern>,
+    #[arg(long, value_enum)]
+    pub pattern: Option<PatternArg>,
     /// Replay a recorded input_event stream as device ID, repeatable
     #[arg(long, value_name = "ID=FILE", value_parser = id_path)]
     pub recorded: Vec<(String, PathBuf)>,

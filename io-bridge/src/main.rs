@@ -66,6 +66,7 @@ fn can_main(a: CanArgs) -> Result<(), BridgeError> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cli.log.init(Cli::command());
     let r = match cli.command {
         Command::Can(a) => can_main(a),
         Command::Joystick(a) => io_bridge::joystick::run::main(a),

@@ -25,7 +25,7 @@ impl Reporter {
 
     pub fn note(&self, msg: &str) {
         if !self.quiet {
-            eprintln!("{}: {msg}", self.name);
+            tracing::info!("{}: {msg}", self.name);
         }
     }
 
@@ -38,7 +38,7 @@ impl Reporter {
         let n = self.counts.entry(kind).or_insert(0);
         *n += 1;
         if !self.quiet && (*n <= 5 || n.is_multiple_of(100)) {
-            eprintln!("{}: rejected ({kind} #{n}): {msg}", self.name);
+            tracing::warn!("{}: rejected ({kind} #{n}): {msg}", self.name);
         }
     }
 

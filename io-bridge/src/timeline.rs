@@ -72,7 +72,7 @@ pub fn main(a: crate::cli::TimelineArgs) -> Result<(), BridgeError> {
             0.0
         };
         if let Err(e) = publisher.publish(&sample(&tl, local)) {
-            eprintln!("io-bridge timeline: {e}");
+            tracing::warn!("io-bridge timeline: {e}");
         }
     }
     let _ = publisher.publish(&CommandSample::neutral(DEFAULT_THROTTLE));

@@ -4,6 +4,10 @@ sent and received by python-can (slcan interface or candump log writer).
 
   can_peer.py log OUT.log               a candump -L log of a scripted valve sequence with
                                         bad frames mixed in; prints the expected commands
+  can_peer.py every                     every signal of every message of the DBC at its
+                                        minimum, maximum, middle and each named value,
+                                        encoded by cantools with strict range checks; prints
+                                        the frames and what they decode to (JSON)
   can_peer.py slcan PORT --seconds S    python-can slcan bus on PORT: sends valve 1 extend
                                         at --flow % every 100 ms (plus bad frames), receives
                                         the bridge's estimated flow, prints a JSON summary
@@ -117,11 +121,75 @@ def slcan(port, seconds, flow, period):
     print(json.dumps({"sent": sent, "bad_sent": bad_sent, "feedback": feedback}))
 
 
+COMMAND_BASE = {
+    "PortFlow": 50.0,
+    "ResolutionMode": "StandardOnly",
+    "ValveState": "Extend",
+    "FailSafeMode": "Block",
+    "PortFlowExtended": 0.0,
+}
+
+
+def signal_values(sig):
+    """Minimum, middle, maximum and every named value of a signal."""
+    vals = []
+    if sig.minimum is not None and sig.maximum is not None:
+        vals += [sig.minimum, (sig.minimum + sig.maximum) / 2, sig.maximum]
+    vals += [str(c) for c in (sig.choices or {}).values()]
+    return vals
+
+
+def every():
+    """Each signal of each message set to each of its values, the rest at a nominal
+    command; encoded with strict=True (cantools refuses a value outside the DBC's range)."""
+    cases = []
+    encoded = 0
+    for m in db.messages:
+        for sig in m.signals:
+            for v in signal_values(sig):
+                if m.name.endswith("C"):
+                    values = dict(COMMAND_BASE)
+                else:
+                    values = {s.name: (s.minimum if s.minimum is not None else 0) for s in m.signals}
+                values[sig.name] = v
+                if sig.name == "PortFlowExtended":
+                    values["ResolutionMode"] = "ExtendedValid"
+                data = m.encode(values, strict=True)
+                encoded += 1
+                if not m.name.endswith("C"):
+                    continue
+                d = m.decode(data, decode_choices=False)
+                raw = m.decode(data, decode_choices=False, scaling=False)
+                # A command: a flow byte 0..250 (254 error, 255 not available are not flows)
+                # and, for the enumerated fields, a value the DBC names (others are reserved).
+                named = all(
+                    raw[n] in db.get_message_by_name(m.name).get_signal_by_name(n).choices
+                    for n in ("ResolutionMode", "ValveState", "FailSafeMode")
+                )
+                std_ok = raw["PortFlow"] <= 250 and named
+                ext = raw["ResolutionMode"] == 1 and raw["PortFlowExtended"] != 65535
+                flow = d["PortFlowExtended"] if ext else d["PortFlow"]
+                cases.append({
+                    "message": m.name,
+                    "signal": sig.name,
+                    "value": v,
+                    "id": m.frame_id,
+                    "data": data.hex(),
+                    "accepted": bool(std_ok),
+                    "flow": flow,
+                    "extended": bool(ext),
+                    "state": int(raw["ValveState"]),
+                    "fail_safe": int(raw["FailSafeMode"]),
+                })
+    print(json.dumps({"encoded": encoded, "messages": len(db.messages), "cases": cases}))
+
+
 def main():
     p = argparse.ArgumentParser()
     sub = p.add_subparsers(dest="cmd", required=True)
     lg = sub.add_parser("log")
     lg.add_argument("out")
+    sub.add_parser("every")
     sl = sub.add_parser("slcan")
     sl.add_argument("port")
     sl.add_argument("--seconds", type=float, default=3.0)
@@ -130,6 +198,8 @@ def main():
     a = p.parse_args()
     if a.cmd == "log":
         write_log(a.out)
+    elif a.cmd == "every":
+        every()
     else:
         slcan(a.port, a.seconds, a.flow, a.period)
 

@@ -71,6 +71,9 @@ pub fn draw_frame(
         if actions.apply {
             viewer.apply_variants();
         }
+        if let Some(kind) = actions.control {
+            viewer.send_control(kind);
+        }
         if let Some(m) = actions.camera {
             viewer.camera_mode = m;
         }

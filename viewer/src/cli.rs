@@ -2,7 +2,7 @@
 //! the flag (exit status 2); nothing here panics on what a user types.
 
 use clap::Parser;
-use sim_ipc::cli::clap_args::{Meta, number_in, slot_variant};
+use sim_ipc::cli::clap_args::{LogArgs, Meta, number_in, slot_variant};
 use std::path::{Path, PathBuf};
 
 /// Which camera the scene starts with.
@@ -93,6 +93,8 @@ impl Default for Options {
 pub struct Cli {
     #[command(subcommand)]
     pub meta: Option<Meta>,
+    #[command(flatten)]
+    pub log: LogArgs,
     /// Service prefix
     #[arg(short, long, value_name = "P", default_value = sim_ipc::DEFAULT_PREFIX, value_parser = prefix)]
     pub prefix: String,

@@ -241,6 +241,7 @@ mod tests {
         c.select("bucket", "large").unwrap();
         assert!(c.changed());
         let o = ControlOutcome {
+            action: None,
             choices: c.selection(),
             result: Ok((
                 ControlStatus::Ok,
@@ -254,6 +255,7 @@ mod tests {
         );
         assert!(!c.changed() && !c.busy);
         let refused = ControlOutcome {
+            action: None,
             choices: c.selection(),
             result: Ok((ControlStatus::Failed, "no variant".to_owned())),
         };

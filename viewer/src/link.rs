@@ -14,7 +14,8 @@
 use crate::terrain::TerrainStatus;
 use sim_ipc::terrain::TerrainView;
 use sim_ipc::{
-    self as ipc, CommandMsg, ControlRequest, ControlStatus, DiagnosticsMsg, Ipc, Message, StateMsg,
+    self as ipc, CommandMsg, ControlKind, ControlRequest, ControlStatus, DiagnosticsMsg, Ipc, Message,
+    StateMsg,
     decode_str,
 };
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
@@ -255,11 +256,13 @@ impl std::fmt::Display for ControlThreadGone {
 
 impl std::error::Error for ControlThreadGone {}
 
-/// The solver's answer to a variant choice.
+/// The solver's answer to a variant choice or to a pause / resume / reset button.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutcome {
-    /// The choices asked for.
+    /// The choices asked for (empty for a button's request).
     pub choices: Vec<(String, String)>,
+    /// `Some(kind)` for a button's request (pause, resume, reset), `None` for variants.
+    pub action: Option<ControlKind>,
     /// Status and message of the solver, or why no answer came.
     pub result: Result<(ControlStatus, String), NoAnswer>,
 }
@@ -269,7 +272,7 @@ pub const CONTROL_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// A thread that sends `SelectVariants` requests and returns the answers.
 pub struct ControlWorker {
-    tx: Sender<Vec<(String, String)>>,
+    tx: Sender<Job>,
     rx: Receiver<ControlOutcome>,
     pending: usize,
 }
@@ -278,21 +281,31 @@ impl ControlWorker {
     /// Starts the thread; its node and client are created on it (iceoryx2 ports stay on the
     /// thread that made them).
     pub fn start(prefix: &str) -> ControlWorker {
-        let (tx, req_rx) = mpsc::channel::<Vec<(String, String)>>();
+        let (tx, req_rx) = mpsc::channel::<Job>();
         let (out_tx, rx) = mpsc::channel();
         let prefix = prefix.to_owned();
         let spawned = std::thread::Builder::new()
             .name("viewer-control".to_owned())
             .spawn(move || control_thread(&prefix, req_rx, out_tx));
         if let Err(e) = spawned {
-            eprintln!("viewer: cannot start the control thread: {e}");
+            tracing::error!("viewer: cannot start the control thread: {e}");
         }
         ControlWorker { tx, rx, pending: 0 }
     }
 
     /// Queues a request; the answer comes from [`ControlWorker::poll`].
     pub fn send(&mut self, choices: Vec<(String, String)>) -> Result<(), ControlThreadGone> {
-        self.tx.send(choices).map_err(|_| ControlThreadGone)?;
+        self.tx
+            .send(Job::Variants(choices))
+            .map_err(|_| ControlThreadGone)?;
+        self.pending += 1;
+        Ok(())
+    }
+
+    /// Queues a pause, resume or reset request (the viewer's buttons; the same requests as
+    /// `sim ctl pause|resume|reset`).
+    pub fn send_action(&mut self, kind: ControlKind) -> Result<(), ControlThreadGone> {
+        self.tx.send(Job::Action(kind)).map_err(|_| ControlThreadGone)?;
         self.pending += 1;
         Ok(())
     }
@@ -314,6 +327,7 @@ impl ControlWorker {
                 self.pending = 0;
                 Some(ControlOutcome {
                     choices: Vec::new(),
+                    action: None,
                     result: Err(NoAnswer::ThreadEnded),
                 })
             }
@@ -322,9 +336,16 @@ impl ControlWorker {
     }
 }
 
+/// What the control thread is asked to send.
+#[derive(Debug, Clone)]
+enum Job {
+    Variants(Vec<(String, String)>),
+    Action(ControlKind),
+}
+
 fn control_thread(
     prefix: &str,
-    requests: Receiver<Vec<(String, String)>>,
+    requests: Receiver<Job>,
     out: Sender<ControlOutcome>,
 ) {
     let client = ipc::node("viewer_control").and_then(|node| {
@@ -332,7 +353,11 @@ fn control_thread(
         let client = ipc::control_client(&service)?;
         Ok((node, service, client))
     });
-    while let Ok(choices) = requests.recv() {
+    while let Ok(job) = requests.recv() {
+        let (choices, action) = match job {
+            Job::Variants(c) => (c, None),
+            Job::Action(k) => (Vec::new(), Some(k)),
+        };
         let result = match &client {
             Err(e) => Err(NoAnswer::NoClient(e.clone())),
             Ok((_, _, c)) => {
@@ -340,7 +365,11 @@ fn control_thread(
                     .iter()
                     .map(|(s, v)| (s.as_str(), v.as_str()))
                     .collect();
-                match ControlRequest::select_variants(&pairs) {
+                let request = match action {
+                    Some(k) => Ok(ControlRequest::of(k)),
+                    None => ControlRequest::select_variants(&pairs),
+                };
+                match request {
                     Err(e) => Err(NoAnswer::Encode(e)),
                     Ok(req) => ipc::control_request(c, &req, CONTROL_TIMEOUT)
                         .map(|r| {
@@ -353,7 +382,14 @@ fn control_thread(
                 }
             }
         };
-        if out.send(ControlOutcome { choices, result }).is_err() {
+        if out
+            .send(ControlOutcome {
+                choices,
+                action,
+                result,
+            })
+            .is_err()
+        {
             return;
         }
     }

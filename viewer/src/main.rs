@@ -7,6 +7,7 @@ use viewer::cli::{Cli, check_choices};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cli.log.init(Cli::command());
     if let Some(m) = &cli.meta {
         return match run_meta(Cli::command(), m) {
             Ok(()) => ExitCode::SUCCESS,
@@ -51,7 +52,8 @@ fn main() -> ExitCode {
         }),
         None => {
             if !opts.quiet {
-                println!(
+                // A log line on stderr, not stdout: the launcher's status line owns stdout.
+                tracing::info!(
                     "viewer: showing '{}' ({}); drag to orbit, wheel to zoom, C for the seat view",
                     opts.prefix,
                     opts.model.display()

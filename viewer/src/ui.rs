@@ -15,6 +15,8 @@ use three_d::egui::{self, Color32, RichText};
 pub struct Actions {
     /// The Apply button.
     pub apply: bool,
+    /// The pause, resume or reset button.
+    pub control: Option<sim_ipc::ControlKind>,
     /// A camera choice (radio buttons or the C key).
     pub camera: Option<CameraMode>,
     /// The space the panels leave for the scene, points.
@@ -133,6 +135,19 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
                 ui.radio_value(&mut m, CameraMode::Seat, "seat (C)");
                 if m != v.camera_mode {
                     a.camera = Some(m);
+                }
+            });
+            ui.horizontal(|ui| {
+                use sim_ipc::ControlKind;
+                let live = connection == Connection::Live;
+                for (label, kind) in [
+                    ("Pause", ControlKind::Pause),
+                    ("Resume", ControlKind::Resume),
+                    ("Reset", ControlKind::Reset),
+                ] {
+                    if ui.add_enabled(live, egui::Button::new(label)).clicked() {
+                        a.control = Some(kind);
+                    }
                 }
             });
             ui.separator();

@@ -154,6 +154,13 @@ impl Viewer {
         self.new_scene.take()
     }
 
+    /// Sends a pause, resume or reset request: what those buttons do.
+    pub fn send_control(&mut self, kind: sim_ipc::ControlKind) {
+        if let Err(e) = self.control.send_action(kind) {
+            self.say(format!("{kind:?}: {e}"));
+        }
+    }
+
     /// Sends the configurator's selection to the solver: what the Apply button does.
     pub fn apply_variants(&mut self) {
         match self.configurator.apply(&mut self.control) {
@@ -183,6 +190,14 @@ impl Viewer {
         }
         while let Some(o) = self.control.poll() {
             self.outcomes += 1;
+            if let Some(kind) = o.action {
+                let msg = match &o.result {
+                    Ok((status, m)) => format!("{kind:?}: {status:?} {m}"),
+                    Err(e) => format!("{kind:?}: {e}"),
+                };
+                self.say(msg);
+                continue;
+            }
             let running = self.configurator.on_outcome(&o);
             let msg = format!(
                 "configurator: {} -> {}",

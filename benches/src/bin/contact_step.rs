@@ -335,13 +335,21 @@ fn measure(model: &ContactModel, frames: &[Frame], repeats: usize) -> Figures {
     }
 }
 
+/// contact_step - contact::step on the excavator site, in µs per call
+#[derive(clap::Parser)]
+#[command(name = "contact_step", version)]
+struct Args {
+    /// Steps per repeat
+    #[arg(default_value_t = 20_000)]
+    steps: usize,
+    /// Repeats (at least 1)
+    #[arg(default_value_t = 7)]
+    repeats: usize,
+}
+
 fn main() {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    let steps = args.first().copied().unwrap_or(20_000);
-    let repeats = args.get(1).copied().unwrap_or(7).max(1);
+    let a = <Args as clap::Parser>::parse();
+    let (steps, repeats) = (a.steps, a.repeats.max(1));
     let frames = frames(steps);
     println!(
         "contact::step, excavator site, {steps} steps x {repeats} repeats; times in µs per call\n"

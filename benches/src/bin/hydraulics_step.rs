@@ -47,7 +47,13 @@ fn load(path: &PathBuf) -> Model {
     }
 }
 
+/// hydraulics_step - what the hydraulic circuit adds to the step (no arguments)
+#[derive(clap::Parser)]
+#[command(name = "hydraulics_step", version)]
+struct Args {}
+
 fn main() {
+    let Args {} = <Args as clap::Parser>::parse();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let hydraulic = load(&root.join("benches/models/excavator_hydraulic"));
     let servo = load(&root.join("benches/models/excavator_rigid"));

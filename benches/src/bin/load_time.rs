@@ -28,12 +28,17 @@ fn machine(n: usize) -> String {
     s
 }
 
+/// load_time - the loader's time for machines of N bodies
+#[derive(clap::Parser)]
+#[command(name = "load_time", version)]
+struct Args {
+    /// Body counts [default: 1000 10000 100000 200000]
+    counts: Vec<usize>,
+}
+
 fn main() {
     let counts: Vec<usize> = {
-        let args: Vec<usize> = std::env::args()
-            .skip(1)
-            .filter_map(|a| a.parse().ok())
-            .collect();
+        let args = <Args as clap::Parser>::parse().counts;
         if args.is_empty() {
             vec![1_000, 10_000, 100_000, 200_000]
         } else {

@@ -45,47 +45,28 @@ const FIFO: i32 = 1;
 const CLIENT_PRIORITY: i32 = 70;
 const STOP: u64 = u64::MAX;
 
+/// rt_latency - the solver's loop latency and the IPC round trip on this machine
+#[derive(clap::Parser)]
+#[command(name = "rt_latency", version)]
 struct Opts {
+    /// Measuring time, s
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
     seconds: f64,
+    /// The solver's core
+    #[arg(long, value_name = "N", default_value_t = 1)]
     solver_core: usize,
+    /// The measuring client's core
+    #[arg(long, value_name = "N", default_value_t = 0)]
     client_core: usize,
+    /// Ping-pong blocks
+    #[arg(long = "blocks", value_name = "N", default_value_t = 10)]
     pingpong_blocks: usize,
+    /// Ping-pongs per block
+    #[arg(skip = 2000)]
     pingpong_per_block: usize,
-}
-
-/// `--echo KIND PREFIX CORE`: this process is an echo child.
-type EchoArgs = (String, String, usize);
-
-fn parse() -> Result<(Opts, Option<EchoArgs>), String> {
-    let mut o = Opts {
-        seconds: 60.0,
-        solver_core: 1,
-        client_core: 0,
-        pingpong_blocks: 10,
-        pingpong_per_block: 2000,
-    };
-    let mut echo = None;
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut val = || it.next().ok_or_else(|| format!("{a} needs a value"));
-        match a.as_str() {
-            "--seconds" => o.seconds = val()?.parse().map_err(|_| "--seconds: a number")?,
-            "--solver-core" => o.solver_core = val()?.parse().map_err(|_| "--solver-core")?,
-            "--client-core" => o.client_core = val()?.parse().map_err(|_| "--client-core")?,
-            "--blocks" => o.pingpong_blocks = val()?.parse().map_err(|_| "--blocks")?,
-            "--echo" => {
-                let kind = val()?;
-                let prefix = it.next().ok_or("--echo KIND PREFIX CORE")?;
-                let core = it
-                    .next()
-                    .and_then(|c| c.parse().ok())
-                    .ok_or("--echo KIND PREFIX CORE")?;
-                echo = Some((kind, prefix, core));
-            }
-            other => return Err(format!("unknown argument {other}")),
-        }
-    }
-    Ok((o, echo))
+    /// Internal: this process is an echo child (KIND PREFIX CORE)
+    #[arg(long, num_args = 3, value_names = ["KIND", "PREFIX", "CORE"], hide = true)]
+    echo: Option<Vec<String>>,
 }
 
 fn us(ns: u64) -> f64 {
@@ -694,15 +675,14 @@ fn cyclictest(o: &Opts) -> Result<(LatencyHistogram, String), String> {
 }
 
 fn main() {
-    let (o, echo) = match parse() {
-        Ok(x) => x,
-        Err(e) => {
-            eprintln!("rt_latency: {e}");
+    let o = <Opts as clap::Parser>::parse();
+    if let Some(echo) = &o.echo {
+        let (kind, prefix) = (&echo[0], &echo[1]);
+        let Ok(core) = echo[2].parse::<usize>() else {
+            eprintln!("rt_latency: --echo KIND PREFIX CORE: '{}' is not a core", echo[2]);
             std::process::exit(2);
-        }
-    };
-    if let Some((kind, prefix, core)) = echo {
-        if let Err(e) = run_echo(&kind, &prefix, core) {
+        };
+        if let Err(e) = run_echo(kind, prefix, core) {
             eprintln!("rt_latency echo: {e}");
             std::process::exit(1);
         }

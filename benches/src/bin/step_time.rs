@@ -71,9 +71,17 @@ fn row(name: &str, model: &Model, f: &Figures, target_us: Option<f64>) {
     );
 }
 
+/// step_time - the step's time on every shipped model
+#[derive(clap::Parser)]
+#[command(name = "step_time", version)]
+struct Args {
+    /// Only the models whose name starts with this
+    #[arg(default_value = "")]
+    only: String,
+}
+
 fn main() {
-    // An optional argument keeps only the models whose name starts with it.
-    let only = std::env::args().nth(1).unwrap_or_default();
+    let only = <Args as clap::Parser>::parse().only;
     let wanted = |name: &str| name.starts_with(only.as_str());
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     println!("command: cargo run --release -p sim-benches --bin step_time");

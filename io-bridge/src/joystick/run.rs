@@ -36,7 +36,10 @@ pub fn main(a: crate::cli::JoystickArgs) -> Result<(), BridgeError> {
     }
     let o = Opts {
         mapping: a.mapping,
-        pattern: a.pattern,
+        pattern: a.pattern.map(|p| match p {
+            crate::cli::PatternArg::Iso => Pattern::Iso,
+            crate::cli::PatternArg::Sae => Pattern::Sae,
+        }),
         recorded: a.recorded,
         devices: a.device,
         fast: a.fast,
@@ -102,7 +105,7 @@ fn run_recorded(o: &Opts, mapping: Mapping) -> Result<(), BridgeError> {
             })?;
         let (evs, tail) = events::parse_stream(&bytes);
         if tail != 0 && !o.quiet {
-            eprintln!(
+            tracing::warn!(
                 "io-bridge joystick: {}: {tail} trailing bytes are not a whole input_event (24 bytes), ignored",
                 path.display()
             );

@@ -143,3 +143,69 @@ fn the_can_process_replays_a_log_into_commands_and_counts_the_bad_frames() {
     let _ = std::fs::remove_file(log);
     let _ = std::fs::remove_file(fb);
 }
+
+/// Issue 19: the DBC and the bridge agree. Every signal of every message of the shipped DBC,
+/// at its minimum, middle, maximum and each named value, encoded by cantools with strict
+/// range checks (a DBC range the bridge does not share, or a "not available" value the DBC
+/// cannot name, makes cantools raise); each command frame through the bridge's decoder:
+/// taken exactly when the DBC says it is a command, with the flow the DBC decodes.
+#[test]
+fn every_signal_of_the_dbc_encoded_by_strict_cantools_is_read_as_the_dbc_says() {
+    use io_bridge::can::CanFrame;
+    use io_bridge::can::j1939::{FailSafeMode, ValveState, decode_aux_valve_command};
+    if !python_has("can, cantools") {
+        return;
+    }
+    let j = run_python("can_peer.py", &["every"]);
+    // 16 command and 16 estimated-flow messages, every one of their signals encodable.
+    assert_eq!(j["messages"].as_u64(), Some(32), "{j}");
+    let cases = j["cases"].as_array().expect("cases");
+    assert!(j["encoded"].as_u64().unwrap_or(0) > cases.len() as u64, "{j}");
+    assert_eq!(cases.len(), 16 * 29, "16 command messages x 29 values");
+    let (mut taken, mut refused) = (0, 0);
+    for c in cases {
+        let hex = c["data"].as_str().expect("data");
+        let mut data = [0u8; 8];
+        for (i, b) in data.iter_mut().enumerate() {
+            *b = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).expect("hex");
+        }
+        let frame = CanFrame {
+            id: c["id"].as_u64().expect("id") as u32,
+            extended: true,
+            rtr: false,
+            len: 8,
+            data,
+        };
+        let what = format!("{} {}={}", c["message"], c["signal"], c["value"]);
+        match decode_aux_valve_command(&frame) {
+            Ok(cmd) => {
+                assert!(c["accepted"].as_bool().expect("accepted"), "{what}: taken");
+                let flow = c["flow"].as_f64().expect("flow");
+                assert!((cmd.flow_percent - flow).abs() < 1e-9, "{what}: {cmd:?} vs {flow}");
+                assert_eq!(cmd.extended_resolution, c["extended"].as_bool().unwrap(), "{what}");
+                let state = match c["state"].as_u64() {
+                    Some(0) => Some(ValveState::Block),
+                    Some(1) => Some(ValveState::Extend),
+                    Some(2) => Some(ValveState::Retract),
+                    Some(3) => Some(ValveState::Float),
+                    _ => None,
+                };
+                assert_eq!(cmd.state, state, "{what}");
+                let fail = match c["fail_safe"].as_u64() {
+                    Some(0) => Some(FailSafeMode::Block),
+                    Some(1) => Some(FailSafeMode::Float),
+                    _ => None,
+                };
+                assert_eq!(cmd.fail_safe, fail, "{what}");
+                taken += 1;
+            }
+            Err(e) => {
+                assert!(!c["accepted"].as_bool().expect("accepted"), "{what}: refused: {e}");
+                refused += 1;
+            }
+        }
+    }
+    // Per message: the flow byte's error and not-available values and one reserved value of
+    // each enumerated field are refused; the rest are commands.
+    assert_eq!((taken, refused), (16 * 24, 16 * 5));
+}

@@ -197,6 +197,49 @@ pub mod clap_args {
         super::channel_value(arg, crate::MAX_CHANNELS).map_err(|e| e.to_string())
     }
 
+    /// `--log-level` and `--log-format`, global to every subcommand of a binary.
+    #[derive(Debug, Clone, clap::Args)]
+    pub struct LogArgs {
+        /// Log filter: error, warn, info, debug, trace, or `RUST_LOG` directives such as
+        /// `sim=debug,iceoryx2=warn` [default: RUST_LOG, else info]
+        #[arg(long, global = true, value_name = "FILTER")]
+        pub log_level: Option<String>,
+        /// Log lines on stderr: human text or one JSON object per line
+        #[arg(long, global = true, value_enum, default_value_t = LogFormat::Text)]
+        pub log_format: LogFormat,
+    }
+
+    /// How log lines are written.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+    pub enum LogFormat {
+        Text,
+        Json,
+    }
+
+    impl LogArgs {
+        /// Installs the process's log subscriber: `tracing` events to stderr (results stay on
+        /// stdout), filtered by `--log-level`, else `RUST_LOG`, else `info`. A filter that
+        /// does not parse is a usage error of `cmd`.
+        pub fn init(&self, cmd: Command) {
+            use tracing_subscriber::EnvFilter;
+            let filter = match &self.log_level {
+                Some(l) => match EnvFilter::try_new(l) {
+                    Ok(f) => f,
+                    Err(e) => usage_error(cmd, format!("--log-level '{l}': {e}")),
+                },
+                None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
+            };
+            let b = tracing_subscriber::fmt()
+                .with_env_filter(filter)
+                .with_writer(std::io::stderr);
+            // A second init (tests calling it twice) keeps the first subscriber.
+            let _ = match self.log_format {
+                LogFormat::Text => b.with_target(false).try_init(),
+                LogFormat::Json => b.json().try_init(),
+            };
+        }
+    }
+
     /// `<binary> completions SHELL` and `<binary> man --out DIR`.
     #[derive(Debug, Clone, Subcommand)]
     pub enum Meta {

@@ -3,31 +3,13 @@
 //! names the flag, exit status 2); `--variant` and `--sweep` choices are checked against the
 //! model by [`check_choices`] before a job starts.
 
+use crate::app::ctl::CtlRequest;
 use crate::app::{launcher, offline, script, solver};
 use crate::record::recorder;
 use crate::study::{self, cycle::CycleSource, refine};
 use clap::{Args, Parser, Subcommand};
-use sim_ipc::cli::clap_args::{Meta, channel_value, number_in, slot_variant};
+use sim_ipc::cli::clap_args::{LogArgs, Meta, channel_value, number_in, slot_variant};
 use std::path::{Path, PathBuf};
-
-/// `--log-level` and `--log-format`, global to every subcommand.
-#[derive(Debug, Clone, Args)]
-pub struct LogArgs {
-    /// Log filter (error, warn, info, debug, trace, or a `RUST_LOG` directive such as
-    /// `sim=debug`); default: `RUST_LOG`, else info
-    #[arg(long, global = true, value_name = "FILTER")]
-    pub log_level: Option<String>,
-    /// Log lines on stderr: human text or one JSON object per line
-    #[arg(long, global = true, value_enum, default_value_t = LogFormat::Text)]
-    pub log_format: LogFormat,
-}
-
-/// How log lines are written.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum LogFormat {
-    Text,
-    Json,
-}
 
 /// sim - real-time machine simulator (excavator, tree harvester)
 ///
@@ -583,36 +565,6 @@ pub struct CtlArgs {
     /// How long to wait for the answer, s
     #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = number_in(0.01, 600.0), global = true)]
     pub timeout: f64,
-}
-
-#[derive(Debug, Clone, Subcommand)]
-pub enum CtlRequest {
-    /// Is the solver there? Prints its answer and the round-trip time
-    Ping,
-    /// Back to the model's initial state (time 0)
-    Reset,
-    /// Hold the simulation (the state keeps being published, the time stops)
-    Pause,
-    /// Go on after a pause
-    Resume,
-    /// Load another model (every slot at its default variant) in the running solver; the
-    /// path as the solver's process sees it
-    Load {
-        /// Machine folder or file
-        #[arg(value_name = "PATH")]
-        model: PathBuf,
-    },
-    /// Reload the present model with other variant choices
-    Variant {
-        /// SLOT=NAME, one or more
-        #[arg(value_name = "SLOT=NAME", required = true, value_parser = slot_variant)]
-        choices: Vec<(String, String)>,
-    },
-    /// Set the loop rate, Hz
-    Rate {
-        #[arg(value_name = "HZ", value_parser = number_in(solver::RATE_RANGE.0, solver::RATE_RANGE.1))]
-        hz: f64,
-    },
 }
 
 /// Why `--variant` / `--sweep` choices were refused before a job ran.

@@ -123,6 +123,7 @@ fn job(cli: Cli) -> Job {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cli.log.init(Cli::command());
     let job = job(cli);
     // Each job's own error type; printed by its `Display`.
     let result: Result<(), Box<dyn std::error::Error>> = match job {
@@ -158,7 +159,7 @@ fn main() -> ExitCode {
             Err(e) => Err(e.into()),
         },
         Job::Study(c) => sim::study::run(&c).map(|_| ()).map_err(Into::into),
-        Job::Ctl(c) => match sim::app::ctl::run(&c) {
+        Job::Ctl(c) => match sim::app::ctl::run(&c.prefix, c.timeout, &c.request) {
             Ok(line) => {
                 sim::outln!("{line}");
                 Ok(())

@@ -148,8 +148,8 @@ pub fn serve(prefix: &str, shared: &Shared) -> Result<(), ipc::IpcError> {
             next_check = Instant::now() + super::shared::SERVICE_CHECK_INTERVAL;
             let stale = ports.stale(prefix);
             if stale && seen_stale {
-                eprintln!(
-                    "sim solver: warning: '{}' was removed or replaced by another process while \
+                tracing::warn!(
+                    "sim solver: '{}' was removed or replaced by another process while \
                      the solver ran; opening it again",
                     ipc::service_name(prefix, ipc::ServiceKind::Control)
                 );
@@ -165,12 +165,12 @@ pub fn serve(prefix: &str, shared: &Shared) -> Result<(), ipc::IpcError> {
                 let request = *active.payload();
                 let response = handle_guarded(shared, &request);
                 if let Err(e) = active.send_copy(response) {
-                    eprintln!("sim solver: cannot answer a control request: {e:?}");
+                    tracing::warn!("sim solver: cannot answer a control request: {e:?}");
                 }
             }
             Ok(None) => std::thread::sleep(Duration::from_millis(1)),
             Err(e) => {
-                eprintln!("sim solver: control receive failed: {e:?}");
+                tracing::warn!("sim solver: control receive failed: {e:?}");
                 std::thread::sleep(Duration::from_millis(10));
             }
         }
@@ -208,7 +208,7 @@ fn guard(req: &ControlRequest, f: impl FnOnce() -> ControlResponse) -> ControlRe
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
             let what: String = what.chars().take(120).collect();
-            eprintln!("sim solver: a control request panicked: {what}");
+            tracing::warn!("sim solver: a control request panicked: {what}");
             ControlResponse::answer(
                 req,
                 ControlStatus::Failed,
@@ -357,7 +357,7 @@ fn load_and_hand_over(
         Err(ModelChangeError::Load(e)) => {
             // The whole error (with the element path) on stderr; the answer has 128 bytes,
             // so it says where and why, without the element path.
-            eprintln!("sim solver: cannot load {shown}: {e}");
+            tracing::warn!("sim solver: cannot load {shown}: {e}");
             ControlResponse::answer(req, ControlStatus::Failed, &short_error(&e))
         }
         Err(e) => ControlResponse::answer(req, e.status(), &e.to_string()),

@@ -2,10 +2,42 @@
 //! the client of [`sim_ipc::control_request`] (the one the viewer's configurator and the
 //! tests use), its answer as one line.
 
-use crate::cli::{CtlArgs, CtlRequest};
+use clap::Subcommand;
 use sim_ipc::{self as ipc, ControlKind, ControlRequest, ControlStatus, IpcError, decode_str};
 use std::fmt;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
+
+/// What `sim ctl` asks the solver (one `ControlRequest` each).
+#[derive(Debug, Clone, Subcommand)]
+pub enum CtlRequest {
+    /// Is the solver there? Prints its answer and the round-trip time
+    Ping,
+    /// Back to the model's initial state (time 0)
+    Reset,
+    /// Hold the simulation (the state keeps being published, the time stops)
+    Pause,
+    /// Go on after a pause
+    Resume,
+    /// Load another model (every slot at its default variant) in the running solver; the
+    /// path as the solver's process sees it
+    Load {
+        /// Machine folder or file
+        #[arg(value_name = "PATH")]
+        model: PathBuf,
+    },
+    /// Reload the present model with other variant choices
+    Variant {
+        /// SLOT=NAME, one or more
+        #[arg(value_name = "SLOT=NAME", required = true, value_parser = sim_ipc::cli::clap_args::slot_variant)]
+        choices: Vec<(String, String)>,
+    },
+    /// Set the loop rate, Hz
+    Rate {
+        #[arg(value_name = "HZ", value_parser = sim_ipc::cli::clap_args::number_in(super::solver::RATE_RANGE.0, super::solver::RATE_RANGE.1))]
+        hz: f64,
+    },
+}
 
 /// Why `sim ctl` did not get an `Ok` answer.
 #[derive(Debug)]
@@ -59,21 +91,22 @@ pub fn request(r: &CtlRequest) -> Result<ControlRequest, CtlError> {
     })
 }
 
-/// Sends the request and waits for the answer: `Ok(line)` for an `Ok` answer.
-pub fn run(c: &CtlArgs) -> Result<String, CtlError> {
-    let req = request(&c.request)?;
+/// Sends `request` to the solver on `prefix` and waits at most `timeout` s for the answer:
+/// `Ok(line)` for an `Ok` answer.
+pub fn run(prefix: &str, timeout: f64, request: &CtlRequest) -> Result<String, CtlError> {
+    let req = self::request(request)?;
     let node = ipc::node("sim_ctl")?;
-    let service = ipc::open_control(&node, &c.prefix)?;
+    let service = ipc::open_control(&node, prefix)?;
     let client = ipc::control_client(&service)?;
     let t0 = Instant::now();
-    let r = ipc::control_request(&client, &req, Duration::from_secs_f64(c.timeout))?;
+    let r = ipc::control_request(&client, &req, Duration::from_secs_f64(timeout))?;
     let rtt = t0.elapsed();
     let status = ControlStatus::from_u32(r.status);
     let message = decode_str(&r.message).unwrap_or("(undecodable)").to_owned();
     match status {
         Some(ControlStatus::Ok) => Ok(format!(
             "{}: ok ({:.1} ms){}",
-            c.prefix,
+            prefix,
             rtt.as_secs_f64() * 1e3,
             if message.is_empty() {
                 String::new()

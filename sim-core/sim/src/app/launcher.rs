@@ -201,7 +201,7 @@ impl Kid {
             }
             std::thread::sleep(Duration::from_millis(10));
         }
-        eprintln!(
+        tracing::warn!(
             "sim: `sim {}` did not stop within {grace:?}: killing it",
             self.name
         );

@@ -826,7 +826,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
             r.cleaned
         ),
         Ok(_) => {}
-        Err(e) => eprintln!("sim solver: warning: dead-node cleanup failed: {e}"),
+        Err(e) => tracing::warn!("sim solver: dead-node cleanup failed: {e}"),
     }
     let model = Arc::new(load_model(&cfg.model, &cfg.variants)?);
     let instance = Box::new(Instance::new(Arc::clone(&model), 1));
@@ -890,7 +890,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
         crate::outln!("{}", banner(cfg, &model, &report, seat));
     }
     if let Some(w) = rt_warning(&report) {
-        eprintln!("{w}");
+        tracing::warn!("{w}");
     }
     drop(model);
 
@@ -926,8 +926,8 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
                     .filter(|(i, _)| confirmed & (1 << i) != 0)
                     .map(|(_, k)| format!("'{}'", ipc::service_name(&cfg.prefix, *k)))
                     .collect();
-                eprintln!(
-                    "sim solver: warning: {} was removed or replaced by another process while \
+                tracing::warn!(
+                    "sim solver: {} was removed or replaced by another process while \
                      the solver ran; opening the services again so that new clients reach the \
                      solver (clients of the removed service must reconnect)",
                     names.join(" and ")
@@ -939,7 +939,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
         if seq != fault_seen {
             fault_seen = seq;
             let s = fault_sentence(&shared);
-            eprintln!(
+            tracing::error!(
                 "sim solver: FAULT: {s}; valves neutral, state held at the last finite values \
                  until a reset"
             );
@@ -951,8 +951,8 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
     let outcome = rt_thread.join().map_err(|_| SolverError::SolverPanicked)?;
     match control_thread.join() {
         Ok(Ok(())) => {}
-        Ok(Err(e)) => eprintln!("sim solver: control service: {e}"),
-        Err(_) => eprintln!("sim solver: the control thread panicked"),
+        Ok(Err(e)) => tracing::error!("sim solver: control service: {e}"),
+        Err(_) => tracing::error!("sim solver: the control thread panicked"),
     }
     let outcome = outcome?;
     drop(shared.exchange.collect());

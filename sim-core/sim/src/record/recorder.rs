@@ -185,7 +185,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
     });
     let warnings = report.warnings();
     if !warnings.is_empty() {
-        eprintln!("sim record: {}", warnings.join("; "));
+        tracing::warn!("sim record: {}", warnings.join("; "));
     }
     if !cfg.quiet {
         crate::outln!(

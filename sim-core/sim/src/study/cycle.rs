@@ -187,7 +187,7 @@ impl Cycle {
             CycleSource::Recording(p) => {
                 let rec = record::read(p).map_err(CycleError::Recording)?;
                 if let Some(t) = &rec.truncated {
-                    eprintln!("sim study: cycle {}: truncated recording: {t}", p.display());
+                    tracing::warn!("sim study: cycle {}: truncated recording: {t}", p.display());
                 }
                 let steps = record::replay::command_timeline(&rec).map_err(CycleError::Replay)?;
                 Ok(Cycle {

@@ -117,6 +117,11 @@ pub enum MetricsCsvError {
         name: String,
         columns: Vec<String>,
     },
+    /// Not CSV (an unterminated quote, not UTF-8, ...).
+    Csv {
+        file: PathBuf,
+        reason: String,
+    },
     /// `line` counts from 1 (the header).
     TooFewCells {
         file: PathBuf,
@@ -146,6 +151,7 @@ impl fmt::Display for MetricsCsvError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             MetricsCsvError::Empty { file } => write!(f, "{}: empty", file.display()),
+            MetricsCsvError::Csv { file, reason } => write!(f, "{}: {reason}", file.display()),
             MetricsCsvError::NoColumn {
                 file,
                 name,
@@ -210,6 +216,8 @@ pub enum EditError {
     },
     /// No such element with that attribute in the template.
     NotFound { tag: String, attr: String },
+    /// The component is not well-formed XML.
+    Xml { reason: String },
 }
 
 impl fmt::Display for EditError {
@@ -227,6 +235,7 @@ impl fmt::Display for EditError {
             EditError::NotFound { tag, attr } => {
                 write!(f, "no <{tag} {attr}=\"...\"> in the template component")
             }
+            EditError::Xml { reason } => write!(f, "the template component: {reason}"),
         }
     }
 }
@@ -577,14 +586,29 @@ pub fn metric_by_variant(
     metric: &str,
     variants: &[&str],
 ) -> Result<Vec<(String, f64, usize)>, MetricsCsvError> {
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| MetricsCsvError::Empty {
-            file: file.to_path_buf(),
-        })?
-        .split(',')
-        .collect();
+    // Read by the `csv` crate (quoted cells with commas, doubled quotes); rows may differ in
+    // length (a short row is reported by its line).
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(csv.as_bytes());
+    let mut records = reader.records();
+    let header: Vec<String> = match records.next() {
+        Some(Ok(h)) if !(h.len() == 1 && h[0].trim().is_empty()) => {
+            h.iter().map(str::to_owned).collect()
+        }
+        Some(Err(e)) => {
+            return Err(MetricsCsvError::Csv {
+                file: file.to_path_buf(),
+                reason: e.to_string(),
+            });
+        }
+        _ => {
+            return Err(MetricsCsvError::Empty {
+                file: file.to_path_buf(),
+            });
+        }
+    };
     let col = |name: &str| {
         header
             .iter()
@@ -606,8 +630,12 @@ pub fn metric_by_variant(
     // (variant, partners key, value)
     let mut rows: Vec<(String, Vec<String>, f64)> = Vec::new();
     let mut seen: Vec<String> = Vec::new();
-    for (i, line) in lines.enumerate() {
-        let cells = split_csv(line);
+    for (i, record) in records.enumerate() {
+        let record = record.map_err(|e| MetricsCsvError::Csv {
+            file: file.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let cells: Vec<String> = record.iter().map(str::to_owned).collect();
         let (Some(v), Some(x)) = (cells.get(cs), cells.get(cm)) else {
             return Err(MetricsCsvError::TooFewCells {
                 file: file.to_path_buf(),
@@ -672,26 +700,6 @@ pub fn metric_by_variant(
     Ok(out)
 }
 
-fn split_csv(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(std::mem::take(&mut cur)),
-            _ => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
-
 /// `p0_95` (`m` for a minus sign): a variant name (letters, digits, `_`, `-`) for a value.
 pub fn variant_name(x: f64) -> String {
     let s = format!("{x:.4}");
@@ -699,7 +707,10 @@ pub fn variant_name(x: f64) -> String {
     format!("p{}", s.replace('.', "_").replace('-', "m"))
 }
 
-/// Sets the chosen numbers of `text` (a component file) for `value`; `ratio` scales.
+/// Sets the chosen numbers of `text` (a component file) for `value`; `ratio` scales. The
+/// file goes through quick-xml's reader and writer (the loader's XML library): the chosen
+/// attributes of the chosen elements are rewritten, every other event (comments, layout,
+/// other elements and attributes) is written back as it was read.
 pub fn edit_component(
     text: &str,
     set: &[AttrRef],
@@ -707,64 +718,185 @@ pub fn edit_component(
     value: f64,
     ratio: f64,
 ) -> Result<String, EditError> {
-    let mut out = text.to_owned();
-    for (r, is_set) in set
+    use quick_xml::events::{BytesStart, Event};
+    let refs: Vec<(&AttrRef, bool)> = set
         .iter()
         .map(|r| (r, true))
         .chain(scale.iter().map(|r| (r, false)))
-    {
-        let mut hits = 0;
-        let open = format!("<{}", r.tag);
-        let mut at = 0;
-        while let Some(i) = out[at..].find(&open) {
-            let start = at + i;
-            let after = start + open.len();
-            let next = out[after..].chars().next().unwrap_or('>');
-            let end = out[start..].find('>').map_or(out.len(), |e| start + e);
-            if !(next.is_whitespace() || next == '/' || next == '>') {
-                at = after;
-                continue;
-            }
-            let key = format!(" {}=\"", r.attr);
-            if let Some(k) = out[start..end].find(&key) {
-                let vs = start + k + key.len();
-                let ve = out[vs..end].find('"').map_or(end, |q| vs + q);
-                let nums: Vec<&str> = out[vs..ve].split_whitespace().collect();
-                let mut new: Vec<String> = nums.iter().map(|s| s.to_string()).collect();
-                if is_set {
-                    let i = r.index.unwrap_or(0);
-                    if i >= nums.len() {
-                        return Err(EditError::NoNumber {
-                            tag: r.tag.clone(),
-                            attr: r.attr.clone(),
-                            value: out[vs..ve].to_owned(),
-                            index: i,
-                        });
-                    }
-                    new[i] = format!("{value}");
-                } else {
-                    for n in new.iter_mut() {
-                        let x: f64 = n.parse().map_err(|_| EditError::NotANumber {
-                            tag: r.tag.clone(),
-                            attr: r.attr.clone(),
-                            value: n.clone(),
-                        })?;
-                        *n = format!("{}", x * ratio);
-                    }
-                }
-                out.replace_range(vs..ve, &new.join(" "));
-                hits += 1;
-            }
-            at = after;
+        .collect();
+    let mut hits = vec![0usize; refs.len()];
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut writer = quick_xml::Writer::new(Vec::new());
+    let xml_error = |e: &dyn std::fmt::Display| EditError::Xml {
+        reason: e.to_string(),
+    };
+    let edit = |e: &BytesStart<'_>, hits: &mut [usize]| -> Result<Option<BytesStart<'static>>, EditError> {
+        let tag = AsRef::<str>::as_ref(&e.name()).to_owned();
+        if !refs.iter().any(|(r, _)| r.tag == tag) {
+            return Ok(None);
         }
-        if hits == 0 {
-            return Err(EditError::NotFound {
-                tag: r.tag.clone(),
-                attr: r.attr.clone(),
-            });
+        let mut out = BytesStart::new(tag.clone());
+        for a in e.attributes() {
+            let a = a.map_err(|e| xml_error(&e))?;
+            let key = AsRef::<str>::as_ref(&a.key).to_owned();
+            let hit = refs
+                .iter()
+                .position(|(r, _)| r.tag == tag && r.attr == key);
+            let Some(k) = hit else {
+                out.push_attribute(a);
+                continue;
+            };
+            let (r, is_set) = refs[k];
+            let old = a.value.to_string();
+            let mut new: Vec<String> = old.split_whitespace().map(str::to_owned).collect();
+            if is_set {
+                let i = r.index.unwrap_or(0);
+                if i >= new.len() {
+                    return Err(EditError::NoNumber {
+                        tag: r.tag.clone(),
+                        attr: r.attr.clone(),
+                        value: old,
+                        index: i,
+                    });
+                }
+                new[i] = format!("{value}");
+            } else {
+                for n in new.iter_mut() {
+                    let x: f64 = n.parse().map_err(|_| EditError::NotANumber {
+                        tag: r.tag.clone(),
+                        attr: r.attr.clone(),
+                        value: n.clone(),
+                    })?;
+                    *n = format!("{}", x * ratio);
+                }
+            }
+            out.push_attribute((key.as_str(), new.join(" ").as_str()));
+            hits[k] += 1;
+        }
+        Ok(Some(out))
+    };
+    loop {
+        let ev = reader.read_event().map_err(|e| xml_error(&e))?;
+        let ev = match ev {
+            Event::Eof => break,
+            Event::Start(e) => match edit(&e, &mut hits)? {
+                Some(n) => Event::Start(n),
+                None => Event::Start(e),
+            },
+            Event::Empty(e) => match edit(&e, &mut hits)? {
+                Some(n) => Event::Empty(n),
+                None => Event::Empty(e),
+            },
+            other => other,
+        };
+        writer.write_event(ev).map_err(|e| xml_error(&e))?;
+    }
+    if let Some(k) = hits.iter().position(|&h| h == 0) {
+        return Err(EditError::NotFound {
+            tag: refs[k].0.tag.clone(),
+            attr: refs[k].0.attr.clone(),
+        });
+    }
+    String::from_utf8(writer.into_inner()).map_err(|e| xml_error(&e))
+}
+
+/// The `path` of `<variant name="variant">` in `<slot name="slot">` of a machine file, read
+/// with quick-xml: `Err(true)` when the file has no such slot, `Err(false)` when the slot has
+/// no such variant.
+pub fn slot_variant_path(xml: &str, slot: &str, variant: &str) -> Result<String, bool> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let (mut in_slot, mut seen_slot) = (false, false);
+    loop {
+        match reader.read_event() {
+            Err(_) | Ok(Event::Eof) => return Err(!seen_slot),
+            Ok(Event::Start(e)) if AsRef::<str>::as_ref(&e.name()) == "slot" => {
+                in_slot = attr(&e, "name").as_deref() == Some(slot);
+                seen_slot |= in_slot;
+            }
+            Ok(Event::End(e)) if AsRef::<str>::as_ref(&e.name()) == "slot" => in_slot = false,
+            Ok(Event::Empty(e) | Event::Start(e))
+                if in_slot
+                    && AsRef::<str>::as_ref(&e.name()) == "variant"
+                    && attr(&e, "name").as_deref() == Some(variant) =>
+            {
+                return attr(&e, "path").ok_or(false);
+            }
+            Ok(_) => {}
         }
     }
-    Ok(out)
+}
+
+fn attr(e: &quick_xml::events::BytesStart<'_>, key: &str) -> Option<String> {
+    e.attributes().flatten().find_map(|a| {
+        (AsRef::<str>::as_ref(&a.key) == key).then(|| {
+            a.normalized_value(quick_xml::XmlVersion::Implicit1_0)
+                .map(|v| v.into_owned())
+                .unwrap_or_default()
+        })
+    })
+}
+
+/// `xml` with `<variant name=".." path=".."/>` elements added at the end of
+/// `<slot name="slot">`, each on its own line indented as the slot's last variant; every
+/// other event written back as read (quick-xml). `None` when the slot is not in the file.
+pub fn insert_variants(xml: &str, slot: &str, new: &[(String, String)]) -> Option<String> {
+    use quick_xml::events::{BytesStart, BytesText, Event};
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let mut writer = quick_xml::Writer::new(Vec::new());
+    let mut in_slot = false;
+    let mut done = false;
+    // Whitespace is held back one event: the space before `</slot>` must follow the new lines.
+    let mut pending: Option<Event<'_>> = None;
+    let mut sep = String::from("\n    ");
+    loop {
+        let ev = reader.read_event().ok()?;
+        if matches!(ev, Event::Eof) {
+            break;
+        }
+        if matches!(ev, Event::Text(_)) {
+            if let Some(p) = pending.take() {
+                writer.write_event(p).ok()?;
+            }
+            pending = Some(ev);
+            continue;
+        }
+        match &ev {
+            Event::Start(e) if AsRef::<str>::as_ref(&e.name()) == "slot" => {
+                in_slot = attr(e, "name").as_deref() == Some(slot);
+            }
+            Event::Empty(e) | Event::Start(e) if in_slot && AsRef::<str>::as_ref(&e.name()) == "variant" => {
+                if let Some(Event::Text(t)) = &pending {
+                    sep = AsRef::<str>::as_ref(t).to_owned();
+                }
+            }
+            Event::End(e) if in_slot && AsRef::<str>::as_ref(&e.name()) == "slot" => {
+                for (name, path) in new {
+                    writer
+                        .write_event(Event::Text(BytesText::from_escaped(sep.as_str())))
+                        .ok()?;
+                    let mut v = BytesStart::new("variant");
+                    v.push_attribute(("name", name.as_str()));
+                    v.push_attribute(("path", path.as_str()));
+                    writer.write_event(Event::Empty(v)).ok()?;
+                }
+                in_slot = false;
+                done = true;
+            }
+            _ => {}
+        }
+        if let Some(p) = pending.take() {
+            writer.write_event(p).ok()?;
+        }
+        writer.write_event(ev).ok()?;
+    }
+    if let Some(p) = pending.take() {
+        writer.write_event(p).ok()?;
+    }
+    if !done {
+        return None;
+    }
+    String::from_utf8(writer.into_inner()).ok()
 }
 
 fn copy_dir(from: &Path, to: &Path) -> Result<(), RefineError> {
@@ -911,29 +1043,26 @@ fn write_variants(
         .ok_or_else(|| RefineError::NoTemplateValue {
             template: template.clone(),
         })?;
-    let mut xml = std::fs::read_to_string(&machine).map_err(file_error(&machine))?;
-    let slot_open = format!("<slot name=\"{}\"", cfg.slot);
-    let so = xml
-        .find(&slot_open)
-        .ok_or_else(|| RefineError::SlotNotInFile {
-            slot: cfg.slot.clone(),
-            machine: machine.clone(),
-        })?;
-    let tline = format!("<variant name=\"{template}\" path=\"");
-    let tl = xml[so..]
-        .find(&tline)
-        .map(|i| so + i + tline.len())
-        .ok_or_else(|| RefineError::NoTemplateLine {
-            machine: machine.clone(),
-            line: tline.clone(),
-            slot: cfg.slot.clone(),
-        })?;
-    let trel = xml[tl..].split('"').next().unwrap_or("").to_owned();
+    let xml = std::fs::read_to_string(&machine).map_err(file_error(&machine))?;
+    let trel = slot_variant_path(&xml, &cfg.slot, &template).map_err(|no_slot| {
+        if no_slot {
+            RefineError::SlotNotInFile {
+                slot: cfg.slot.clone(),
+                machine: machine.clone(),
+            }
+        } else {
+            RefineError::NoTemplateLine {
+                machine: machine.clone(),
+                line: format!("<variant name=\"{template}\" path=\""),
+                slot: cfg.slot.clone(),
+            }
+        }
+    })?;
     let rel_parent = Path::new(&trel)
         .parent()
         .map_or_else(PathBuf::new, Path::to_path_buf);
     let mut written = Vec::new();
-    let mut lines = String::new();
+    let mut lines: Vec<(String, String)> = Vec::new();
     for &x in &p.values {
         if cfg.values.iter().any(|(_, v)| *v == x) {
             continue; // measured already
@@ -972,22 +1101,13 @@ fn write_variants(
             p.reason
         );
         std::fs::write(&component, format!("{note}{edited}")).map_err(file_error(&component))?;
-        lines.push_str(&format!(
-            "    <variant name=\"{name}\" path=\"{}\"/>\n",
-            rel.display()
-        ));
+        lines.push((name.clone(), rel.display().to_string()));
         written.push((name, x, dest));
     }
-    let close =
-        xml[so..]
-            .find("</slot>")
-            .map(|i| so + i)
-            .ok_or_else(|| RefineError::NoSlotEnd {
-                machine: machine.clone(),
-                slot: cfg.slot.clone(),
-            })?;
-    let line_start = xml[..close].rfind('\n').map_or(close, |i| i + 1);
-    xml.insert_str(line_start, &lines);
+    let xml = insert_variants(&xml, &cfg.slot, &lines).ok_or_else(|| RefineError::NoSlotEnd {
+        machine: machine.clone(),
+        slot: cfg.slot.clone(),
+    })?;
     std::fs::write(&machine, xml).map_err(file_error(&machine))?;
     for (name, _, _) in &written {
         sim_physics::load::Loader::new(model)
@@ -1079,6 +1199,20 @@ mod tests {
             )
             .is_err()
         );
+        let m = "<machine>\n  <!-- buckets -->\n  <slot name=\"bucket\" default=\"a\">\n    <variant name=\"a\" path=\"b/a\"/>\n  </slot>\n  <slot name=\"arm\" default=\"x\"><variant name=\"a\" path=\"q\"/></slot>\n</machine>\n";
+        assert_eq!(slot_variant_path(m, "bucket", "a").unwrap(), "b/a");
+        assert_eq!(slot_variant_path(m, "arm", "a").unwrap(), "q");
+        assert_eq!(slot_variant_path(m, "bucket", "z"), Err(false));
+        assert_eq!(slot_variant_path(m, "boom", "a"), Err(true));
+        let out = insert_variants(m, "bucket", &[("p1".into(), "b/p1".into())]).unwrap();
+        assert_eq!(
+            out,
+            m.replace(
+                "b/a\"/>\n  </slot>",
+                "b/a\"/>\n    <variant name=\"p1\" path=\"b/p1\"/>\n  </slot>"
+            )
+        );
+        assert!(insert_variants(m, "boom", &[]).is_none());
         assert_eq!(variant_name(0.95), "p0_95");
         assert_eq!(variant_name(-1.5), "pm1_5");
         assert_eq!(variant_name(2.0), "p2");

@@ -45,14 +45,6 @@ fn opt(x: Option<f64>) -> String {
     x.map_or_else(String::new, |v| format!("{v:.6e}"))
 }
 
-fn quote(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_owned()
-    }
-}
-
 /// The collision counters' names of the run with the most (the model's
 /// `contact.counters`, e.g. `bucket-hopper`), for the `collisions_<name>` columns.
 pub fn pair_names(rows: &[Metrics]) -> Vec<String> {
@@ -97,60 +89,61 @@ pub fn metric_value(m: &Metrics, column: &str) -> Option<f64> {
     })
 }
 
-/// The CSV text of the metrics.
+/// The CSV text of the metrics (written by the `csv` crate: a label or a warning with a
+/// comma or a quote is quoted).
 pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
     let pairs = pair_names(rows);
-    let mut s = String::from("variant");
-    for sl in slots {
-        s.push(',');
-        s.push_str(sl);
-    }
+    let mut header: Vec<String> = vec!["variant".to_owned()];
+    header.extend(slots.iter().cloned());
     for c in METRIC_COLUMNS {
-        s.push(',');
-        s.push_str(c);
+        header.push(c.to_string());
         if c == "collisions_total" {
-            for p in &pairs {
-                let _ = write!(s, ",collisions_{p}");
-            }
+            header.extend(pairs.iter().map(|p| format!("collisions_{p}")));
         }
     }
-    s.push('\n');
+    let mut records = vec![header];
     for m in rows {
-        s.push_str(&quote(&m.label()));
+        let mut r = vec![m.label()];
         for sl in slots {
             let v = m
                 .choices
                 .iter()
                 .find(|(a, _)| a == sl)
                 .map_or("", |(_, v)| v.as_str());
-            s.push(',');
-            s.push_str(&quote(v));
+            r.push(v.to_owned());
         }
         for c in METRIC_COLUMNS {
-            s.push(',');
             match c {
-                "warnings" => s.push_str(&quote(&m.warnings)),
-                "fault" => s.push_str(&quote(m.fault.as_deref().unwrap_or(""))),
-                "dumps" => {
-                    let _ = write!(s, "{}", m.dumps);
-                }
-                "seed" => {
-                    if let Some(seed) = m.seed {
-                        let _ = write!(s, "{seed}");
-                    }
-                }
+                "warnings" => r.push(m.warnings.clone()),
+                "fault" => r.push(m.fault.clone().unwrap_or_default()),
+                "dumps" => r.push(m.dumps.to_string()),
+                "seed" => r.push(m.seed.map_or_else(String::new, |s| s.to_string())),
                 "collisions_total" => {
-                    let _ = write!(s, "{}", m.collisions_total());
+                    r.push(m.collisions_total().to_string());
                     for i in 0..pairs.len() {
-                        let _ = write!(s, ",{}", m.collisions.get(i).copied().unwrap_or(0));
+                        r.push(m.collisions.get(i).copied().unwrap_or(0).to_string());
                     }
                 }
-                _ => s.push_str(&opt(metric_value(m, c))),
+                _ => r.push(opt(metric_value(m, c))),
             }
         }
-        s.push('\n');
+        records.push(r);
     }
-    s
+    to_csv(&records)
+}
+
+/// `records` as CSV text (`csv` crate, `\n` line ends).
+fn to_csv(records: &[Vec<String>]) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .flexible(true)
+        .from_writer(Vec::new());
+    for r in records {
+        // Writing to memory cannot fail.
+        let _ = w.write_record(r);
+    }
+    let bytes = w.into_inner().unwrap_or_default();
+    String::from_utf8(bytes).unwrap_or_default()
 }
 
 /// What each column of the summary's table is (docs/study.md has the same definitions).
@@ -277,22 +270,21 @@ pub fn series_file_name(m: &Metrics) -> String {
 
 /// Writes one series CSV.
 pub fn write_series(path: &Path, rows: &[SeriesRow]) -> Result<(), super::FileError> {
-    let mut s = SERIES_COLUMNS.join(",");
-    s.push('\n');
+    let mut records = vec![SERIES_COLUMNS.iter().map(|c| c.to_string()).collect::<Vec<_>>()];
     for r in rows {
-        let cells: Vec<String> = r
-            .iter()
-            .map(|x| {
-                if x.is_finite() {
-                    format!("{x}")
-                } else {
-                    String::new()
-                }
-            })
-            .collect();
-        s.push_str(&cells.join(","));
-        s.push('\n');
+        records.push(
+            r.iter()
+                .map(|x| {
+                    if x.is_finite() {
+                        format!("{x}")
+                    } else {
+                        String::new()
+                    }
+                })
+                .collect(),
+        );
     }
+    let s = to_csv(&records);
     std::fs::write(path, s).map_err(|error| super::FileError {
         path: path.to_path_buf(),
         error,
