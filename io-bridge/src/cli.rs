@@ -233,10 +233,18 @@ mod tests {
     #[test]
     fn the_command_line_is_consistent_and_refuses_with_2() {
         Cli::command().debug_assert();
-        let p = |a: &[&str]| Cli::try_parse_from(std::iter::once("io-bridge").chain(a.iter().copied()));
-        let Command::Can(c) = p(&["can", "--candump=x.log", "--valve", "3=2:0.5", "--accept-source", "0x2A"])
-            .unwrap()
-            .command
+        let p =
+            |a: &[&str]| Cli::try_parse_from(std::iter::once("io-bridge").chain(a.iter().copied()));
+        let Command::Can(c) = p(&[
+            "can",
+            "--candump=x.log",
+            "--valve",
+            "3=2:0.5",
+            "--accept-source",
+            "0x2A",
+        ])
+        .unwrap()
+        .command
         else {
             panic!("can")
         };

@@ -126,22 +126,22 @@ pub struct Cli {
     #[arg(long)]
     pub site_only: bool,
     /// --screenshot: wait at most S s for a first state
-    #[arg(long, value_name = "S", default_value_t = 10.0, value_parser = number_in(0.0, 3600.0))]
+    #[arg(long, allow_negative_numbers = true, value_name = "S", default_value_t = 10.0, value_parser = number_in(0.0, 3600.0))]
     pub wait: f64,
     /// --screenshot: take states for S s before drawing
-    #[arg(long, value_name = "S", default_value_t = 0.5, value_parser = number_in(0.0, 3600.0))]
+    #[arg(long, allow_negative_numbers = true, value_name = "S", default_value_t = 0.5, value_parser = number_in(0.0, 3600.0))]
     pub history: f64,
     /// Apply this variant through the configurator at start, repeatable
     #[arg(long, value_name = "SLOT=NAME", value_parser = slot_variant)]
     pub select: Vec<(String, String)>,
     /// Close the window after S s and print the frame rate
-    #[arg(short, long, value_name = "S", value_parser = number_in(0.0, 1e7))]
+    #[arg(short, long, allow_negative_numbers = true, value_name = "S", value_parser = number_in(0.0, 1e7))]
     pub seconds: Option<f64>,
     /// Do not wait for the display's vertical blank
     #[arg(long)]
     pub no_vsync: bool,
     /// Frame-rate cap, 0 = none
-    #[arg(long, value_name = "F", default_value_t = 60.0, value_parser = number_in(0.0, 1000.0))]
+    #[arg(long, allow_negative_numbers = true, value_name = "F", default_value_t = 60.0, value_parser = number_in(0.0, 1000.0))]
     pub max_fps: f64,
     /// Window multisampling 0, 2, 4 or 8
     #[arg(long, value_name = "N", default_value = "0", value_parser = ["0", "2", "4", "8"])]
@@ -155,9 +155,7 @@ impl Cli {
     pub fn into_options(self) -> Options {
         Options {
             prefix: self.prefix,
-            model: self
-                .model
-                .unwrap_or_else(sim_physics::load::default_model),
+            model: self.model.unwrap_or_else(sim_physics::load::default_model),
             variants: self.variant,
             screenshot: self.screenshot,
             size: self.size,
@@ -288,6 +286,9 @@ mod tests {
         let m = sim_physics::load::default_model();
         assert!(check_choices(&m, &[("bucket".into(), "large".into())]).is_ok());
         let e = check_choices(&m, &[("bucket".into(), "huge".into())]).unwrap_err();
-        assert!(e.contains("no variant 'huge'") && e.contains("large"), "{e}");
+        assert!(
+            e.contains("no variant 'huge'") && e.contains("large"),
+            "{e}"
+        );
     }
 }

@@ -14,9 +14,8 @@
 use crate::terrain::TerrainStatus;
 use sim_ipc::terrain::TerrainView;
 use sim_ipc::{
-    self as ipc, CommandMsg, ControlKind, ControlRequest, ControlStatus, DiagnosticsMsg, Ipc, Message,
-    StateMsg,
-    decode_str,
+    self as ipc, CommandMsg, ControlKind, ControlRequest, ControlStatus, DiagnosticsMsg, Ipc,
+    Message, StateMsg, decode_str,
 };
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::time::{Duration, Instant};
@@ -305,7 +304,9 @@ impl ControlWorker {
     /// Queues a pause, resume or reset request (the viewer's buttons; the same requests as
     /// `sim ctl pause|resume|reset`).
     pub fn send_action(&mut self, kind: ControlKind) -> Result<(), ControlThreadGone> {
-        self.tx.send(Job::Action(kind)).map_err(|_| ControlThreadGone)?;
+        self.tx
+            .send(Job::Action(kind))
+            .map_err(|_| ControlThreadGone)?;
         self.pending += 1;
         Ok(())
     }
@@ -343,11 +344,7 @@ enum Job {
     Action(ControlKind),
 }
 
-fn control_thread(
-    prefix: &str,
-    requests: Receiver<Job>,
-    out: Sender<ControlOutcome>,
-) {
+fn control_thread(prefix: &str, requests: Receiver<Job>, out: Sender<ControlOutcome>) {
     let client = ipc::node("viewer_control").and_then(|node| {
         let service = ipc::open_control(&node, prefix)?;
         let client = ipc::control_client(&service)?;

@@ -679,7 +679,10 @@ fn main() {
     if let Some(echo) = &o.echo {
         let (kind, prefix) = (&echo[0], &echo[1]);
         let Ok(core) = echo[2].parse::<usize>() else {
-            eprintln!("rt_latency: --echo KIND PREFIX CORE: '{}' is not a core", echo[2]);
+            eprintln!(
+                "rt_latency: --echo KIND PREFIX CORE: '{}' is not a core",
+                echo[2]
+            );
             std::process::exit(2);
         };
         if let Err(e) = run_echo(kind, prefix, core) {

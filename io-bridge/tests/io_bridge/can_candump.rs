@@ -160,7 +160,10 @@ fn every_signal_of_the_dbc_encoded_by_strict_cantools_is_read_as_the_dbc_says() 
     // 16 command and 16 estimated-flow messages, every one of their signals encodable.
     assert_eq!(j["messages"].as_u64(), Some(32), "{j}");
     let cases = j["cases"].as_array().expect("cases");
-    assert!(j["encoded"].as_u64().unwrap_or(0) > cases.len() as u64, "{j}");
+    assert!(
+        j["encoded"].as_u64().unwrap_or(0) > cases.len() as u64,
+        "{j}"
+    );
     assert_eq!(cases.len(), 16 * 29, "16 command messages x 29 values");
     let (mut taken, mut refused) = (0, 0);
     for c in cases {
@@ -181,8 +184,15 @@ fn every_signal_of_the_dbc_encoded_by_strict_cantools_is_read_as_the_dbc_says() 
             Ok(cmd) => {
                 assert!(c["accepted"].as_bool().expect("accepted"), "{what}: taken");
                 let flow = c["flow"].as_f64().expect("flow");
-                assert!((cmd.flow_percent - flow).abs() < 1e-9, "{what}: {cmd:?} vs {flow}");
-                assert_eq!(cmd.extended_resolution, c["extended"].as_bool().unwrap(), "{what}");
+                assert!(
+                    (cmd.flow_percent - flow).abs() < 1e-9,
+                    "{what}: {cmd:?} vs {flow}"
+                );
+                assert_eq!(
+                    cmd.extended_resolution,
+                    c["extended"].as_bool().unwrap(),
+                    "{what}"
+                );
                 let state = match c["state"].as_u64() {
                     Some(0) => Some(ValveState::Block),
                     Some(1) => Some(ValveState::Extend),
@@ -200,7 +210,10 @@ fn every_signal_of_the_dbc_encoded_by_strict_cantools_is_read_as_the_dbc_says() 
                 taken += 1;
             }
             Err(e) => {
-                assert!(!c["accepted"].as_bool().expect("accepted"), "{what}: refused: {e}");
+                assert!(
+                    !c["accepted"].as_bool().expect("accepted"),
+                    "{what}: refused: {e}"
+                );
                 refused += 1;
             }
         }

@@ -227,7 +227,9 @@ pub mod clap_args {
                     Ok(f) => f,
                     Err(e) => usage_error(cmd, format!("--log-level '{l}': {e}")),
                 },
-                None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
+                None => {
+                    EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"))
+                }
             };
             let b = tracing_subscriber::fmt()
                 .with_env_filter(filter)
@@ -274,7 +276,8 @@ pub mod clap_args {
     /// Exits with clap's usage-error status (2) and message style: `error: MSG`, the usage
     /// line and the `--help` hint.
     pub fn usage_error(mut cmd: Command, msg: impl std::fmt::Display) -> ! {
-        cmd.error(clap::error::ErrorKind::ValueValidation, msg).exit()
+        cmd.error(clap::error::ErrorKind::ValueValidation, msg)
+            .exit()
     }
 }
 

@@ -90,7 +90,10 @@ impl ModelArgs {
     }
 
     fn joined(&self) -> Vec<String> {
-        self.variant.iter().map(|(s, v)| format!("{s}={v}")).collect()
+        self.variant
+            .iter()
+            .map(|(s, v)| format!("{s}={v}"))
+            .collect()
     }
 }
 
@@ -108,7 +111,12 @@ pub struct RunArgs {
     #[arg(long, overrides_with = "core")]
     pub no_pin: bool,
     /// SCHED_FIFO priority of the solver thread
-    #[arg(long, value_name = "P", default_value_t = 80, overrides_with = "no_fifo")]
+    #[arg(
+        long,
+        value_name = "P",
+        default_value_t = 80,
+        overrides_with = "no_fifo"
+    )]
     pub priority: i32,
     /// Stay SCHED_OTHER
     #[arg(long, overrides_with = "priority")]
@@ -124,7 +132,13 @@ pub struct RunArgs {
     #[arg(long, value_name = "N", default_value_t = 250)]
     pub watchdog_ms: u64,
     /// Trenching cycles
-    #[arg(short, long, value_name = "N", default_value_t = 1, overrides_with = "forever")]
+    #[arg(
+        short,
+        long,
+        value_name = "N",
+        default_value_t = 1,
+        overrides_with = "forever"
+    )]
     pub cycles: u32,
     /// Repeat the cycle until Ctrl-C
     #[arg(long, overrides_with = "cycles")]
@@ -141,7 +155,11 @@ impl RunArgs {
             model: self.model.model(),
             variants: self.model.joined(),
             prefix: self.prefix,
-            core: if self.no_pin { None } else { self.core.or(d.core) },
+            core: if self.no_pin {
+                None
+            } else {
+                self.core.or(d.core)
+            },
             priority: (!self.no_fifo).then_some(self.priority),
             rate_hz: self.rate,
             spin_us: self.spin_us,
@@ -163,7 +181,12 @@ pub struct SolverArgs {
     #[arg(long, value_name = "N")]
     pub core: Option<usize>,
     /// SCHED_FIFO priority (refused -> one warning, SCHED_OTHER)
-    #[arg(long, value_name = "P", default_value_t = 80, overrides_with = "no_fifo")]
+    #[arg(
+        long,
+        value_name = "P",
+        default_value_t = 80,
+        overrides_with = "no_fifo"
+    )]
     pub priority: i32,
     /// Stay SCHED_OTHER
     #[arg(long, overrides_with = "priority")]
@@ -662,8 +685,15 @@ mod tests {
 
     #[test]
     fn flags_take_equals_and_short_forms_and_keep_their_meaning() {
-        let c = parse(&["solver", "--rate=500", "-p", "x", "--no-fifo", "--variant=bucket=large"])
-            .unwrap();
+        let c = parse(&[
+            "solver",
+            "--rate=500",
+            "-p",
+            "x",
+            "--no-fifo",
+            "--variant=bucket=large",
+        ])
+        .unwrap();
         let Some(Command::Solver(s)) = c.command else {
             panic!("solver")
         };
@@ -678,7 +708,10 @@ mod tests {
         let r = c.run.into_config();
         assert_eq!(r.cycles, None);
         assert!(!r.viewer);
-        let r = parse(&["--forever", "--cycles", "2"]).unwrap().run.into_config();
+        let r = parse(&["--forever", "--cycles", "2"])
+            .unwrap()
+            .run
+            .into_config();
         assert_eq!(r.cycles, Some(2));
     }
 

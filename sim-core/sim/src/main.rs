@@ -103,8 +103,7 @@ fn job(cli: Cli) -> Job {
         Some(Command::Study(s)) => match s.refine {
             Some(StudySub::Refine(r)) => Job::Refine(Box::new(r.into_config())),
             None => {
-                if let Err(e) = check_choices(&s.study.model(), &s.study.variant, &s.study.sweep)
-                {
+                if let Err(e) = check_choices(&s.study.model(), &s.study.variant, &s.study.sweep) {
                     refuse(&e)
                 }
                 Job::Study(Box::new(s.study.into_config()))

@@ -730,7 +730,9 @@ pub fn edit_component(
     let xml_error = |e: &dyn std::fmt::Display| EditError::Xml {
         reason: e.to_string(),
     };
-    let edit = |e: &BytesStart<'_>, hits: &mut [usize]| -> Result<Option<BytesStart<'static>>, EditError> {
+    let edit = |e: &BytesStart<'_>,
+                hits: &mut [usize]|
+     -> Result<Option<BytesStart<'static>>, EditError> {
         let tag = AsRef::<str>::as_ref(&e.name()).to_owned();
         if !refs.iter().any(|(r, _)| r.tag == tag) {
             return Ok(None);
@@ -739,9 +741,7 @@ pub fn edit_component(
         for a in e.attributes() {
             let a = a.map_err(|e| xml_error(&e))?;
             let key = AsRef::<str>::as_ref(&a.key).to_owned();
-            let hit = refs
-                .iter()
-                .position(|(r, _)| r.tag == tag && r.attr == key);
+            let hit = refs.iter().position(|(r, _)| r.tag == tag && r.attr == key);
             let Some(k) = hit else {
                 out.push_attribute(a);
                 continue;
@@ -865,7 +865,9 @@ pub fn insert_variants(xml: &str, slot: &str, new: &[(String, String)]) -> Optio
             Event::Start(e) if AsRef::<str>::as_ref(&e.name()) == "slot" => {
                 in_slot = attr(e, "name").as_deref() == Some(slot);
             }
-            Event::Empty(e) | Event::Start(e) if in_slot && AsRef::<str>::as_ref(&e.name()) == "variant" => {
+            Event::Empty(e) | Event::Start(e)
+                if in_slot && AsRef::<str>::as_ref(&e.name()) == "variant" =>
+            {
                 if let Some(Event::Text(t)) = &pending {
                     sep = AsRef::<str>::as_ref(t).to_owned();
                 }

@@ -270,7 +270,12 @@ pub fn series_file_name(m: &Metrics) -> String {
 
 /// Writes one series CSV.
 pub fn write_series(path: &Path, rows: &[SeriesRow]) -> Result<(), super::FileError> {
-    let mut records = vec![SERIES_COLUMNS.iter().map(|c| c.to_string()).collect::<Vec<_>>()];
+    let mut records = vec![
+        SERIES_COLUMNS
+            .iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>(),
+    ];
     for r in rows {
         records.push(
             r.iter()

@@ -204,11 +204,7 @@ fn sim_ctl_pauses_resumes_resets_and_pings_a_running_solver() {
     // Reset: the time comes back near zero.
     let (code, text) = ctl(&prefix, &["reset"]);
     assert_eq!(code, Some(0), "{text}");
-    let z = client.wait_state(
-        "reset",
-        || solver.assert_running(),
-        |s| s.sim_time < 0.1,
-    );
+    let z = client.wait_state("reset", || solver.assert_running(), |s| s.sim_time < 0.1);
     assert!(z.sim_time < r.sim_time, "{} !< {}", z.sim_time, r.sim_time);
 
     // A rate outside the range is a usage error; a variant the solver's model lacks is the
