@@ -610,7 +610,7 @@ impl std::fmt::Display for ChoiceError {
         match self {
             ChoiceError::Slot { slot, known } => write!(
                 f,
-                "--variant {slot}=...: the model has no slot '{slot}'; slots: {}",
+                "unknown slot '{slot}'; the model's slots: {}",
                 known.join(", ")
             ),
             ChoiceError::Variant {
@@ -619,7 +619,7 @@ impl std::fmt::Display for ChoiceError {
                 known,
             } => write!(
                 f,
-                "--variant {slot}={variant}: slot '{slot}' has no variant '{variant}'; variants: {}",
+                "unknown variant '{variant}' of slot '{slot}'; its variants: {}",
                 known.join(", ")
             ),
             ChoiceError::Model(e) => write!(f, "cannot check the variant choices: {e}"),
@@ -739,7 +739,7 @@ mod tests {
         let e = check_choices(&model, &[("bucket".into(), "huge".into())], &[]).unwrap_err();
         let text = e.to_string();
         assert!(
-            text.contains("no variant 'huge'") && text.contains("large"),
+            text.contains("unknown variant 'huge'") && text.contains("large"),
             "{text}"
         );
         let e = check_choices(&model, &[("shovel".into(), "x".into())], &[]).unwrap_err();
@@ -747,6 +747,6 @@ mod tests {
         assert!(e.to_string().contains("bucket"), "{e}");
         let e = check_choices(&model, &[], &[("bucket".into(), Some(vec!["tiny".into()]))])
             .unwrap_err();
-        assert!(e.to_string().contains("no variant 'tiny'"), "{e}");
+        assert!(e.to_string().contains("unknown variant 'tiny'"), "{e}");
     }
 }
