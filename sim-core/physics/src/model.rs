@@ -389,6 +389,9 @@ pub struct Model {
     /// Constraint rows: loop closure rows then driver rows.
     pub nc: usize,
     pub row_penalty: Vec<Penalty>,
+    /// Each constraint row's effective mass at `q0`, `1 / (Φz M⁻¹ Φzᵀ)_rr` (kg, or kg·m² for
+    /// an angle row): the `m_r` of the derived default α (`α_r = κ m_r`).
+    pub row_effective_mass: Vec<f64>,
     /// The hydraulic circuit (empty without `<hydraulics>`).
     pub hydraulics: crate::hydraulics::Circuit,
     /// Contact pairs, terrain, tires and soil (empty without `<contact>` and friends).

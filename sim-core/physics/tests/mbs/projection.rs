@@ -8,10 +8,15 @@
 //! 1e-4 and 1e-5 s for every tolerance, and RK4 at h = 1e-3 s ran away once the tolerance
 //! was tightened to 1e-10 (it ran at 1e-8): a tighter tolerance made it worse.
 //!
-//! Still open (issue 17, item 2): semi-implicit Euler at h = 1e-3 s with a tolerance of
-//! 1e-10 or tighter does not fault but spins the rocker off (energy error 6e-3 J): the default
-//! penalty α = 1e7 × max(1, mean mass) is far too stiff for links of tens of grams at that
-//! step. That case is left out below until α is derived from the mechanism.
+//! Issue 17 item 2: with the old default α = 1e7 × max(1, mean mass) (κ = α / m̄ ≈ 1e9 on
+//! these links) RK4's energy error sat on a floor (8.1e-10 J at h = 1e-3 s, 1.9e-10 J at
+//! 1e-4 s); with α derived from the loop's effective mass (κ = 2e7) it falls with h, 1.3e-9 J
+//! to 3.4e-12 J (tested below).
+//!
+//! Still open: semi-implicit Euler at h = 1e-3 s with a tolerance of 1e-10 or tighter does
+//! not fault but spins the rocker off; it depends on κ and not monotonically (energy error
+//! at tolerance 1e-10, against 1.94e-4 J at 1e-8: κ = 2e5 1.97e-4 J, 2e6 2.2e-4, 2e7 2.0e-2,
+//! 2e9 2.2e-3; the old default 6e-3). That case is left out below.
 
 use sim_physics::model::Model;
 use sim_physics::step::{Command, Data, step};
@@ -37,6 +42,11 @@ fn rod(name: &str, m: f64, len: f64) -> String {
 
 /// A free four-bar of links 1, 3 and 2.5 cm on a 3.5 cm base, released at rest.
 fn light_four_bar(integrator: &str, h: f64, tolerance: f64) -> Model {
+    light_four_bar_with(integrator, h, tolerance, "")
+}
+
+/// The light four-bar with extra `<solver>` attributes (`solver_extra`).
+fn light_four_bar_with(integrator: &str, h: f64, tolerance: f64, solver_extra: &str) -> Model {
     let s = 0.05;
     let (a, b, c, d) = (0.2 * s, 0.6 * s, 0.5 * s, 0.7 * s);
     let theta2: f64 = 0.3;
@@ -47,7 +57,7 @@ fn light_four_bar(integrator: &str, h: f64, tolerance: f64) -> Model {
     let xml = format!(
         r#"<machine name="light_four_bar">
           <solver timestep="{h}" integrator="{integrator}" projection="true"
-                  projection_tolerance="{tolerance}" projection_iterations="20"/>
+                  projection_tolerance="{tolerance}" projection_iterations="20" {solver_extra}/>
           <environment><marker name="D" xyz="{d} 0 0"/></environment>
           {crank}{coupler}{rocker}
           <joint name="crank_pin" type="revolute" parent="world" child="crank" axis="0 -1 0" q0="{theta2}"/>
@@ -65,11 +75,14 @@ fn light_four_bar(integrator: &str, h: f64, tolerance: f64) -> Model {
 
 /// |E(0.5 s) − E(0)| in J, or the fault.
 fn energy_drift(integrator: &str, h: f64, tolerance: f64) -> Result<f64, String> {
-    let model = light_four_bar(integrator, h, tolerance);
-    let mut data = Data::new(&model);
+    drift_of(&light_four_bar(integrator, h, tolerance), h)
+}
+
+fn drift_of(model: &Model, h: f64) -> Result<f64, String> {
+    let mut data = Data::new(model);
     let e0 = data.energy();
     for _ in 0..(0.5 / h).round() as usize {
-        step(&model, &mut data, &Command::default());
+        step(model, &mut data, &Command::default());
         if let Some(f) = data.fault {
             return Err(format!("{:?} at t = {:.4} s", f.kind, f.time));
         }
@@ -120,4 +133,21 @@ fn a_tighter_projection_tolerance_is_never_worse_on_a_light_four_bar() {
             );
         }
     }
+}
+
+#[test]
+fn with_the_derived_alpha_the_rk4_energy_error_of_a_light_four_bar_falls_with_h() {
+    // Measured with the derived α (κ = 2e7): 1.28e-9 J at h = 1e-3 s, 3.4e-12 J at 1e-4 s
+    // (tolerance 1e-8), a factor 380. With the old default α = 1e7 (for links of grams, κ
+    // ≈ 1e9) it sat on a floor: 8.1e-10 J and 1.9e-10 J, a factor 4.2. Asked: a factor 30.
+    let coarse = energy_drift("rk4", 1e-3, 1e-8).expect("rk4 at 1e-3");
+    let fine = energy_drift("rk4", 1e-4, 1e-8).expect("rk4 at 1e-4");
+    let old = |h: f64| {
+        drift_of(&light_four_bar_with("rk4", h, 1e-8, r#"alpha="1e7""#), h).expect("old α")
+    };
+    let (old_coarse, old_fine) = (old(1e-3), old(1e-4));
+    println!(
+        "light four-bar RK4: derived α {coarse:.3e} J -> {fine:.3e} J, old α = 1e7 {old_coarse:.3e} J -> {old_fine:.3e} J"
+    );
+    assert!(fine < coarse / 30.0, "{coarse:e} J at 1e-3 s, {fine:e} J at 1e-4 s");
 }

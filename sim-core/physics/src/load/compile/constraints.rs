@@ -8,29 +8,27 @@ use crate::load::spec::*;
 use crate::model::{Body, Driver, LoopConstraint, Penalty};
 use nalgebra::Vector3;
 
-/// Penalty parameters left open take the solver's, else the defaults (α scaled by the mean
-/// body mass).
+/// α left open on the joint and the solver: a placeholder that
+/// [`super::initial::derive_penalties`] replaces, row by row, with the α derived from the
+/// mechanism at `q0` before the model leaves the loader.
+pub(super) const ALPHA_DERIVED: f64 = f64::NAN;
+
+/// Penalty parameters left open take the solver's, else the defaults (α derived from the
+/// mechanism, see [`super::initial::derive_penalties`]).
 pub(super) struct Penalties<'a> {
     solver: &'a PenaltySpec,
-    mean_mass: f64,
 }
 
 impl<'a> Penalties<'a> {
     pub(super) fn new(spec: &'a MachineSpec) -> Penalties<'a> {
-        let nbs = spec.bodies.len();
-        let mean_mass = spec.bodies.iter().map(|b| b.mass).sum::<f64>() / (nbs.max(1) as f64);
         Penalties {
             solver: &spec.solver.penalty,
-            mean_mass,
         }
     }
 
     pub(super) fn of(&self, p: &PenaltySpec) -> Penalty {
         Penalty {
-            alpha: p
-                .alpha
-                .or(self.solver.alpha)
-                .unwrap_or(1e7 * self.mean_mass.max(1.0)),
+            alpha: p.alpha.or(self.solver.alpha).unwrap_or(ALPHA_DERIVED),
             xi: p.xi.or(self.solver.xi).unwrap_or(1.0),
             omega: p.omega.or(self.solver.omega).unwrap_or(10.0),
         }

@@ -30,6 +30,7 @@ pub(super) fn finish(
         });
     }
     fill_initial_lengths(&mut model);
+    derive_penalties(&mut model);
     let parent: Vec<usize> = model.bodies.iter().map(|b| b.parent).collect();
     let dofs: Vec<(usize, usize)> = model
         .bodies
@@ -40,6 +41,88 @@ pub(super) fn finish(
     check_cylinder_strokes(&model, spec)?;
     Ok(model)
 }
+
+/// The default penalty α from the mechanism at `q0` (issue 17 item 2): for each cut joint
+/// (and each driver) `α = κ · m̄`, [`PENALTY_RATIO`] κ, `m̄` the mean over its rows of the
+/// row effective mass `m_r = 1 / (Φz M⁻¹ Φzᵀ)_rr` (kg for a length row, kg·m² for an angle
+/// row): what the constraint's direction weighs. A row the mechanism's motion does not reach
+/// (a planar loop's out-of-plane rows: `Φz` zero up to round-off) has no `m_r` of its own
+/// and takes its joint's `m̄` (a joint with none the mechanism's mean). Rows with an α from
+/// the file keep it; every row's `m_r` is kept in `Model::row_effective_mass`.
+fn derive_penalties(model: &mut Model) {
+    let nv = model.nv;
+    model.row_effective_mass = vec![0.0; model.nc];
+    if model.nc == 0 {
+        return;
+    }
+    let mut data = crate::data::Data::unassembled(model);
+    mbs::kinematics::positions(model, &mut data);
+    mbs::mass_matrix::compute(model, &mut data);
+    mbs::constraints::evaluate(model, &mut data, mbs::constraints::Level::Positions);
+    let m = nalgebra::DMatrix::from_fn(nv, nv, |i, j| {
+        let (a, b) = if i >= j { (i, j) } else { (j, i) };
+        data.mass_matrix[a * nv + b]
+    });
+    // w_r = (Φz M⁻¹ Φzᵀ)_rr, the row's inverse effective mass.
+    let mut w = vec![0.0; model.nc];
+    if let Some(chol) = m.cholesky() {
+        for (r, wr) in w.iter_mut().enumerate() {
+            let g = nalgebra::DVector::from_column_slice(&data.phi_z[r * nv..r * nv + nv]);
+            let x = g.dot(&chol.solve(&g));
+            if x.is_finite() && x > 0.0 {
+                *wr = x;
+            }
+        }
+    }
+    // A row whose w is round-off beside the mechanism's largest (an equation the
+    // mechanism's motion does not reach: a planar loop's out-of-plane rows, whose Jacobian is
+    // zero up to round-off) has no effective mass of its own.
+    let most = w.iter().copied().fold(0.0, f64::max);
+    let eff: Vec<f64> = w
+        .iter()
+        .map(|&x| if x > 1e-9 * most { 1.0 / x } else { 0.0 })
+        .collect();
+    // Rows grouped by constraint: a loop's rows, then each driver's.
+    let mut groups: Vec<std::ops::Range<usize>> = model
+        .loops
+        .iter()
+        .map(|l| l.first_row..l.first_row + l.rows)
+        .collect();
+    groups.extend(model.drivers.iter().map(|d| d.row..d.row + 1));
+    let mean = |v: &[f64]| {
+        let own: Vec<f64> = v.iter().copied().filter(|&e| e > 0.0).collect();
+        (!own.is_empty()).then(|| own.iter().sum::<f64>() / own.len() as f64)
+    };
+    let overall = mean(&eff).unwrap_or(1.0);
+    for g in groups {
+        let group_mean = mean(&eff[g.clone()]).unwrap_or(overall);
+        for r in g {
+            model.row_effective_mass[r] = if eff[r] > 0.0 { eff[r] } else { group_mean };
+            if model.row_penalty[r].alpha.is_nan() {
+                model.row_penalty[r].alpha = PENALTY_RATIO * group_mean;
+            }
+        }
+    }
+    // The loops' and drivers' own copies: their first row's α.
+    for l in &mut model.loops {
+        if l.penalty.alpha.is_nan() {
+            l.penalty.alpha = model.row_penalty[l.first_row].alpha;
+        }
+    }
+    for d in &mut model.drivers {
+        if d.penalty.alpha.is_nan() {
+            d.penalty.alpha = model.row_penalty[d.row].alpha;
+        }
+    }
+}
+
+/// κ = α / m̄ of the derived default: the constraint error dynamics of eq. (10) hold to a
+/// relative residual `1 / (1 + κ)`, the solve's relative round-off grows as `ε κ`; they
+/// balance at `1/√ε = 6.7e7`. The measured floor (free four-bar, RK4) is flat from 1e7 to
+/// 3e7, and from 3e7 up RK4 diverges at that mechanism's largest step (h = 4e-2 s): κ = 2e7,
+/// a third of the balance point (residual 5e-8, round-off 4e-9). `docs/model-format.md`
+/// gives the derivation.
+pub const PENALTY_RATIO: f64 = 2e7;
 
 /// Rest lengths and rod lengths left open take the distance in the initial configuration.
 fn fill_initial_lengths(model: &mut Model) {

@@ -18,6 +18,7 @@ mod names;
 mod tree;
 
 pub use contact::at as contact_error_at;
+pub use initial::PENALTY_RATIO;
 use nalgebra::Vector3;
 use std::path::Path;
 
@@ -93,6 +94,7 @@ pub fn compile(spec: &MachineSpec, source: &Path) -> Result<Model, LoadError> {
         q0,
         v0,
         row_penalty,
+        row_effective_mass: Vec::new(),
         hydraulics,
         contact,
     };
