@@ -160,6 +160,11 @@ pub struct Data {
     pub warnings: Warnings,
     pub fault: Option<Fault>,
     pub steps: u64,
+    /// Position-projection iterations summed over the steps since reset, and the steps in
+    /// which the projection iterated (each costs one more factorization of the leading
+    /// matrix, see [`crate::step`]).
+    pub projection_iterations: u64,
+    pub projected_steps: u64,
     /// The hydraulic circuit's state: pressures, spools, engine, fuel, oil counters.
     pub hydraulics: hydraulics::State,
     /// Contact, tire and soil state ([`crate::contact`]).
@@ -220,6 +225,8 @@ impl Data {
             warnings: Warnings::default(),
             fault: None,
             steps: 0,
+            projection_iterations: 0,
+            projected_steps: 0,
             hydraulics: hydraulics::State::new(&model.hydraulics, model.nv),
             contact: ContactData::new(&model.contact),
             contact_force: vec![Force::ZERO; nb],

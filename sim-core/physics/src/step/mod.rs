@@ -116,6 +116,8 @@ pub fn step(model: &Model, data: &mut Data, command: &Command) {
             return;
         }
         let used = mbs::projection::positions(model, data);
+        data.projection_iterations += used as u64;
+        data.projected_steps += u64::from(used > 0);
         if used == model.projection_iterations
             && data
                 .phi

@@ -29,6 +29,8 @@ impl Data {
         self.warnings = Warnings::default();
         self.fault = None;
         self.steps = 0;
+        self.projection_iterations = 0;
+        self.projected_steps = 0;
         self.factor_fresh = false;
         self.contact.reset(&model.contact);
         self.contact_force.fill(Force::ZERO);

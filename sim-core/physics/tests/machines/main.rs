@@ -3,3 +3,4 @@
 
 mod excavator_variants;
 mod harvester;
+mod projection_cost;
