@@ -39,8 +39,14 @@ fn the_default_alpha_is_kappa_times_the_rod_tip_effective_mass_of_the_textbook()
         assert_eq!(model.nc, 3);
         let expect = m / 3.0;
         let z = model.row_effective_mass[2];
-        println!("rod {m} kg, {l} m: m_r {:?}, α {:e}", model.row_effective_mass, model.row_penalty[0].alpha);
-        assert!((z - expect).abs() < 1e-9 * expect, "m_z {z} against m/3 = {expect}");
+        println!(
+            "rod {m} kg, {l} m: m_r {:?}, α {:e}",
+            model.row_effective_mass, model.row_penalty[0].alpha
+        );
+        assert!(
+            (z - expect).abs() < 1e-9 * expect,
+            "m_z {z} against m/3 = {expect}"
+        );
         for r in 0..3 {
             let a = model.row_penalty[r].alpha;
             assert!(
@@ -65,15 +71,14 @@ fn the_machines_take_alpha_from_their_loops_effective_mass() {
     // Excavator: one spherical cut joint (bucket linkage), rows x, y, z; y (out of the
     // linkage's plane) is not reached. Harvester: its cut joints each with their own α.
     for name in ["excavator", "harvester"] {
-        let m: Model = Loader::new(format!("{}/{name}", models_dir())).load().unwrap();
+        let m: Model = Loader::new(format!("{}/{name}", models_dir()))
+            .load()
+            .unwrap();
         for l in &m.loops {
             let rows = l.first_row..l.first_row + l.rows;
             let masses = &m.row_effective_mass[rows.clone()];
             let alpha = m.row_penalty[l.first_row].alpha;
-            println!(
-                "{name} {}: m_r {masses:.3?} kg, α {alpha:.3e}",
-                l.name
-            );
+            println!("{name} {}: m_r {masses:.3?} kg, α {alpha:.3e}", l.name);
             let lo = masses.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = masses.iter().copied().fold(0.0, f64::max);
             assert!(lo > 0.0 && hi < 1e5, "{name}: effective masses {masses:?}");

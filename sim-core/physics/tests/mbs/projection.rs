@@ -149,5 +149,8 @@ fn with_the_derived_alpha_the_rk4_energy_error_of_a_light_four_bar_falls_with_h(
     println!(
         "light four-bar RK4: derived α {coarse:.3e} J -> {fine:.3e} J, old α = 1e7 {old_coarse:.3e} J -> {old_fine:.3e} J"
     );
-    assert!(fine < coarse / 30.0, "{coarse:e} J at 1e-3 s, {fine:e} J at 1e-4 s");
+    assert!(
+        fine < coarse / 30.0,
+        "{coarse:e} J at 1e-3 s, {fine:e} J at 1e-4 s"
+    );
 }
