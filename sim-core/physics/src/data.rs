@@ -141,6 +141,9 @@ pub struct Data {
     pub phi_dot: Vec<f64>,
     /// `Φz`, row-major `nc × nv`.
     pub phi_z: Vec<f64>,
+    /// `phi_z` where the position projection started: its iterations all use this Jacobian,
+    /// the one of the factor in `lhs` (see [`crate::mbs::projection::positions`]).
+    pub(crate) phi_z_start: Vec<f64>,
     pub gamma: Vec<f64>,
     pub(crate) scratch: Vec<f64>,
     pub(crate) row_scratch: Vec<f64>,
@@ -210,6 +213,7 @@ impl Data {
             phi: vec![0.0; nc],
             phi_dot: vec![0.0; nc],
             phi_z: vec![0.0; nc * nv],
+            phi_z_start: vec![0.0; nc * nv],
             gamma: vec![0.0; nc],
             scratch: vec![0.0; nv],
             row_scratch: vec![0.0; nc],

@@ -11,7 +11,8 @@
 //! the factor from the start of the step is not enough: α is ~1e10 times the smallest link
 //! inertia, so the small part of the new `Φzᵀ` outside the range of the old one is amplified
 //! by α/m and the iteration diverges once the linkage moves quickly (seen on the excavator
-//! bucket linkage). With a fresh factor each iteration is a Newton step; the projections keep
+//! bucket linkage). With the fresh factor and the Jacobian of the same positions, each
+//! iteration is a simplified Newton step (see [`positions`]); the projections keep
 //! the loop-closure error at round-off level instead of the Baumgarte-bounded drift of
 //! eq. (10) alone.
 
@@ -27,16 +28,22 @@ fn max_abs(x: &[f64]) -> f64 {
     x.iter().fold(0.0, |m, v| m.max(v.abs()))
 }
 
-/// `scratch = −A⁻¹ Φzᵀ α c`, with `c` taken from `data.row_scratch`.
-fn correction(model: &Model, data: &mut Data) {
+/// `scratch = −A⁻¹ Φzᵀ α c`, with `c` taken from `data.row_scratch` and `Φz` from `phi_z`,
+/// or from `phi_z_start` with `start`.
+fn correction(model: &Model, data: &mut Data, start: bool) {
     let nv = model.nv;
     data.scratch.fill(0.0);
+    let jac = if start {
+        &data.phi_z_start
+    } else {
+        &data.phi_z
+    };
     for r in 0..model.nc {
         let a = model.row_penalty[r].alpha * data.row_scratch[r];
         if a == 0.0 {
             continue;
         }
-        let row = &data.phi_z[r * nv..r * nv + nv];
+        let row = &jac[r * nv..r * nv + nv];
         for (s, g) in data.scratch.iter_mut().zip(row) {
             *s -= g * a;
         }
@@ -56,11 +63,20 @@ pub fn factor_at_current(model: &Model, data: &mut Data) -> Result<(), usize> {
 /// Positions onto `Φ = 0`. Expects [`factor_at_current`] just before (fresh kinematics, `phi`,
 /// `phi_z` and the factor); leaves kinematics, `phi` and `phi_z` fresh at the final
 /// positions. Returns the iterations used.
+///
+/// Every iteration solves with the factor of the start positions and the Jacobian `Φz₀` of
+/// those positions (a simplified Newton iteration, `Δz = −A₀⁻¹ Φz₀ᵀ α Φ(z_k)`). Taking the
+/// current `Φz_kᵀ` with the old factor instead would amplify the part of `Φz_k − Φz₀` outside
+/// the range of `Φz₀ᵀ` by α/m: on a light four-bar at a 1e-10 tolerance that stalled the
+/// iteration at the limit in most steps and let the loop open to 4e-2 m (issue 17).
 pub fn positions(model: &Model, data: &mut Data) -> usize {
     let mut used = 0;
     while used < model.projection_iterations && max_abs(&data.phi) > model.projection_tolerance {
+        if used == 0 && model.projection_iterations > 1 {
+            data.phi_z_start.copy_from_slice(&data.phi_z);
+        }
         data.row_scratch.copy_from_slice(&data.phi);
-        correction(model, data);
+        correction(model, data, used > 0);
         integrate_all(model, &mut data.q, &data.scratch, 1.0);
         kinematics::positions(model, data);
         constraints::evaluate(model, data, constraints::Level::Positions);
@@ -79,7 +95,7 @@ pub fn velocities(model: &Model, data: &mut Data) {
     for d in &model.drivers {
         data.row_scratch[d.row] -= d.speed;
     }
-    correction(model, data);
+    correction(model, data, false);
     for (v, dv) in data.v.iter_mut().zip(&data.scratch) {
         *v += dv;
     }

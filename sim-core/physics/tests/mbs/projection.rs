@@ -13,10 +13,13 @@
 //! 1e-4 s); with α derived from the loop's effective mass (κ = 2e7) it falls with h, 1.3e-9 J
 //! to 3.4e-12 J (tested below).
 //!
-//! Still open: semi-implicit Euler at h = 1e-3 s with a tolerance of 1e-10 or tighter does
-//! not fault but spins the rocker off; it depends on κ and not monotonically (energy error
-//! at tolerance 1e-10, against 1.94e-4 J at 1e-8: κ = 2e5 1.97e-4 J, 2e6 2.2e-4, 2e7 2.0e-2,
-//! 2e9 2.2e-3; the old default 6e-3). That case is left out below.
+//! Semi-implicit Euler at h = 1e-3 s with a tolerance of 1e-10 or tighter spun the rocker
+//! off (energy error 2e-2 J with the derived α, 6e-3 J with the old one): the position
+//! projection's iterations solved with the start factor but the current `Φz`, whose part
+//! outside the start Jacobian's range the factor amplifies by α/m; the iteration stalled at
+//! its limit in 427 of 500 steps and the loop opened to 4e-2 m. With the start Jacobian in
+//! every iteration (simplified Newton) it converges in 1.5 iterations a step, |Φ| ≤ 1e-13,
+//! and the energy error is 1.938e-4 J at 1e-8, 1e-10 and 1e-12 alike (tested below).
 
 use sim_physics::model::Model;
 use sim_physics::step::{Command, Data, step};
@@ -114,6 +117,7 @@ fn a_tighter_projection_tolerance_is_never_worse_on_a_light_four_bar() {
     for (integrator, h) in [
         ("rk4", 1e-3),
         ("rk4", 1e-4),
+        ("semi_implicit_euler", 1e-3),
         ("semi_implicit_euler", 1e-4),
         ("semi_implicit_euler", 1e-5),
     ] {
