@@ -9,8 +9,8 @@ use crate::model::{Body, Driver, LoopConstraint, Penalty};
 use nalgebra::Vector3;
 
 /// α left open on the joint and the solver: a placeholder that
-/// [`super::initial::derive_penalties`] replaces, row by row, with the α derived from the
-/// mechanism at `q0` before the model leaves the loader.
+/// [`super::initial::derive_penalties`] replaces, joint by joint, with the α derived from
+/// the mechanism at `q0` before the model leaves the loader.
 pub(super) const ALPHA_DERIVED: f64 = f64::NAN;
 
 /// Penalty parameters left open take the solver's, else the defaults (α derived from the

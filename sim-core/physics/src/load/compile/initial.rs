@@ -118,8 +118,9 @@ fn derive_penalties(model: &mut Model) {
 
 /// κ = α / m̄ of the derived default: the constraint error dynamics of eq. (10) hold to a
 /// relative residual `1 / (1 + κ)`, the solve's relative round-off grows as `ε κ`; they
-/// balance at `1/√ε = 6.7e7`. The measured floor (free four-bar, RK4) is flat from 1e7 to
-/// 3e7, and from 3e7 up RK4 diverges at that mechanism's largest step (h = 4e-2 s): κ = 2e7,
+/// balance at `1/√ε = 6.7e7`. The measured floor (free four-bar, RK4; measured with α per
+/// row, κ m_r) is flat from 1e7 to 3e7, and at 3e7 RK4 diverged at that mechanism's largest
+/// step (h = 4e-2 s); the per-joint α at 2e7 runs it (4.2e-3 rad): κ = 2e7,
 /// a third of the balance point (residual 5e-8, round-off 4e-9). `docs/model-format.md`
 /// gives the derivation.
 pub const PENALTY_RATIO: f64 = 2e7;
