@@ -141,6 +141,9 @@ pub struct Data {
     pub phi_dot: Vec<f64>,
     /// `Φz`, row-major `nc × nv`.
     pub phi_z: Vec<f64>,
+    /// `phi_z` where the position projection started: its iterations all use this Jacobian,
+    /// the one of the factor in `lhs` (see [`crate::mbs::projection::positions`]).
+    pub(crate) phi_z_start: Vec<f64>,
     pub gamma: Vec<f64>,
     pub(crate) scratch: Vec<f64>,
     pub(crate) row_scratch: Vec<f64>,
@@ -160,6 +163,11 @@ pub struct Data {
     pub warnings: Warnings,
     pub fault: Option<Fault>,
     pub steps: u64,
+    /// Position-projection iterations summed over the steps since reset, and the steps in
+    /// which the projection iterated (each costs one more factorization of the leading
+    /// matrix, see [`crate::step`]).
+    pub projection_iterations: u64,
+    pub projected_steps: u64,
     /// The hydraulic circuit's state: pressures, spools, engine, fuel, oil counters.
     pub hydraulics: hydraulics::State,
     /// Contact, tire and soil state ([`crate::contact`]).
@@ -205,6 +213,7 @@ impl Data {
             phi: vec![0.0; nc],
             phi_dot: vec![0.0; nc],
             phi_z: vec![0.0; nc * nv],
+            phi_z_start: vec![0.0; nc * nv],
             gamma: vec![0.0; nc],
             scratch: vec![0.0; nv],
             row_scratch: vec![0.0; nc],
@@ -220,6 +229,8 @@ impl Data {
             warnings: Warnings::default(),
             fault: None,
             steps: 0,
+            projection_iterations: 0,
+            projected_steps: 0,
             hydraulics: hydraulics::State::new(&model.hydraulics, model.nv),
             contact: ContactData::new(&model.contact),
             contact_force: vec![Force::ZERO; nb],
