@@ -39,6 +39,8 @@ pub struct Config {
     #[serde(default)]
     pub diagnostics: DiagnosticsConfig,
     #[serde(default)]
+    pub terrain: TerrainConfig,
+    #[serde(default)]
     pub command: CommandConfig,
     #[serde(default)]
     pub control: ControlConfig,
@@ -178,6 +180,22 @@ impl Default for DiagnosticsConfig {
             enabled: true,
             rate_hz: 0.0,
         }
+    }
+}
+
+/// The soil bed (`{prefix}/terrain`): every message is carried (changes and rolling
+/// keyframes, a few a tick at 10 Hz), never decimated: a lost one is made good by the next
+/// keyframes, as it is locally.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerrainConfig {
+    #[serde(default = "yes")]
+    pub enabled: bool,
+}
+
+impl Default for TerrainConfig {
+    fn default() -> Self {
+        TerrainConfig { enabled: true }
     }
 }
 

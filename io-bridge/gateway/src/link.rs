@@ -63,9 +63,16 @@ pub fn zenoh_config(cfg: &Config) -> Result<zenoh::Config, LinkError> {
     // Keep trying the connect endpoints at start and after a drop, never give up.
     set("connect/timeout_ms", "-1".to_owned())?;
     set("connect/exit_on_failure", "false".to_owned())?;
-    // The retry period (`retry_ms`) is not a settable key in zenoh 1.10 ("unknown key"
-    // for connect/retry/*): zenoh's own retry (1 s, doubling to 4 s) applies.
-    let _ = z.retry_ms;
+    // The retry period of the connect endpoints, at start and after a drop: a constant
+    // `retry_ms` (zenoh's default is 1 s doubling to 4 s). `connect/retry` is one object in
+    // zenoh 1.10 (its members are not keys of their own).
+    set(
+        "connect/retry",
+        format!(
+            "{{ period_init_ms: {0}, period_max_ms: {0}, period_increase_factor: 1.0 }}",
+            z.retry_ms
+        ),
+    )?;
     set("transport/link/tx/lease", z.lease_ms.to_string())?;
     // Only the protocols this gateway uses.
     set("transport/link/protocols", "[\"tcp\",\"tls\"]".to_owned())?;
@@ -124,4 +131,26 @@ pub fn open(cfg: &Config) -> Result<zenoh::Session, LinkError> {
     zenoh::open(c)
         .wait()
         .map_err(|e| LinkError(format!("opening the zenoh session: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn retry(text: &str) -> serde_json::Value {
+        let cfg = Config::parse(text).unwrap();
+        let z = zenoh_config(&cfg).unwrap();
+        serde_json::from_str(&z.get_json("connect/retry").unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_connect_retry_period_is_the_configured_one() {
+        let base = "role = \"remote\"\n[zenoh]\nconnect = [\"tcp/10.0.0.1:7447\"]\n";
+        let r = retry(&format!("{base}retry_ms = 150\n"));
+        assert_eq!(r["period_init_ms"], 150, "{r}");
+        assert_eq!(r["period_max_ms"], 150, "{r}");
+        assert_eq!(r["period_increase_factor"], 1.0, "{r}");
+        // The default when the file says nothing.
+        assert_eq!(retry(base)["period_init_ms"], 250);
+    }
 }
