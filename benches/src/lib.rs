@@ -2,6 +2,7 @@
 //! ([`export`]) and the operated full excavator as a peer replays it ([`operated`]).
 
 pub mod export;
+pub mod local_ref;
 pub mod operated;
 
 use sim_physics::model::Model;

@@ -9,18 +9,23 @@
 //!
 //! 1. Machine noise: a thread spins on each core for 5 s and counts pauses over 50 µs
 //!    (host steal), before and after the run.
-//! 2. Raw iceoryx2 one-way latency between two processes (a `[u64; 22]`, 176 bytes, default
+//! 2. The local reference ([`sim_benches::local_ref`]): a counter passed through one cache
+//!    line between two pinned threads (the physical floor), raw iceoryx2 with the settings
+//!    and the timing of iceoryx2's own `benchmarks/publish-subscribe` (64 bytes, many round
+//!    trips timed together) and at our message sizes, and our command path, state path and
+//!    command -> state pair timed the same way. Ratios to the cache line and to iceoryx2.
+//! 3. Raw iceoryx2 one-way latency between two processes (a `[u64; 22]`, 176 bytes, default
 //!    service and port settings) against our command path (a `CommandMsg` through
 //!    `sim_ipc` with its service settings, `publish` -> `receive_latest` -> the
 //!    solver's command check, echoed back in a `StateMsg` loaned and written in place):
 //!    interleaved blocks, the echo process busy-polls on the solver core, the sender on the
 //!    client core. Ratio ours / raw at p50 and p99.
-//! 3. Command -> state round trip through `sim solver` at 1 kHz for `--seconds`: a command at
+//! 4. Command -> state round trip through `sim solver` at 1 kHz for `--seconds`: a command at
 //!    a random phase of each millisecond (a fixed phase would measure one point of the
 //!    solver's period), busy-poll for the first state that echoes it. Split into the wait
 //!    for the solver's next tick and tick -> state received. The solver's own wake-up
 //!    lateness histogram comes from its diagnostics.
-//! 4. `cyclictest` (rt-tests) on the solver core at the same priority and interval, for the
+//! 5. `cyclictest` (rt-tests) on the solver core at the same priority and interval, for the
 //!    same time, with the same busy client load on the other core: p99 ratio of the solver's
 //!    lateness to cyclictest's.
 //!
@@ -714,6 +719,42 @@ fn main() {
     }
 }
 
+/// Section 2: the local reference ([`sim_benches::local_ref`]): the cache-line floor, raw
+/// iceoryx2 timed as iceoryx2's own benchmark times it, and our paths timed the same way.
+fn local_reference(o: &Opts) {
+    let s = sim_benches::local_ref::Setup {
+        core_a: o.client_core,
+        core_b: o.solver_core,
+        n: 50_000,
+        blocks: 5,
+        priority: CLIENT_PRIORITY,
+    };
+    println!(
+        "\n== the local reference: one-way = time of {} round trips / 2n (no clock read per \
+         message), two threads pinned to cores {} and {}, SCHED_FIFO {}, {} interleaved blocks",
+        s.n, s.core_a, s.core_b, s.priority, s.blocks
+    );
+    let figs = sim_benches::local_ref::measure(&s);
+    for f in &figs {
+        println!(
+            "{:<44} one-way median {:>7.3} us  fastest {:>7.3} us",
+            f.label,
+            f.median_ns() / 1e3,
+            f.best_ns() / 1e3
+        );
+    }
+    let line = figs[0].median_ns();
+    let raw64 = figs[1].median_ns();
+    for f in &figs[4..] {
+        println!(
+            "{:<44} / cache line {:>5.2} (goal <= 4), / raw iceoryx2 64 B {:>5.2}",
+            f.label,
+            f.median_ns() / line,
+            f.median_ns() / raw64
+        );
+    }
+}
+
 fn run(o: &Opts) -> Result<(), String> {
     println!(
         "rt_latency: solver core {}, client core {}, {} s at 1 kHz; {} cores",
@@ -724,6 +765,8 @@ fn run(o: &Opts) -> Result<(), String> {
     );
     pin_to_core(o.client_core).map_err(|e| e.to_string())?;
     print_noise("before", &[o.client_core, o.solver_core]);
+
+    local_reference(o);
 
     println!(
         "\n== one-way latency between two processes, busy-polled, {} interleaved blocks of {}",

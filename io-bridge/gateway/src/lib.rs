@@ -8,3 +8,7 @@ pub mod config;
 pub mod link;
 pub mod run;
 pub mod wire;
+
+/// The zenoh crate the gateway is built with (its benchmark's raw Zenoh reference uses the
+/// same one).
+pub use zenoh;

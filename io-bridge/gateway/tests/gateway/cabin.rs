@@ -6,7 +6,8 @@
 //! refused the full-rate one by the access control; the link goes down for 2 s: the far
 //! side goes stale, the solver's watchdog puts the valves to neutral, nothing sent during
 //! the outage is applied afterwards, and the link recovers by itself; a restarted solver
-//! is picked up.
+//! is picked up. The soil bed arrives whole and equal to the model's; where the kernel has
+//! netem, the link also runs with 1 % loss and 5 ms delay.
 
 use crate::support::*;
 use sim_ipc::{CommandSource, ControlKind, ControlRequest, ControlStatus, SafetyState, StateMsg};
@@ -158,6 +159,32 @@ fn a_remote_cabin_runs_over_two_gateways_and_survives_a_link_drop() {
     );
     assert!(first.body_count > 1 && first.nq > 0, "{first:?}");
 
+    // 1b. The soil bed arrives on host B whole (rolling keyframes through the gateways) and
+    //     is the model's bed bit for bit.
+    let model =
+        sim_physics::model::Model::load(workspace_root().join("models/excavator")).expect("model");
+    let bed = &model
+        .contact
+        .soil
+        .as_ref()
+        .expect("the site's sand pit")
+        .bed;
+    let h0 = (0..bed.ny).flat_map(|j| (0..bed.nx).map(move |i| bed.at(i, j)));
+    let mut terrain = TerrainWatcher::new(&prefix);
+    terrain.wait(
+        "whole on host B",
+        || alive(&mut solver, &mut gw_a, &mut gw_b),
+        sim_ipc::terrain::TerrainView::complete,
+    );
+    let g = terrain.view.grid.expect("a grid");
+    assert_eq!((g.nx, g.ny), (bed.nx, bed.ny));
+    assert_eq!(
+        terrain.view.digest(),
+        sim_ipc::terrain::digest(h0),
+        "the bed on host B is not the model's"
+    );
+    drop(terrain);
+
     // 2. A control request on host B is answered by the solver on host A.
     let resp = client.control(&ControlRequest::of(ControlKind::Ping));
     assert_eq!(
@@ -288,13 +315,20 @@ fn a_remote_cabin_runs_over_two_gateways_and_survives_a_link_drop() {
     }
     let down = Instant::now();
     let seq_at_down = client.seq;
+    let stale_before = gw_b.stdout().matches("link: state stale").count();
     if net.namespaces() {
         net.link(false);
     } else {
         gw_a.signal(libc::SIGSTOP);
     }
+    let mut stale_after: Option<Duration> = None;
     while down.elapsed() < Duration::from_secs(2) {
         track(&mut client, &mut states);
+        if stale_after.is_none()
+            && gw_b.stdout().matches("link: state stale").count() > stale_before
+        {
+            stale_after = Some(down.elapsed());
+        }
         std::thread::sleep(Duration::from_millis(10));
     }
     let up = Instant::now();
@@ -304,10 +338,18 @@ fn a_remote_cabin_runs_over_two_gateways_and_survives_a_link_drop() {
     } else {
         gw_a.signal(libc::SIGCONT);
     }
+    // Marked stale within the configured time (stale_ms = 100; the last state may have
+    // left just before the link went down, and this loop looks every ~10 ms).
+    let stale_after = stale_after.unwrap_or_else(|| {
+        panic!(
+            "gateway B did not report the stale link during the 2 s outage: {}",
+            gw_b.output()
+        )
+    });
+    eprintln!("gateway B marked the state stale {stale_after:?} after the link went down");
     assert!(
-        gw_b.stdout().contains("link: state stale"),
-        "gateway B did not report the stale link: {}",
-        gw_b.output()
+        stale_after <= Duration::from_millis(100 + 150),
+        "stale after {stale_after:?}, configured stale_ms 100"
     );
     // Recovery: fresh states again, carrying a command sent after the link came back.
     let recovered =
@@ -371,6 +413,37 @@ fn a_remote_cabin_runs_over_two_gateways_and_survives_a_link_drop() {
         "gateway B did not report the link back: {}",
         gw_b.output()
     );
+
+    // 5b. A lossy, slow link (1 % loss, 5 ms delay) where the kernel has netem: the state
+    //     keeps coming in order and commands keep arriving.
+    match net.netem("delay 5ms loss 1%") {
+        Err(why) => eprintln!("NOTE: no netem on this kernel ({why}): the lossy link is not run"),
+        Ok(()) => {
+            let seq0 = client.seq;
+            let mut seen: Vec<(Instant, StateMsg)> = Vec::new();
+            let t = Instant::now();
+            while t.elapsed() < Duration::from_secs(3) {
+                track(&mut client, &mut seen);
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            net.netem_off();
+            assert!(seen.len() > 500, "{} states in 3 s over netem", seen.len());
+            for w in seen.windows(2) {
+                assert!(w[1].1.seq > w[0].1.seq, "state seq went back over netem");
+                assert!(w[1].1.last_command_seq >= w[0].1.last_command_seq);
+            }
+            let gap = seen
+                .windows(2)
+                .map(|w| w[1].0 - w[0].0)
+                .max()
+                .unwrap_or_default();
+            assert!(gap < Duration::from_secs(1), "gap {gap:?} over netem");
+            assert!(
+                seen.last().is_some_and(|(_, s)| s.last_command_seq > seq0),
+                "no command arrived over netem"
+            );
+        }
+    }
 
     // 6. A restarted solver is picked up by both gateways without restarting them.
     let last_seq = client

@@ -138,6 +138,46 @@ mod support {
             }
         }
 
+        /// Puts a netem queue (`tc qdisc ... netem SPEC`) on host A's end of the link;
+        /// `Err` says why not (no namespaces, no `tc`, no netem in the kernel).
+        pub fn netem(&self, spec: &str) -> Result<(), String> {
+            let Some((a, _)) = &self.ns else {
+                return Err("no namespaces (loopback)".to_owned());
+            };
+            let mut args = vec![
+                "-n",
+                a,
+                "qdisc",
+                "add",
+                "dev",
+                &self.veth_a,
+                "root",
+                "netem",
+            ];
+            args.extend(spec.split_whitespace());
+            let out = Command::new("tc")
+                .args(&args)
+                .output()
+                .map_err(|e| format!("tc: {e}"))?;
+            if out.status.success() {
+                Ok(())
+            } else {
+                Err(format!(
+                    "tc {}: {}",
+                    args.join(" "),
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ))
+            }
+        }
+
+        pub fn netem_off(&self) {
+            if let Some((a, _)) = &self.ns {
+                let _ = Command::new("tc")
+                    .args(["-n", a, "qdisc", "del", "dev", &self.veth_a, "root"])
+                    .output();
+            }
+        }
+
         pub fn namespaces(&self) -> bool {
             self.ns.is_some()
         }
