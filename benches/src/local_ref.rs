@@ -20,7 +20,9 @@
 
 use crate::median;
 use sim_ipc::iceoryx2::prelude::*;
-use sim_ipc::rt::{monotonic_ns, pin_to_core, set_fifo_priority, set_other_scheduling};
+use sim_ipc::rt::{
+    allow_all_cores, monotonic_ns, pin_to_core, set_fifo_priority, set_other_scheduling,
+};
 use sim_ipc::{self as ipc, CommandMsg, CommandSource, Message, StateMsg};
 use sim_session::command::CommandGate;
 use std::sync::Barrier;
@@ -64,13 +66,19 @@ trait PingPong {
     fn pong(&mut self, i: u64);
 }
 
-fn on_core(core: usize, priority: i32) {
+/// Pins this thread to `core` (from every core: a thread inherits its parent's affinity)
+/// and raises it to `priority`. `false` if it could not be pinned: then nothing is
+/// measured (two spinning threads on one core at a real-time priority would never meet).
+fn on_core(core: usize, priority: i32) -> bool {
+    let _ = allow_all_cores();
     if let Err(e) = pin_to_core(core) {
         eprintln!("local reference: pinning to core {core}: {e}");
+        return false;
     }
     if priority > 0 && set_fifo_priority(priority).is_err() {
-        // Measured at SCHED_OTHER; the caller prints the policy once.
+        // Measured at SCHED_OTHER.
     }
+    true
 }
 
 /// Runs `blocks` timed blocks of `n` round trips (after `n / 10` untimed ones); returns the
@@ -87,7 +95,9 @@ fn run<P: PingPong>(s: &Setup, make: impl Fn(bool) -> Result<P, String> + Sync) 
     let total = warm + s.n * s.blocks as u64;
     std::thread::scope(|scope| {
         let b = scope.spawn(|| {
-            on_core(s.core_b, s.priority);
+            if !on_core(s.core_b, s.priority) {
+                failed.store(true, Ordering::SeqCst);
+            }
             a_made.wait();
             let side = make(false).map_err(fail).ok();
             b_made.wait();
@@ -99,7 +109,9 @@ fn run<P: PingPong>(s: &Setup, make: impl Fn(bool) -> Result<P, String> + Sync) 
             let _ = set_other_scheduling();
         });
         let a = scope.spawn(|| {
-            on_core(s.core_a, s.priority);
+            if !on_core(s.core_a, s.priority) {
+                failed.store(true, Ordering::SeqCst);
+            }
             let side = make(true).map_err(fail).ok();
             a_made.wait();
             b_made.wait();
