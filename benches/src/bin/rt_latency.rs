@@ -67,7 +67,7 @@ struct Opts {
     #[arg(long = "blocks", value_name = "N", default_value_t = 10)]
     pingpong_blocks: usize,
     /// Ping-pongs per block
-    #[arg(skip = 2000)]
+    #[arg(skip = 2000_usize)]
     pingpong_per_block: usize,
     /// Internal: this process is an echo child (KIND PREFIX CORE)
     #[arg(long, num_args = 3, value_names = ["KIND", "PREFIX", "CORE"], hide = true)]
