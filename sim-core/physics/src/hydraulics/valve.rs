@@ -88,6 +88,92 @@ pub struct Params {
     pub post_compensated: bool,
     /// The valve has an LS signal port.
     pub load_sensing: bool,
+    /// Measured or designed opening curves of the metering edges P→A, P→B, A→T, B→T (in
+    /// that order): `Some` replaces the linear edge past the deadband for that path.
+    pub edges: [Option<EdgeCurve>; 4],
+}
+
+/// Most points of an [`EdgeCurve`].
+pub const MAX_EDGE_POINTS: usize = 8;
+
+/// A metering edge's opening (a fraction of the path's full-stroke `Cv`) against the spool
+/// stroke on the side that opens it, piecewise linear: overlap (zero opening up to the
+/// first rise), metering notches (a shallow first slope), the full port. Constant outside
+/// its points. Built by [`EdgeCurve::new`], which checks it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EdgeCurve {
+    n: usize,
+    stroke: [f64; MAX_EDGE_POINTS],
+    opening: [f64; MAX_EDGE_POINTS],
+}
+
+impl EdgeCurve {
+    /// A curve through `(stroke[i], opening[i])`: 2 to [`MAX_EDGE_POINTS`] points, strokes
+    /// strictly increasing in [0, 1], openings non-decreasing in [0, 1].
+    pub fn new(stroke: &[f64], opening: &[f64]) -> Result<EdgeCurve, String> {
+        let n = stroke.len();
+        if n != opening.len() {
+            return Err(format!(
+                "{n} strokes but {} openings: give one opening per stroke",
+                opening.len()
+            ));
+        }
+        if !(2..=MAX_EDGE_POINTS).contains(&n) {
+            return Err(format!(
+                "{n} points: an edge curve has 2 to {MAX_EDGE_POINTS}"
+            ));
+        }
+        for i in 0..n {
+            if !(0.0..=1.0).contains(&stroke[i]) || !(0.0..=1.0).contains(&opening[i]) {
+                return Err(format!(
+                    "point {} ({}, {}): strokes and openings must be in [0, 1]",
+                    i + 1,
+                    stroke[i],
+                    opening[i]
+                ));
+            }
+            if i > 0 && stroke[i] <= stroke[i - 1] {
+                return Err(format!(
+                    "stroke {} ({}) does not increase on the one before ({})",
+                    i + 1,
+                    stroke[i],
+                    stroke[i - 1]
+                ));
+            }
+            if i > 0 && opening[i] < opening[i - 1] {
+                return Err(format!(
+                    "opening {} ({}) falls below the one before ({}): an edge only opens as the spool strokes",
+                    i + 1,
+                    opening[i],
+                    opening[i - 1]
+                ));
+            }
+        }
+        let mut c = EdgeCurve {
+            n,
+            stroke: [0.0; MAX_EDGE_POINTS],
+            opening: [0.0; MAX_EDGE_POINTS],
+        };
+        c.stroke[..n].copy_from_slice(stroke);
+        c.opening[..n].copy_from_slice(opening);
+        Ok(c)
+    }
+
+    /// The opening at stroke `s` (any real; constant beyond the end points).
+    #[inline]
+    pub fn at(&self, s: f64) -> f64 {
+        let (x, y) = (&self.stroke[..self.n], &self.opening[..self.n]);
+        if s <= x[0] {
+            return y[0];
+        }
+        for i in 1..self.n {
+            if s <= x[i] {
+                let t = (s - x[i - 1]) / (x[i] - x[i - 1]);
+                return y[i - 1] + t * (y[i] - y[i - 1]);
+            }
+        }
+        y[self.n - 1]
+    }
 }
 
 /// A compiled 4/3 valve: parameters and the nodes its ports are connected to.
@@ -112,20 +198,30 @@ impl Params {
         ((u - self.deadband) / (1.0 - self.deadband)).clamp(0.0, 1.0)
     }
 
+    /// Opening in [0, 1] of metering edge `k` (P→A, P→B, A→T, B→T) at the stroke `s` on
+    /// its opening side: its curve if it has one, else the linear edge past the deadband.
+    #[inline]
+    fn edge_of(&self, k: usize, s: f64) -> f64 {
+        match &self.edges[k] {
+            Some(c) => c.at(s),
+            None => self.edge(s),
+        }
+    }
+
     /// `Cv · U` of a path at spool position `u`.
     #[inline]
     pub fn opening(&self, path: Path, u: f64) -> f64 {
         let centre = (1.0 - u.abs()).max(0.0);
         match path {
-            Path::PA => self.cv_pa * self.edge(u),
-            Path::PB => self.cv_pb * self.edge(-u),
+            Path::PA => self.cv_pa * self.edge_of(0, u),
+            Path::PB => self.cv_pb * self.edge_of(1, -u),
             Path::AT => match self.centre {
-                Centre::Open => self.cv_at * self.edge(-u).max(centre),
-                _ => self.cv_at * self.edge(-u),
+                Centre::Open => self.cv_at * self.edge_of(2, -u).max(centre),
+                _ => self.cv_at * self.edge_of(2, -u),
             },
             Path::BT => match self.centre {
-                Centre::Open => self.cv_bt * self.edge(u).max(centre),
-                _ => self.cv_bt * self.edge(u),
+                Centre::Open => self.cv_bt * self.edge_of(3, u).max(centre),
+                _ => self.cv_bt * self.edge_of(3, u),
             },
             Path::PT => match self.centre {
                 Centre::Closed => 0.0,
@@ -140,15 +236,19 @@ impl Params {
         let inv = 1.0 / (1.0 - self.deadband);
         let pos = ((u - self.deadband) * inv).clamp(0.0, 1.0);
         let neg = ((-u - self.deadband) * inv).clamp(0.0, 1.0);
+        let curve =
+            |k: usize, s: f64, linear: f64| self.edges[k].as_ref().map_or(linear, |c| c.at(s));
+        let (pa, pb) = (curve(0, u, pos), curve(1, -u, neg));
+        let (at_edge, bt_edge) = (curve(2, -u, neg), curve(3, u, pos));
         let centre = (1.0 - u.abs()).max(0.0);
         let (at, bt, pt) = match self.centre {
-            Centre::Closed => (neg, pos, 0.0),
-            Centre::Open => (neg.max(centre), pos.max(centre), centre),
-            Centre::Tandem => (neg, pos, centre),
+            Centre::Closed => (at_edge, bt_edge, 0.0),
+            Centre::Open => (at_edge.max(centre), bt_edge.max(centre), centre),
+            Centre::Tandem => (at_edge, bt_edge, centre),
         };
         [
-            self.cv_pa * pos,
-            self.cv_pb * neg,
+            self.cv_pa * pa,
+            self.cv_pb * pb,
             self.cv_at * at,
             self.cv_bt * bt,
             self.cv_centre * pt,
@@ -159,9 +259,9 @@ impl Params {
     /// from P to a work port is open: the port whose pressure the LS signal carries.
     #[inline]
     pub fn loaded_port(&self, u: f64) -> Option<bool> {
-        if self.edge(u) > 0.0 {
+        if self.edge_of(0, u) > 0.0 {
             Some(true)
-        } else if self.edge(-u) > 0.0 {
+        } else if self.edge_of(1, -u) > 0.0 {
             Some(false)
         } else {
             None
@@ -203,6 +303,81 @@ mod tests {
             compensator_margin: None,
             post_compensated: false,
             load_sensing: false,
+            edges: [None; 4],
+        }
+    }
+
+    /// A curve whose first rise is the deadband and which then rises linearly to 1 is the
+    /// linear edge: same openings at every spool position, on every path.
+    #[test]
+    fn an_edge_curve_through_the_deadband_and_full_stroke_is_the_linear_edge() {
+        let linear = params(Centre::Closed);
+        let mut curved = linear;
+        let c = EdgeCurve::new(&[0.1, 1.0], &[0.0, 1.0]).unwrap();
+        curved.edges = [Some(c); 4];
+        for i in -100..=100 {
+            let u = f64::from(i) / 100.0;
+            let (a, b) = (linear.openings(u), curved.openings(u));
+            for k in 0..5 {
+                assert!(
+                    (a[k] - b[k]).abs() < 1e-12,
+                    "u {u}, path {k}: {} vs {}",
+                    a[k],
+                    b[k]
+                );
+            }
+            assert_eq!(linear.loaded_port(u), curved.loaded_port(u));
+        }
+    }
+
+    /// A metering notch: 10 % overlap, then 5 % of the port's Cv over the next 20 % of the
+    /// stroke (the notch), then the full port by the end. Openings at and between the
+    /// points are the straight lines through them; the other paths keep the linear edge.
+    #[test]
+    fn a_metering_notch_opens_at_its_own_slope_then_the_port() {
+        let mut p = params(Centre::Closed);
+        p.edges[0] = Some(EdgeCurve::new(&[0.1, 0.3, 1.0], &[0.0, 0.05, 1.0]).unwrap());
+        let pa = |u: f64| p.opening(Path::PA, u) / p.cv_pa;
+        for (u, want) in [
+            (0.0, 0.0),
+            (0.1, 0.0),
+            (0.2, 0.025),
+            (0.3, 0.05),
+            (0.65, 0.525),
+            (1.0, 1.0),
+            (-0.5, 0.0),
+        ] {
+            assert!(
+                (pa(u) - want).abs() < 1e-12,
+                "P→A at {u}: {} (want {want})",
+                pa(u)
+            );
+            assert!((p.openings(u)[Path::PA as usize] / p.cv_pa - want).abs() < 1e-12);
+        }
+        // B→T opens with the same spool side and keeps the linear edge.
+        let bt = p.opening(Path::BT, 0.55) / p.cv_bt;
+        assert!((bt - 0.5).abs() < 1e-12, "B→T {bt}");
+        // The LS signal follows the curve: the notch's first opening loads port A.
+        assert_eq!(p.loaded_port(0.11), Some(true));
+        assert_eq!(p.loaded_port(0.09), None);
+    }
+
+    #[test]
+    fn edge_curves_that_are_not_an_opening_are_refused() {
+        for (x, y, says) in [
+            (&[0.0, 0.5][..], &[0.0][..], "one opening per stroke"),
+            (&[0.5][..], &[0.0][..], "2 to 8"),
+            (
+                &[0.0, 0.5, 0.4][..],
+                &[0.0, 0.5, 1.0][..],
+                "does not increase",
+            ),
+            (&[0.0, 0.5][..], &[0.5, 0.2][..], "falls below"),
+            (&[0.0, 1.5][..], &[0.0, 1.0][..], "in [0, 1]"),
+            (&[0.0; 9][..], &[0.0; 9][..], "2 to 8"),
+        ] {
+            let e = EdgeCurve::new(x, y).unwrap_err();
+            assert!(e.contains(says), "{e}");
         }
     }
 

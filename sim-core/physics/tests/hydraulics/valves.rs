@@ -289,3 +289,105 @@ fn counterbalance_valve_holds_the_load_with_a_burst_line_and_lowers_at_its_pilot
         }
     }
 }
+
+/// A valve between a 10 MPa supply and a 4 MPa load, spool held at `u`, P→A's opening
+/// shaped by `edge` (an `<edge>` element, or empty for the linear edge past the 10 %
+/// deadband): the steady P→A flow.
+fn metered_flow(edge: &str, u: f64) -> f64 {
+    let s = format!(
+        r#"
+    <tank name="return" pressure="0"/>
+    <tank name="supply" pressure="10e6"/>
+    <tank name="load" pressure="4e6"/>
+    <valve name="v" channel="0" tau="0.02" cv="1e-6" deadband="0.1">{edge}</valve>
+    <connect from="v.P" to="supply"/>
+    <connect from="v.T" to="return"/>
+    <connect from="v.A" to="load"/>
+    <connect from="v.B" to="return"/>
+    <connect from="cyl.A" to="return"/>
+    <connect from="cyl.B" to="return"/>"#
+    );
+    let mut rig = Rig::new(&s);
+    rig.gravity = 0.0;
+    let model = rig.model();
+    let mut data = Data::new(&model);
+    let mut cmd = Command::default();
+    cmd.channels[0] = u;
+    run(&model, &mut data, 1.0, |_| cmd, |_, _| {});
+    data.hydraulics.link_flow[model.hydraulics.link("v.PA").unwrap()]
+}
+
+/// A spool's metering notch as an `<edge>` curve (docs/model-format.md): the steady flow
+/// through the notched edge is the orifice law `Q = Cv · U(s) · √Δp` with `U(s)` the curve's
+/// straight lines between its points, within 0.5 %; the same spool without the curve opens
+/// linearly past its deadband.
+#[test]
+fn a_notched_edge_curve_meters_the_orifice_flow_of_its_opening() {
+    let notch = r#"<edge path="pa" stroke="0.1 0.3 1" opening="0 0.05 1"/>"#;
+    let dp: f64 = 6e6;
+    for (u, opening) in [(0.2, 0.025), (0.3, 0.05), (0.65, 0.525), (1.0, 1.0)] {
+        let want = 1e-6 * opening * dp.sqrt();
+        let q = metered_flow(notch, u);
+        assert!(
+            (q - want).abs() <= 5e-3 * want,
+            "notched P→A at u = {u}: {q:.4e} m³/s, orifice law {want:.4e}"
+        );
+        let linear = 1e-6 * ((u - 0.1) / 0.9) * dp.sqrt();
+        let q = metered_flow("", u);
+        assert!(
+            (q - linear).abs() <= 5e-3 * linear,
+            "linear P→A at u = {u}: {q:.4e} m³/s, orifice law {linear:.4e}"
+        );
+    }
+}
+
+/// A bad `<edge>` is a load error naming the file, the line of the `<edge>` and the element
+/// path, and saying what is wrong.
+#[test]
+fn a_bad_edge_curve_names_its_line_and_what_is_wrong() {
+    for (edge, says) in [
+        (
+            r#"<edge path="pa" stroke="0.1 0.3" opening="0 0.5 1"/>"#,
+            "one opening per stroke",
+        ),
+        (
+            r#"<edge path="pa" stroke="0.3 0.1" opening="0 1"/>"#,
+            "does not increase",
+        ),
+        (
+            r#"<edge path="px" stroke="0 1" opening="0 1"/>"#,
+            "not one of pa, pb, at, bt",
+        ),
+        (
+            r#"<edge path="pb" stroke="0 1" opening="0 1"/><edge path="pb" stroke="0 1" opening="0 1"/>"#,
+            "has a curve already",
+        ),
+        (
+            r#"<edge path="at" stroke="0 1"/>"#,
+            "missing attribute 'opening'",
+        ),
+        (
+            r#"<edge path="at" stroke="0 1" opening="0 1" notch="2"/>"#,
+            "notch",
+        ),
+    ] {
+        let circuit = format!(
+            r#"
+    <tank name="return" pressure="0"/>
+    <valve name="v" channel="0" tau="0.02" cv="1e-6">
+      {edge}
+    </valve>"#
+        );
+        let xml = Rig::new(&circuit).xml();
+        let line = xml.lines().position(|l| l.contains("<edge")).unwrap() + 1;
+        let e = sim_physics::model::Model::from_xml_str("edge.xml", &xml)
+            .expect_err("the model should not load");
+        let text = e.to_string();
+        assert!(text.contains(says), "{edge}: {text}");
+        assert!(
+            text.starts_with(&format!("edge.xml:{line}:")),
+            "{edge}: {text}"
+        );
+        assert!(text.contains("edge"), "{edge}: {text}");
+    }
+}

@@ -275,7 +275,7 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "margin",
             "ls",
         ],
-        &[],
+        &["edge"],
     )?;
     let ty = c.opt_str("type").unwrap_or("4/3");
     if ty != "4/3" {
@@ -349,7 +349,9 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
             "compensation=\"post\" (flow sharing) needs compensated=\"true\" and ls=\"true\": the compensator is loaded by the LS line".into(),
         ));
     }
+    let edges = read_edges(c)?;
     Ok(HydraulicKind::Valve(Params {
+        edges,
         post_compensated,
         channel: c.channel()?,
         tau: c.positive("tau")?,
@@ -363,6 +365,43 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         compensator_margin,
         load_sensing,
     }))
+}
+
+/// The `<edge path=".." stroke=".." opening=".."/>` children of a valve: at most one curve
+/// per metering edge.
+fn read_edges(c: &El<'_>) -> Result<[Option<crate::hydraulics::valve::EdgeCurve>; 4], LoadError> {
+    use crate::hydraulics::valve::EdgeCurve;
+    const PATHS: [&str; 4] = ["pa", "pb", "at", "bt"];
+    let mut edges = [None; 4];
+    for e in c.children_named("edge") {
+        e.check(&["path", "stroke", "opening"], &[])?;
+        let path = e.str("path")?;
+        let k = PATHS.iter().position(|p| *p == path).ok_or_else(|| {
+            e.attr_invalid(
+                "path",
+                format!("path '{path}' is not one of {}", PATHS.join(", ")),
+            )
+        })?;
+        if edges[k].is_some() {
+            return Err(e.attr_invalid(
+                "path",
+                format!("path '{path}' has a curve already: one <edge> per metering edge"),
+            ));
+        }
+        let stroke = e
+            .list("stroke")?
+            .ok_or_else(|| e.err(ErrorKind::MissingAttribute("stroke")))?;
+        let opening = e
+            .list("opening")?
+            .ok_or_else(|| e.err(ErrorKind::MissingAttribute("opening")))?;
+        let curve = EdgeCurve::new(&stroke, &opening).map_err(|m| {
+            e.err(ErrorKind::Invalid(format!(
+                "edge curve of path '{path}': {m}"
+            )))
+        })?;
+        edges[k] = Some(curve);
+    }
+    Ok(edges)
 }
 
 fn read_pump(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
