@@ -255,7 +255,7 @@ pub enum HydraulicKind {
     Tank(f64),
     /// `<signal>`: an LS signal line.
     Signal,
-    Valve(crate::hydraulics::valve::Params),
+    Valve(Box<crate::hydraulics::valve::Params>),
     Orifice(crate::hydraulics::restrictor::Orifice),
     Relief(crate::hydraulics::relief::Params),
     Check(crate::hydraulics::check::Params),

@@ -350,7 +350,7 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         ));
     }
     let edges = read_edges(c)?;
-    Ok(HydraulicKind::Valve(Params {
+    Ok(HydraulicKind::Valve(Box::new(Params {
         edges,
         post_compensated,
         channel: c.channel()?,
@@ -364,7 +364,7 @@ fn read_valve(c: &El<'_>) -> Result<HydraulicKind, LoadError> {
         deadband,
         compensator_margin,
         load_sensing,
-    }))
+    })))
 }
 
 /// The `<edge path=".." stroke=".." opening=".."/>` children of a valve: at most one curve
