@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 /// io-bridge - input bridges (CAN, joystick, timeline) and the motion-platform bridge
 #[derive(Debug, Parser)]
-#[command(name = "io-bridge", version)]
+#[command(name = "io-bridge", version, args_override_self = true)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -18,12 +18,17 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// ISO 11783-7 auxiliary valve commands (slcan, SocketCAN, candump log) -> {prefix}/command
+    // A flag given twice: the last one wins, as the bridges always did.
+    #[command(args_override_self = true)]
     Can(CanArgs),
     /// Evdev joysticks (live or recorded) through a mapping -> {prefix}/command
+    #[command(args_override_self = true)]
     Joystick(JoystickArgs),
     /// A command timeline (docs/timeline.md) -> {prefix}/command
+    #[command(args_override_self = true)]
     Timeline(TimelineArgs),
     /// Solver state -> washout -> platform IK -> UDP (stdin: engage | disengage | quit)
+    #[command(args_override_self = true)]
     Motion(MotionArgs),
     #[command(flatten)]
     Meta(Meta),

@@ -26,6 +26,8 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
+// Parsed once at start-up and matched once: the 432-byte study variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Command {
     /// The main job: solver + scripted trenching + viewer + live status (the default)
     ///

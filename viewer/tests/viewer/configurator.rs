@@ -106,9 +106,19 @@ fn choosing_a_bucket_in_the_configurator_reloads_the_solver_with_it() {
         "large bucket not wider: {l} vs {m} pixels"
     );
 
-    // A variant the model does not have is refused by the configurator itself, named.
-    let (_, out, _) = shot("golden.png", &["--select", "bucket=golden"]);
-    assert!(out.contains("has no variant 'golden'"), "{out}");
+    // A variant the model does not have is refused before the viewer starts, named with
+    // the slot's variants, as a usage error (exit 2), and the solver is not touched.
+    let golden = std::process::Command::new(env!("CARGO_BIN_EXE_viewer"))
+        .args(["--prefix", &prefix, "--select", "bucket=golden"])
+        .output()
+        .expect("run the viewer");
+    let err = String::from_utf8_lossy(&golden.stderr);
+    assert_eq!(golden.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("has no variant 'golden'") && err.contains("small, medium, large"),
+        "{err}"
+    );
+    solver.assert_running();
 
     for p in [medium_png, large_png, temp_file("golden.png")] {
         let _ = std::fs::remove_file(p);
