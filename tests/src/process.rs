@@ -533,6 +533,22 @@ impl TerrainWatcher {
         }
     }
 
+    /// Keeps reading the terrain while `script` runs (a subscriber that stops reading loses
+    /// the oldest messages of its queue and waits for a whole keyframe again), asserts that
+    /// it succeeded and that `solver` kept running, then waits for the bed to rest for 1 s.
+    pub fn follow(&mut self, script: &mut Proc, solver: &mut Proc) {
+        let status = loop {
+            self.poll();
+            solver.assert_running();
+            if let Some(s) = script.try_wait() {
+                break s;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        assert!(status.success(), "{}", script.output());
+        self.wait_at_rest(Duration::from_secs(1), || solver.assert_running());
+    }
+
     /// Polls until no height changed for `quiet` (the bed at rest), at most `PATIENCE`.
     pub fn wait_at_rest(&mut self, quiet: Duration, mut tick: impl FnMut()) {
         let end = Instant::now() + PATIENCE;

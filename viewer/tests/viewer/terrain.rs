@@ -8,7 +8,6 @@
 use crate::support::*;
 use sim_ipc::terrain::TerrainView;
 use sim_physics::model::Model;
-use std::time::Duration;
 
 /// The camera over the pit (x 5..10 m, y -2..2 m, surface z = 0), from the machine's side.
 const EYE: [f64; 3] = [6.0, -5.0, 6.0];
@@ -110,16 +109,7 @@ fn the_trench_shows_where_the_cut_cells_project() {
 
     // The scripted operator's first pass (penetrate and fill); then at rest.
     let mut script = spawn_with_sim_script(&prefix);
-    let status = loop {
-        bed.poll();
-        solver.assert_running();
-        if let Some(s) = script.try_wait() {
-            break s;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    assert!(status.success(), "{}", script.output());
-    bed.wait_at_rest(Duration::from_secs(1), || solver.assert_running());
+    bed.follow(&mut script, &mut solver);
     let after = bed.view.heights.clone();
     let g = bed.view.grid.expect("grid");
     let changed: Vec<usize> = (0..after.len())

@@ -11,7 +11,6 @@ use crate::SIM;
 use sim_ipc::terrain::{TerrainView, digest};
 use sim_physics::model::Model;
 use sim_testkit::process::*;
-use std::time::Duration;
 
 /// Cells of `v` more than 1 cm below the starting bed `h0` (row-major, as the view).
 fn lowered(v: &TerrainView, h0: &[f64]) -> Vec<usize> {
@@ -94,18 +93,8 @@ fn a_late_subscriber_gets_the_whole_bed_then_the_cut_cells_and_both_match_the_so
         },
         |v| lowered(v, &h0).len() >= 5,
     );
-    // Received all along (a subscriber that stops reading loses the oldest messages of its
-    // queue of 32, and waits for a whole keyframe again).
-    let status = loop {
-        early.poll();
-        solver.assert_running();
-        if let Some(s) = script.try_wait() {
-            break s;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    assert!(status.success(), "{}", script.output());
-    early.wait_at_rest(Duration::from_secs(1), || solver.assert_running());
+    // Received all along (the queue holds 32 messages).
+    early.follow(&mut script, &mut solver);
     assert_eq!(early.view.lost, 0, "no terrain message lost");
     assert!(early.view.change_messages > 0);
     let cut = lowered(&early.view, &h0);
