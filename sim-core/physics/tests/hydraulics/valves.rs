@@ -47,6 +47,16 @@ fn block(compensation: &str, cv: [f64; 3], loads: [f64; 3], flow: f64) -> Rig {
     rig
 }
 
+/// The weightless rig of `circuit` run for `seconds` under a constant `cmd`.
+fn settle(circuit: &str, seconds: f64, cmd: Command) -> (sim_physics::model::Model, Data) {
+    let mut rig = Rig::new(circuit);
+    rig.gravity = 0.0;
+    let model = rig.model();
+    let mut data = Data::new(&model);
+    run(&model, &mut data, seconds, |_| cmd, |_, _| {});
+    (model, data)
+}
+
 /// Steady section flows P→A with every spool fully open.
 fn flows(rig: &Rig) -> ([f64; 3], f64) {
     let model = rig.model();
@@ -195,11 +205,7 @@ fn a_line_throttle_passes_the_darcy_weisbach_flow_within_1_percent() {
     <connect from="cyl.A" to="return"/>
     <connect from="cyl.B" to="return"/>"#
     );
-    let mut rig = Rig::new(&circuit);
-    rig.gravity = 0.0;
-    let model = rig.model();
-    let mut data = Data::new(&model);
-    run(&model, &mut data, 0.5, |_| Command::default(), |_, _| {});
+    let (model, data) = settle(&circuit, 0.5, Command::default());
     let q = data.hydraulics.link_flow[model.hydraulics.link("line").unwrap()];
     let p_mid = data.hydraulics.pressure[model.hydraulics.net("mid").unwrap()];
     // v from Δp across the line itself (the outlet orifice takes a little).
@@ -307,13 +313,9 @@ fn metered_flow(edge: &str, u: f64) -> f64 {
     <connect from="cyl.A" to="return"/>
     <connect from="cyl.B" to="return"/>"#
     );
-    let mut rig = Rig::new(&s);
-    rig.gravity = 0.0;
-    let model = rig.model();
-    let mut data = Data::new(&model);
     let mut cmd = Command::default();
     cmd.channels[0] = u;
-    run(&model, &mut data, 1.0, |_| cmd, |_, _| {});
+    let (model, data) = settle(&s, 1.0, cmd);
     data.hydraulics.link_flow[model.hydraulics.link("v.PA").unwrap()]
 }
 
