@@ -7,6 +7,8 @@ use std::path::PathBuf;
 
 /// io-bridge - input bridges (CAN, joystick, timeline) and the motion-platform bridge
 #[derive(Debug, Parser)]
+// A flag given twice: the last one wins, as the bridges always did (clap propagates the
+// setting to the subcommands).
 #[command(name = "io-bridge", version, args_override_self = true)]
 pub struct Cli {
     #[command(subcommand)]
@@ -18,17 +20,12 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// ISO 11783-7 auxiliary valve commands (slcan, SocketCAN, candump log) -> {prefix}/command
-    // A flag given twice: the last one wins, as the bridges always did.
-    #[command(args_override_self = true)]
     Can(CanArgs),
     /// Evdev joysticks (live or recorded) through a mapping -> {prefix}/command
-    #[command(args_override_self = true)]
     Joystick(JoystickArgs),
     /// A command timeline (docs/timeline.md) -> {prefix}/command
-    #[command(args_override_self = true)]
     Timeline(TimelineArgs),
     /// Solver state -> washout -> platform IK -> UDP (stdin: engage | disengage | quit)
-    #[command(args_override_self = true)]
     Motion(MotionArgs),
     #[command(flatten)]
     Meta(Meta),
