@@ -38,54 +38,25 @@ use std::process::Command as Process;
 
 const INSTALL: &str = "pip install -r benches/peers/requirements.txt";
 
+/// compare_peers - this engine's step beside MuJoCo, Pinocchio and others on the same models
+#[derive(clap::Parser)]
+#[command(name = "compare_peers", version)]
 struct Args {
+    /// Steps per timed repeat (at least 1)
+    #[arg(long, value_name = "N", default_value_t = 20000)]
     steps: usize,
+    /// Timed repeats (at least 1)
+    #[arg(long, value_name = "N", default_value_t = 5)]
     repeats: usize,
+    /// Untimed steps before timing
+    #[arg(long, value_name = "N", default_value_t = 1000)]
     warmup: usize,
+    /// Steps of the trajectory cross-check
+    #[arg(long, value_name = "N", default_value_t = 1000)]
     check_steps: usize,
+    /// Models to compare, repeatable [default: all three]
+    #[arg(long = "model", value_name = "NAME", value_parser = ["excavator", "harvester_like", "excavator_full"])]
     models: Vec<String>,
-}
-
-fn parse_args() -> Result<Args, String> {
-    let mut a = Args {
-        steps: 20000,
-        repeats: 5,
-        warmup: 1000,
-        check_steps: 1000,
-        models: vec![
-            "excavator".into(),
-            "harvester_like".into(),
-            "excavator_full".into(),
-        ],
-    };
-    let mut it = std::env::args().skip(1);
-    let mut chosen = Vec::new();
-    while let Some(flag) = it.next() {
-        let mut value = |name: &str| -> Result<usize, String> {
-            it.next()
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| format!("{name} needs a non-negative integer"))
-        };
-        match flag.as_str() {
-            "--steps" => a.steps = value("--steps")?.max(1),
-            "--repeats" => a.repeats = value("--repeats")?.max(1),
-            "--warmup" => a.warmup = value("--warmup")?,
-            "--check-steps" => a.check_steps = value("--check-steps")?,
-            "--model" => chosen.push(it.next().ok_or("--model needs a name")?),
-            "-h" | "--help" => {
-                return Err(
-                    "usage: compare_peers [--steps N] [--repeats N] [--warmup N] \
-                            [--check-steps N] [--model excavator|harvester_like|excavator_full]..."
-                        .into(),
-                );
-            }
-            other => return Err(format!("unknown argument '{other}' (see --help)")),
-        }
-    }
-    if !chosen.is_empty() {
-        a.models = chosen;
-    }
-    Ok(a)
 }
 
 /// One model of the comparison and the constant command it runs under.
@@ -513,13 +484,14 @@ fn cpu_name() -> String {
 }
 
 fn main() {
-    let args = match parse_args() {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("{e}");
-            std::process::exit(2);
-        }
-    };
+    let mut args = <Args as clap::Parser>::parse();
+    args.steps = args.steps.max(1);
+    args.repeats = args.repeats.max(1);
+    if args.models.is_empty() {
+        args.models = ["excavator", "harvester_like", "excavator_full"]
+            .map(String::from)
+            .to_vec();
+    }
     let extra: Vec<String> = std::env::args().skip(1).collect();
     println!(
         "$ cargo run --release -p sim-benches --bin compare_peers{}",

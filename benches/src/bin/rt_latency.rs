@@ -9,18 +9,23 @@
 //!
 //! 1. Machine noise: a thread spins on each core for 5 s and counts pauses over 50 µs
 //!    (host steal), before and after the run.
-//! 2. Raw iceoryx2 one-way latency between two processes (a `[u64; 22]`, 176 bytes, default
+//! 2. The local reference ([`sim_benches::local_ref`]): a counter passed through one cache
+//!    line between two pinned threads (the physical floor), raw iceoryx2 with the settings
+//!    and the timing of iceoryx2's own `benchmarks/publish-subscribe` (64 bytes, many round
+//!    trips timed together) and at our message sizes, and our command path, state path and
+//!    command -> state pair timed the same way. Ratios to the cache line and to iceoryx2.
+//! 3. Raw iceoryx2 one-way latency between two processes (a `[u64; 22]`, 176 bytes, default
 //!    service and port settings) against our command path (a `CommandMsg` through
 //!    `sim_ipc` with its service settings, `publish` -> `receive_latest` -> the
 //!    solver's command check, echoed back in a `StateMsg` loaned and written in place):
 //!    interleaved blocks, the echo process busy-polls on the solver core, the sender on the
 //!    client core. Ratio ours / raw at p50 and p99.
-//! 3. Command -> state round trip through `sim solver` at 1 kHz for `--seconds`: a command at
+//! 4. Command -> state round trip through `sim solver` at 1 kHz for `--seconds`: a command at
 //!    a random phase of each millisecond (a fixed phase would measure one point of the
 //!    solver's period), busy-poll for the first state that echoes it. Split into the wait
 //!    for the solver's next tick and tick -> state received. The solver's own wake-up
 //!    lateness histogram comes from its diagnostics.
-//! 4. `cyclictest` (rt-tests) on the solver core at the same priority and interval, for the
+//! 5. `cyclictest` (rt-tests) on the solver core at the same priority and interval, for the
 //!    same time, with the same busy client load on the other core: p99 ratio of the solver's
 //!    lateness to cyclictest's.
 //!
@@ -45,47 +50,28 @@ const FIFO: i32 = 1;
 const CLIENT_PRIORITY: i32 = 70;
 const STOP: u64 = u64::MAX;
 
+/// rt_latency - the solver's loop latency and the IPC round trip on this machine
+#[derive(clap::Parser)]
+#[command(name = "rt_latency", version)]
 struct Opts {
+    /// Measuring time, s
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
     seconds: f64,
+    /// The solver's core
+    #[arg(long, value_name = "N", default_value_t = 1)]
     solver_core: usize,
+    /// The measuring client's core
+    #[arg(long, value_name = "N", default_value_t = 0)]
     client_core: usize,
+    /// Ping-pong blocks
+    #[arg(long = "blocks", value_name = "N", default_value_t = 10)]
     pingpong_blocks: usize,
+    /// Ping-pongs per block
+    #[arg(skip = 2000_usize)]
     pingpong_per_block: usize,
-}
-
-/// `--echo KIND PREFIX CORE`: this process is an echo child.
-type EchoArgs = (String, String, usize);
-
-fn parse() -> Result<(Opts, Option<EchoArgs>), String> {
-    let mut o = Opts {
-        seconds: 60.0,
-        solver_core: 1,
-        client_core: 0,
-        pingpong_blocks: 10,
-        pingpong_per_block: 2000,
-    };
-    let mut echo = None;
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut val = || it.next().ok_or_else(|| format!("{a} needs a value"));
-        match a.as_str() {
-            "--seconds" => o.seconds = val()?.parse().map_err(|_| "--seconds: a number")?,
-            "--solver-core" => o.solver_core = val()?.parse().map_err(|_| "--solver-core")?,
-            "--client-core" => o.client_core = val()?.parse().map_err(|_| "--client-core")?,
-            "--blocks" => o.pingpong_blocks = val()?.parse().map_err(|_| "--blocks")?,
-            "--echo" => {
-                let kind = val()?;
-                let prefix = it.next().ok_or("--echo KIND PREFIX CORE")?;
-                let core = it
-                    .next()
-                    .and_then(|c| c.parse().ok())
-                    .ok_or("--echo KIND PREFIX CORE")?;
-                echo = Some((kind, prefix, core));
-            }
-            other => return Err(format!("unknown argument {other}")),
-        }
-    }
-    Ok((o, echo))
+    /// Internal: this process is an echo child (KIND PREFIX CORE)
+    #[arg(long, num_args = 3, value_names = ["KIND", "PREFIX", "CORE"], hide = true)]
+    echo: Option<Vec<String>>,
 }
 
 fn us(ns: u64) -> f64 {
@@ -694,15 +680,17 @@ fn cyclictest(o: &Opts) -> Result<(LatencyHistogram, String), String> {
 }
 
 fn main() {
-    let (o, echo) = match parse() {
-        Ok(x) => x,
-        Err(e) => {
-            eprintln!("rt_latency: {e}");
+    let o = <Opts as clap::Parser>::parse();
+    if let Some(echo) = &o.echo {
+        let (kind, prefix) = (&echo[0], &echo[1]);
+        let Ok(core) = echo[2].parse::<usize>() else {
+            eprintln!(
+                "rt_latency: --echo KIND PREFIX CORE: '{}' is not a core",
+                echo[2]
+            );
             std::process::exit(2);
-        }
-    };
-    if let Some((kind, prefix, core)) = echo {
-        if let Err(e) = run_echo(&kind, &prefix, core) {
+        };
+        if let Err(e) = run_echo(kind, prefix, core) {
             eprintln!("rt_latency echo: {e}");
             std::process::exit(1);
         }
@@ -711,6 +699,42 @@ fn main() {
     if let Err(e) = run(&o) {
         eprintln!("rt_latency: {e}");
         std::process::exit(1);
+    }
+}
+
+/// Section 2: the local reference ([`sim_benches::local_ref`]): the cache-line floor, raw
+/// iceoryx2 timed as iceoryx2's own benchmark times it, and our paths timed the same way.
+fn local_reference(o: &Opts) {
+    let s = sim_benches::local_ref::Setup {
+        core_a: o.client_core,
+        core_b: o.solver_core,
+        n: 50_000,
+        blocks: 5,
+        priority: CLIENT_PRIORITY,
+    };
+    println!(
+        "\n== the local reference: one-way = time of {} round trips / 2n (no clock read per \
+         message), two threads pinned to cores {} and {}, SCHED_FIFO {}, {} interleaved blocks",
+        s.n, s.core_a, s.core_b, s.priority, s.blocks
+    );
+    let figs = sim_benches::local_ref::measure(&s);
+    for f in &figs {
+        println!(
+            "{:<44} one-way median {:>7.3} us  fastest {:>7.3} us",
+            f.label,
+            f.median_ns() / 1e3,
+            f.best_ns() / 1e3
+        );
+    }
+    let line = figs[0].median_ns();
+    let raw64 = figs[1].median_ns();
+    for f in &figs[4..] {
+        println!(
+            "{:<44} / cache line {:>5.2} (goal <= 4), / raw iceoryx2 64 B {:>5.2}",
+            f.label,
+            f.median_ns() / line,
+            f.median_ns() / raw64
+        );
     }
 }
 
@@ -724,6 +748,8 @@ fn run(o: &Opts) -> Result<(), String> {
     );
     pin_to_core(o.client_core).map_err(|e| e.to_string())?;
     print_noise("before", &[o.client_core, o.solver_core]);
+
+    local_reference(o);
 
     println!(
         "\n== one-way latency between two processes, busy-polled, {} interleaved blocks of {}",

@@ -47,6 +47,16 @@ fn block(compensation: &str, cv: [f64; 3], loads: [f64; 3], flow: f64) -> Rig {
     rig
 }
 
+/// The weightless rig of `circuit` run for `seconds` under a constant `cmd`.
+fn settle(circuit: &str, seconds: f64, cmd: Command) -> (sim_physics::model::Model, Data) {
+    let mut rig = Rig::new(circuit);
+    rig.gravity = 0.0;
+    let model = rig.model();
+    let mut data = Data::new(&model);
+    run(&model, &mut data, seconds, |_| cmd, |_, _| {});
+    (model, data)
+}
+
 /// Steady section flows P→A with every spool fully open.
 fn flows(rig: &Rig) -> ([f64; 3], f64) {
     let model = rig.model();
@@ -195,11 +205,7 @@ fn a_line_throttle_passes_the_darcy_weisbach_flow_within_1_percent() {
     <connect from="cyl.A" to="return"/>
     <connect from="cyl.B" to="return"/>"#
     );
-    let mut rig = Rig::new(&circuit);
-    rig.gravity = 0.0;
-    let model = rig.model();
-    let mut data = Data::new(&model);
-    run(&model, &mut data, 0.5, |_| Command::default(), |_, _| {});
+    let (model, data) = settle(&circuit, 0.5, Command::default());
     let q = data.hydraulics.link_flow[model.hydraulics.link("line").unwrap()];
     let p_mid = data.hydraulics.pressure[model.hydraulics.net("mid").unwrap()];
     // v from Δp across the line itself (the outlet orifice takes a little).
@@ -287,5 +293,103 @@ fn counterbalance_valve_holds_the_load_with_a_burst_line_and_lowers_at_its_pilot
         } else {
             assert!((x1 - x0).abs() < 1e-3, "it holds below the cracking pilot");
         }
+    }
+}
+
+/// A valve between a 10 MPa supply and a 4 MPa load, spool held at `u`, P→A's opening
+/// shaped by `edge` (an `<edge>` element, or empty for the linear edge past the 10 %
+/// deadband): the steady P→A flow.
+fn metered_flow(edge: &str, u: f64) -> f64 {
+    let s = format!(
+        r#"
+    <tank name="return" pressure="0"/>
+    <tank name="supply" pressure="10e6"/>
+    <tank name="load" pressure="4e6"/>
+    <valve name="v" channel="0" tau="0.02" cv="1e-6" deadband="0.1">{edge}</valve>
+    <connect from="v.P" to="supply"/>
+    <connect from="v.T" to="return"/>
+    <connect from="v.A" to="load"/>
+    <connect from="v.B" to="return"/>
+    <connect from="cyl.A" to="return"/>
+    <connect from="cyl.B" to="return"/>"#
+    );
+    let mut cmd = Command::default();
+    cmd.channels[0] = u;
+    let (model, data) = settle(&s, 1.0, cmd);
+    data.hydraulics.link_flow[model.hydraulics.link("v.PA").unwrap()]
+}
+
+/// A spool's metering notch as an `<edge>` curve (docs/model-format.md): the steady flow
+/// through the notched edge is the orifice law `Q = Cv · U(s) · √Δp` with `U(s)` the curve's
+/// straight lines between its points, within 0.5 %; the same spool without the curve opens
+/// linearly past its deadband.
+#[test]
+fn a_notched_edge_curve_meters_the_orifice_flow_of_its_opening() {
+    let notch = r#"<edge path="pa" stroke="0.1 0.3 1" opening="0 0.05 1"/>"#;
+    let dp: f64 = 6e6;
+    for (u, opening) in [(0.2, 0.025), (0.3, 0.05), (0.65, 0.525), (1.0, 1.0)] {
+        let want = 1e-6 * opening * dp.sqrt();
+        let q = metered_flow(notch, u);
+        assert!(
+            (q - want).abs() <= 5e-3 * want,
+            "notched P→A at u = {u}: {q:.4e} m³/s, orifice law {want:.4e}"
+        );
+        let linear = 1e-6 * ((u - 0.1) / 0.9) * dp.sqrt();
+        let q = metered_flow("", u);
+        assert!(
+            (q - linear).abs() <= 5e-3 * linear,
+            "linear P→A at u = {u}: {q:.4e} m³/s, orifice law {linear:.4e}"
+        );
+    }
+}
+
+/// A bad `<edge>` is a load error naming the file, the line of the `<edge>` and the element
+/// path, and saying what is wrong.
+#[test]
+fn a_bad_edge_curve_names_its_line_and_what_is_wrong() {
+    for (edge, says) in [
+        (
+            r#"<edge path="pa" stroke="0.1 0.3" opening="0 0.5 1"/>"#,
+            "one opening per stroke",
+        ),
+        (
+            r#"<edge path="pa" stroke="0.3 0.1" opening="0 1"/>"#,
+            "does not increase",
+        ),
+        (
+            r#"<edge path="px" stroke="0 1" opening="0 1"/>"#,
+            "not one of pa, pb, at, bt",
+        ),
+        (
+            r#"<edge path="pb" stroke="0 1" opening="0 1"/><edge path="pb" stroke="0 1" opening="0 1"/>"#,
+            "has a curve already",
+        ),
+        (
+            r#"<edge path="at" stroke="0 1"/>"#,
+            "missing attribute 'opening'",
+        ),
+        (
+            r#"<edge path="at" stroke="0 1" opening="0 1" notch="2"/>"#,
+            "notch",
+        ),
+    ] {
+        let circuit = format!(
+            r#"
+    <tank name="return" pressure="0"/>
+    <valve name="v" channel="0" tau="0.02" cv="1e-6">
+      {edge}
+    </valve>"#
+        );
+        let xml = Rig::new(&circuit).xml();
+        let line = xml.lines().position(|l| l.contains("<edge")).unwrap() + 1;
+        let e = sim_physics::model::Model::from_xml_str("edge.xml", &xml)
+            .expect_err("the model should not load");
+        let text = e.to_string();
+        assert!(text.contains(says), "{edge}: {text}");
+        assert!(
+            text.starts_with(&format!("edge.xml:{line}:")),
+            "{edge}: {text}"
+        );
+        assert!(text.contains("edge"), "{edge}: {text}");
     }
 }
