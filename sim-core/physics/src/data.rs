@@ -174,9 +174,6 @@ pub struct Data {
     pub contact: ContactData,
     /// The contact stage's wrenches for this step, about the world origin, per body.
     pub contact_force: Vec<Force>,
-    /// Resistance taken off the soil force this step so that it does not push the bucket
-    /// back (see [`crate::step`]'s soil limit), N.
-    pub soil_draft_relief: f64,
     /// The work–energy balance since the last reset.
     pub work: Work,
     pub(crate) soil_jac: Vec<f64>,
@@ -234,10 +231,9 @@ impl Data {
             hydraulics: hydraulics::State::new(&model.hydraulics, model.nv),
             contact: ContactData::new(&model.contact),
             contact_force: vec![Force::ZERO; nb],
-            soil_draft_relief: 0.0,
             work: Work::default(),
-            soil_jac: vec![0.0; nv],
-            soil_y: vec![0.0; nv],
+            soil_jac: vec![0.0; crate::terrain::bucket::SOIL_ROWS * nv],
+            soil_y: vec![0.0; crate::terrain::bucket::SOIL_ROWS * nv],
         }
     }
 

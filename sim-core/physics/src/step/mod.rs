@@ -170,4 +170,9 @@ pub fn step(model: &Model, data: &mut Data, command: &Command) {
     data.work.applied += 0.5 * h * (start[0] + end[0]);
     data.work.actuators += 0.5 * h * (start[1] + end[1]);
     data.work.contact += 0.5 * h * (start[2] + end[2]);
+    if let (Some(sm), Some(sd)) = (&model.contact.soil, &data.contact.soil) {
+        // The soil's reactions, found inside the step, on the start and end twists.
+        let end = data.body_twist[sm.bucket.body].dot(&sd.resist);
+        data.work.contact += 0.5 * h * (sd.power_start + end);
+    }
 }

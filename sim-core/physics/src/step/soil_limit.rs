@@ -1,89 +1,167 @@
-//! Stage 4b, the soil's plastic limit on the accelerations.
+//! Stage 4b, the soil's bounded reactions on the bucket.
+//!
+//! The soil stage ([`crate::terrain::bucket`]) sets, at the start of the step, up to
+//! [`SOIL_ROWS`] reactions on the bucket body: a unit force `U_k` at a point (about the
+//! world origin) and its bound: the cutting edge's `λ ∈ [0, F_cut]` (the earthmoving
+//! equation's force at this cut), each patch's normal `λ ∈ [0, Q_bearing]`, and two
+//! friction directions per patch, `λ ∈ [-μ λ_n, μ λ_n]`. None is a prescribed force: the
+//! soil is rigid-plastic, it gives whatever stops the tool along a row up to its strength,
+//! and its strength when the machine pushes harder.
+//!
+//! With `J_k,l = s_l · U_k` over the joint axes `s_l` on the bucket's path, the reactions
+//! change the accelerations by `A⁻¹ Jᵀ λ` (`A` = eq. 10's leading matrix, already factored
+//! in `lhs`), so the velocity along row `k` at the end of the step is
+//! `w_k = b_k + h (G λ)_k` with `b = J (ż + h z̈)` (z̈ without the soil) and the Delassus
+//! matrix `G = J A⁻¹ Jᵀ`. The reactions solve the bounded linear complementarity problem
+//! `w_k = 0` inside the bounds, `w_k ≥ 0` at the lower and `≤ 0` at the upper bound
+//! (a friction row's bounds move with its normal's `λ`), by projected Gauss-Seidel:
+//! `λ_k ← clamp(λ_k − w_k / (h G_kk), lo_k, hi_k)`, warm-started with the last step's `λ`,
+//! to a relative change of 1e-10 or [`SWEEPS`] sweeps. Then `z̈ += A⁻¹ Jᵀ λ`.
+//!
+//! Cost: one back-substitution per active row for `A⁻¹ Jᵀ` (at most ten), the ≤ 10 × 10
+//! `G`, and the sweeps. Nothing depends on the speed, so a stalled bucket is held exactly,
+//! and nothing switches on and off between steps (the chatter of the earlier explicit,
+//! speed-regularized resistance with a limit after the fact).
+//!
+//! The actuators' implicit stiffness (the Woodbury step of [`super::coupling`]) is not in
+//! `A` here: within the step the cylinders push with the force of their implicit solve,
+//! and the pressures the soil's stop builds up follow at the step's end
+//! ([`super::coupling::finish`] takes the actual stroke rates).
+//!
+//! (vdot, lhs factor, soil rows) => (vdot, soil reactions, predicted free edge velocity)
 
 use crate::data::Data;
 use crate::math::linalg::cholesky_solve;
 use crate::model::Model;
+use crate::terrain::bucket::{ROW_FRICTION, SOIL_ROWS};
 
-/// Stage 4b: the soil resists the bucket but never pushes it back. The soil's resistive
-/// wrench `W` on the bucket (cutting edge and body bearing, about the world origin; not the
-/// payload's weight) has the magnitude `F = |W.force|` (or `|W.torque|` for a pure couple)
-/// and the unit `Ŵ = W / F`; with `J_l = s_l · Ŵ` over the joint axes `s_l` on the bucket's
-/// path, `w = J ż` is the rate at which `Ŵ` does work. The step predicts `w⁺ = J (ż + h z̈)`;
-/// `w⁺ > 0` means the wrench would drive the bucket along itself within the step (reverse
-/// its motion), so it is reduced by `ΔF = min(F, w⁺ / (h J A⁻¹ Jᵀ))` and
-/// `z̈ -= A⁻¹ Jᵀ ΔF` (one back-substitution with the factor of eq. 10 in `lhs`). The
-/// failure and bearing forces are reactions: they can stop the tool, they do no positive
-/// work on it. This plastic limit of the regularized resistance is what keeps deep cuts and
-/// MN-scale bearing stable at h = 1 ms. For a single force at a point this is the point's
-/// velocity along the force, as before. The body's sliding friction is then limited the same
-/// way on its own.
-/// (vdot, lhs factor, soil wrench) => (vdot, soil_draft_relief)
+/// Projected Gauss-Seidel sweeps at most.
+pub(crate) const SWEEPS: usize = 60;
+
 pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
-    data.soil_draft_relief = 0.0;
-    let (Some(_), Some(sd)) = (&model.contact.soil, &data.contact.soil) else {
+    let (Some(sm), Some(sd)) = (&model.contact.soil, &mut data.contact.soil) else {
         return;
     };
-    let (resist, friction) = (sd.resist, sd.friction);
-    // The whole resistive wrench first, then its sliding friction on its own: the body's
-    // friction acts across the bearing direction (sideways along a trench wall, say), where
-    // the first limit does not reach, and at MN-scale bearing its regularized slope would
-    // reverse the slew or the carriage within a step.
-    let relief = limit_along(model, data, &resist);
-    limit_along(model, data, &friction);
-    data.soil_draft_relief = relief;
-}
-
-/// The plastic limit along one resistive wrench `w` on the bucket (module doc); returns the
-/// magnitude taken off, N.
-fn limit_along(model: &Model, data: &mut Data, w: &crate::math::spatial::Force) -> f64 {
-    let Some(sm) = &model.contact.soil else {
-        return 0.0;
-    };
-    let mut f = w.lin.norm();
-    if f.is_nan() || f <= 1e-12 {
-        f = w.ang.norm();
-    }
-    if !(f > 0.0 && f.is_finite()) {
-        return 0.0;
-    }
-    let unit = crate::math::spatial::Force {
-        ang: w.ang / f,
-        lin: w.lin / f,
-    };
-    let b = sm.bucket.body;
+    let nv = model.nv;
     let h = model.timestep;
-    data.soil_jac.fill(0.0);
+    let b = sm.bucket.body;
+    // The edge midpoint, for the predicted free velocity.
+    let rot = &data.body_rot[b];
+    let pos = &data.body_pos[b];
+    let mid = (rot * sm.bucket.edge_a + rot * sm.bucket.edge_b) * 0.5 + pos;
+    let mut free = nalgebra::Vector3::zeros();
     let mut i = b;
     while i != 0 {
         let j = &model.bodies[i].joint;
         for l in j.v_adr..j.v_adr + j.kind.nv() {
-            data.soil_jac[l] = data.dof_axis[l].dot(&unit);
+            free += data.dof_axis[l].point_velocity(&mid) * (data.v[l] + h * data.vdot[l]);
         }
         i = model.bodies[i].parent;
     }
-    let w_plus: f64 = data
-        .soil_jac
-        .iter()
-        .zip(data.v.iter().zip(&data.vdot))
-        .map(|(j, (v, a))| j * (v + h * a))
-        .sum();
-    if w_plus <= 0.0 {
-        return 0.0;
+    sd.free_edge_velocity = free;
+
+    let mut active = [false; SOIL_ROWS];
+    let mut any = false;
+    for (k, r) in sd.rows.iter().enumerate() {
+        active[k] = r.active && r.bound > 0.0 && r.bound.is_finite();
+        any |= active[k];
     }
-    data.soil_y.copy_from_slice(&data.soil_jac);
-    cholesky_solve(&data.lhs, model.nv, &mut data.soil_y);
-    let g: f64 = data
-        .soil_jac
-        .iter()
-        .zip(&data.soil_y)
-        .map(|(j, y)| j * y)
-        .sum();
-    if g.is_nan() || g <= 0.0 {
-        return 0.0;
+    if !any {
+        sd.lambda = [0.0; SOIL_ROWS];
+        sd.apply_reactions();
+        sd.power_start = 0.0;
+        return;
     }
-    let df = (w_plus / (h * g)).min(f);
-    for (a, y) in data.vdot.iter_mut().zip(&data.soil_y) {
-        *a -= y * df;
+    // J rows, A⁻¹ Jᵀ, b.
+    let mut rhs = [0.0; SOIL_ROWS];
+    for k in 0..SOIL_ROWS {
+        if !active[k] {
+            continue;
+        }
+        let unit = sd.rows[k].unit;
+        let jac = &mut data.soil_jac[k * nv..(k + 1) * nv];
+        jac.fill(0.0);
+        let mut i = b;
+        while i != 0 {
+            let j = &model.bodies[i].joint;
+            for l in j.v_adr..j.v_adr + j.kind.nv() {
+                jac[l] = data.dof_axis[l].dot(&unit);
+            }
+            i = model.bodies[i].parent;
+        }
+        rhs[k] = jac
+            .iter()
+            .zip(data.v.iter().zip(&data.vdot))
+            .map(|(j, (v, a))| j * (v + h * a))
+            .sum();
+        let y = &mut data.soil_y[k * nv..(k + 1) * nv];
+        y.copy_from_slice(jac);
+        cholesky_solve(&data.lhs, nv, y);
     }
-    df
+    let mut g = [[0.0; SOIL_ROWS]; SOIL_ROWS];
+    for k in 0..SOIL_ROWS {
+        if !active[k] {
+            continue;
+        }
+        for j in k..SOIL_ROWS {
+            if !active[j] {
+                continue;
+            }
+            let x: f64 = data.soil_jac[k * nv..(k + 1) * nv]
+                .iter()
+                .zip(&data.soil_y[j * nv..(j + 1) * nv])
+                .map(|(a, y)| a * y)
+                .sum();
+            g[k][j] = x;
+            g[j][k] = x;
+        }
+    }
+    // Projected Gauss-Seidel, warm-started.
+    let lambda = &mut sd.lambda;
+    let bounds = |k: usize, lambda: &[f64; SOIL_ROWS]| -> (f64, f64) {
+        let r = &sd.rows[k];
+        if k >= ROW_FRICTION {
+            let f = r.bound * lambda[r.normal].max(0.0);
+            (-f, f)
+        } else {
+            (0.0, r.bound)
+        }
+    };
+    for k in 0..SOIL_ROWS {
+        if active[k] {
+            let (lo, hi) = bounds(k, lambda);
+            lambda[k] = lambda[k].clamp(lo, hi);
+        } else {
+            lambda[k] = 0.0;
+        }
+    }
+    for _ in 0..SWEEPS {
+        let mut change: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        for k in 0..SOIL_ROWS {
+            if !active[k] || !(g[k][k] > 0.0) {
+                continue;
+            }
+            let w: f64 = rhs[k] + h * g[k].iter().zip(lambda.iter()).map(|(a, l)| a * l).sum::<f64>();
+            let (lo, hi) = bounds(k, lambda);
+            let new = (lambda[k] - w / (h * g[k][k])).clamp(lo, hi);
+            change = change.max((new - lambda[k]).abs());
+            scale = scale.max(new.abs());
+            lambda[k] = new;
+        }
+        if change <= 1e-10 * scale.max(1.0) {
+            break;
+        }
+    }
+    for k in 0..SOIL_ROWS {
+        let l = sd.lambda[k];
+        if !active[k] || l == 0.0 {
+            continue;
+        }
+        for (a, y) in data.vdot.iter_mut().zip(&data.soil_y[k * nv..(k + 1) * nv]) {
+            *a += y * l;
+        }
+    }
+    sd.apply_reactions();
+    sd.power_start = data.body_twist[b].dot(&sd.resist);
 }

@@ -16,15 +16,21 @@
 //!    and a surcharge of the site's own plus the payload's weight spread over the bucket's
 //!    floor (`γ V_payload / (w L)`): the fill resistance grows with the load, and a full
 //!    bucket pushes the soil it cannot take as a heap ahead of the edge, which deepens the
-//!    cut. The force acts at the edge midpoint against the motion and towards the soil,
-//!    blended in over the engagement speed (`tanh(v / v_e)`).
+//!    cut. The force acts at the edge midpoint against the motion and towards the soil.
+//!    Below the engagement speed `v_e` the cut faces the way the machine pushes (the edge's
+//!    velocity the last solve predicted without the soil), so a stalled edge is still held.
 //! 3. Not cutting (a plunge, a push back first, a sideways drag), the edge meets the
 //!    bearing resistance of its thickness, and at every step the body's floor and back wall
-//!    meet the bearing resistance of [`super::shell`] where they move into the bed or the
-//!    ground. All of it is one resistive wrench on the bucket body ([`SoilData::resist`]),
-//!    so the curl and crowd cylinders carry it. The soil resists, it never pushes the tool
-//!    back: after the dynamics solve the step cuts the wrench to what stops the bucket along
-//!    it (`step::soil_limit`, one back-substitution with the factor of eq. 10).
+//!    meet the bearing capacity of [`super::shell`] where they lie below the bed or the
+//!    ground, with soil-tool friction in their planes. None of these is a prescribed
+//!    force: each is a bounded reaction ([`SoilRow`]; the edge's up to the earthmoving
+//!    equation's force, a patch's up to its bearing capacity, friction up to `tan δ` times
+//!    its patch's normal force). After the dynamics solve the step finds the reactions that
+//!    stop the bucket along each row within those bounds (`step::soil_limit`, projected
+//!    Gauss-Seidel on `J A⁻¹ Jᵀ` with the factor of eq. 10), so the soil resists and never
+//!    pushes the tool back, holds a stalled bucket exactly, and gives way at its strength.
+//!    The applied wrench ([`SoilData::resist`]) acts on the bucket body, so the curl and
+//!    crowd cylinders carry it.
 //! 4. Every bed sample the edge passes over (within half a cell across the edge, between
 //!    its ends) is cut down to the edge ([`super::bed::take_to`], loose soil first, then bank:
 //!    exact mass). Cutting, the mass goes into the bucket up to its heaped capacity at the
@@ -53,7 +59,7 @@
 
 use super::bed::{self, BedParams, Footprint, SlumpState, deposit, slump, take_to};
 use super::heightfield::HeightGrid;
-use super::shell::{Shell, bear};
+use super::shell::{Shell, load};
 use super::soil::{Resistance, Soil};
 use crate::math::spatial::{Force, Motion};
 use nalgebra::{Matrix3, Vector3};
@@ -234,6 +240,38 @@ impl SoilModel {
     }
 }
 
+/// Slots of the bounded soil reactions: the cutting edge, the normals of the floor, the
+/// back wall and the lip, then two friction directions per patch.
+pub const SOIL_ROWS: usize = 10;
+/// The cutting edge's slot.
+pub const ROW_CUT: usize = 0;
+/// The first patch-normal slot (floor, back, lip follow).
+pub const ROW_PATCH: usize = 1;
+/// The first friction slot (two per patch, in the patches' order).
+pub const ROW_FRICTION: usize = 4;
+
+/// One bounded soil reaction on the bucket: a unit force at a point, about the world
+/// origin, and its bound. The reaction `λ` acts as `λ · unit`; an edge or normal row has
+/// `λ ∈ [0, bound]` (the soil pushes, never pulls), a friction row
+/// `λ ∈ [-μ λ_n, μ λ_n]` with `bound = μ` and `λ_n` its patch's normal reaction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoilRow {
+    pub unit: Force,
+    pub bound: f64,
+    /// For a friction row, the slot of its patch's normal row.
+    pub normal: usize,
+    pub active: bool,
+}
+
+impl SoilRow {
+    pub const NONE: SoilRow = SoilRow {
+        unit: Force::ZERO,
+        bound: 0.0,
+        normal: usize::MAX,
+        active: false,
+    };
+}
+
 /// Mutable soil state and the ledger.
 #[derive(Debug, Clone)]
 pub struct SoilData {
@@ -269,12 +307,19 @@ pub struct SoilData {
     pub force: Vector3<f64>,
     /// Bearing and friction force on the bucket body this step, world, N.
     pub body_force: Vector3<f64>,
-    /// The whole resistive wrench on the bucket (edge and body, not the payload's weight),
-    /// about the world origin: what the step's soil limit may cut.
+    /// The whole soil wrench on the bucket this step (edge and body, not the payload's
+    /// weight), about the world origin: the reactions the step's soil solve found.
     pub resist: Force,
-    /// The sliding-friction part of `resist` (the body's patches), about the world origin:
-    /// limited on its own by the step, so that it stops sliding but never reverses it.
-    pub friction: Force,
+    /// This step's bounded reactions (set by the soil stage at the start of the step).
+    pub rows: [SoilRow; SOIL_ROWS],
+    /// Their values, N (the soil solve's result; its warm start next step).
+    pub lambda: [f64; SOIL_ROWS],
+    /// The edge midpoint's velocity at the end of the last step as the solve predicted it
+    /// without the soil, world, m/s: the way the machine pushes a stalled edge.
+    pub free_edge_velocity: Vector3<f64>,
+    /// The power of `resist` on the bucket's twist at the start of the step, W (the work
+    /// ledger's trapezoid).
+    pub power_start: f64,
     /// Tilt of the mouth normal from world up, rad.
     pub tilt: f64,
 }
@@ -298,7 +343,10 @@ impl SoilData {
             force: Vector3::zeros(),
             body_force: Vector3::zeros(),
             resist: Force::ZERO,
-            friction: Force::ZERO,
+            rows: [SoilRow::NONE; SOIL_ROWS],
+            lambda: [0.0; SOIL_ROWS],
+            free_edge_velocity: Vector3::zeros(),
+            power_start: 0.0,
             tilt: 0.0,
         }
     }
@@ -317,7 +365,64 @@ impl SoilData {
         self.force = Vector3::zeros();
         self.body_force = Vector3::zeros();
         self.resist = Force::ZERO;
-        self.friction = Force::ZERO;
+        self.rows = [SoilRow::NONE; SOIL_ROWS];
+        self.lambda = [0.0; SOIL_ROWS];
+        self.free_edge_velocity = Vector3::zeros();
+    }
+
+    /// The reactions a *prescribed* motion of the bucket meets (a test rig, a kinematic
+    /// tool): every edge or normal row the twist presses into the soil at its bound,
+    /// friction at `μ` times its normal against the sliding in the patch plane. Sets
+    /// `lambda`, `resist`, `force` and `body_force` as the step's solve would for a motion
+    /// the machine forces through the soil, and returns `resist`.
+    pub fn prescribed(&mut self, twist: &Motion) -> Force {
+        self.lambda = [0.0; SOIL_ROWS];
+        for k in 0..ROW_FRICTION {
+            let r = &self.rows[k];
+            if r.active && twist.dot(&r.unit) < 0.0 {
+                self.lambda[k] = r.bound;
+            }
+        }
+        for p in 0..ROW_FRICTION - ROW_PATCH {
+            let (a, b) = (ROW_FRICTION + 2 * p, ROW_FRICTION + 2 * p + 1);
+            let (ra, rb) = (self.rows[a], self.rows[b]);
+            if !(ra.active && rb.active) {
+                continue;
+            }
+            let (sa, sb) = (twist.dot(&ra.unit), twist.dot(&rb.unit));
+            let slide = sa.hypot(sb);
+            if slide > 1e-12 {
+                let f = ra.bound * self.lambda[ra.normal];
+                self.lambda[a] = -f * sa / slide;
+                self.lambda[b] = -f * sb / slide;
+            }
+        }
+        self.apply_reactions();
+        self.resist
+    }
+
+    /// `resist`, `force` and `body_force` from `rows` and `lambda`.
+    pub fn apply_reactions(&mut self) {
+        let mut w = Force::ZERO;
+        let mut body = Vector3::zeros();
+        for (k, (r, l)) in self.rows.iter().zip(&self.lambda).enumerate() {
+            if !r.active || *l == 0.0 {
+                continue;
+            }
+            w.ang += r.unit.ang * *l;
+            w.lin += r.unit.lin * *l;
+            if k != ROW_CUT {
+                body += r.unit.lin * *l;
+            }
+        }
+        let cut = &self.rows[ROW_CUT];
+        self.force = if cut.active {
+            cut.unit.lin * self.lambda[ROW_CUT]
+        } else {
+            Vector3::zeros()
+        };
+        self.body_force = body;
+        self.resist = w;
     }
 
     /// `removed - (in bucket + delivered + spilled)`, kg: zero up to rounding.
@@ -438,7 +543,9 @@ fn put_down(model: &SoilModel, data: &mut SoilData, at: &Vector3<f64>, mass: f64
     );
 }
 
-/// One step of the soil stage; adds the soil and payload wrenches to `bucket_force`.
+/// One step of the soil stage: the bed, the fill and the ledger; sets the bounded soil
+/// reactions for the step's soil solve ([`SoilData::rows`]) and adds the payload's weight
+/// to `bucket_force`.
 #[allow(clippy::too_many_arguments)]
 pub fn step(
     model: &SoilModel,
@@ -466,8 +573,13 @@ pub fn step(
     let v = twist.point_velocity(&m);
     let across = v - edge * edge.dot(&v);
     let speed = across.norm();
-    let dir = if speed > 1e-9 {
+    // Slow or stalled, the cut faces the way the machine pushes the edge.
+    let pushed = data.free_edge_velocity - edge * edge.dot(&data.free_edge_velocity);
+    let pn = pushed.norm();
+    let dir = if speed > model.engage_speed || (speed > 1e-9 && pn <= 1e-9) {
         across / speed
+    } else if pn > 1e-9 {
+        pushed / pn
     } else {
         let f = -blade - edge * edge.dot(&blade);
         let n = f.norm();
@@ -501,64 +613,80 @@ pub fn step(
     let lead = -blade.dot(&dir);
     let facing = mouth.dot(&dir);
     let cutting = depth > 0.0
-        && speed > 1e-9
         && lead > -LEAD_SIN
         && facing > FACE_SIN
         && rake > 0.0
         && rake < 150f64.to_radians();
     data.cutting = cutting;
 
-    // 2. Cutting resistance, with the payload as surcharge and the inertial term.
-    let blend = (speed / model.engage_speed).tanh();
+    // 2. Cutting resistance, with the payload as surcharge and the inertial term: the
+    // bound of the edge's reaction.
     data.force = Vector3::zeros();
+    data.body_force = Vector3::zeros();
     data.resistance = Resistance::default();
     data.resist = Force::ZERO;
-    data.friction = Force::ZERO;
+    data.rows = [SoilRow::NONE; SOIL_ROWS];
     let rho_l = model.bed_params.rho_loose;
     if cutting {
         let fill_height = data.payload_mass / rho_l / (width * model.shell.floor_length);
         let q = soil.params.surcharge + soil.unit_weight * fill_height;
         let r = soil.resistance_at(rake, depth.min(soil.max_depth), width, q, speed);
-        let f = (-dir * r.draft - side * r.vertical) * blend;
-        data.resist.add(&Force::at_point(f, &m));
-        data.force = f;
+        let f = -dir * r.draft - side * r.vertical;
+        let fm = f.norm();
+        if fm > 0.0 && fm.is_finite() {
+            data.rows[ROW_CUT] = SoilRow {
+                unit: Force::at_point(f / fm, &m),
+                bound: fm,
+                normal: usize::MAX,
+                active: true,
+            };
+        }
         data.resistance = r;
     }
 
-    // 3. The body (and the lip when it does not cut) against the bed and the ground.
-    let mut body = Force::ZERO;
-    let mut fb = Vector3::zeros();
-    for patch in [&model.shell.floor, &model.shell.back] {
-        fb += bear(
-            patch,
-            soil,
-            &data.bed,
-            ground,
-            rot,
-            pos,
-            twist,
-            model.engage_speed,
-            &mut body,
-            &mut data.friction,
-        );
+    // 3. The body (and the lip when it does not cut) against the bed and the ground: a
+    // normal reaction up to the bearing capacity and two friction directions per patch.
+    let mu = soil.params.tool_friction_angle.tan();
+    for (p, patch) in [&model.shell.floor, &model.shell.back, &model.shell.lip]
+        .into_iter()
+        .enumerate()
+    {
+        if p == 2 && cutting {
+            continue;
+        }
+        let Some(pl) = load(patch, soil, &data.bed, ground, rot, pos) else {
+            continue;
+        };
+        let slot = ROW_PATCH + p;
+        data.rows[slot] = SoilRow {
+            unit: Force::at_point(-pl.normal, &pl.point),
+            bound: pl.capacity,
+            normal: usize::MAX,
+            active: true,
+        };
+        let mut t1 = pl.normal.cross(&edge);
+        if t1.norm() < 1e-6 {
+            t1 = pl.normal.cross(&Vector3::x());
+        }
+        let t1 = t1.normalize();
+        let t2 = pl.normal.cross(&t1);
+        if mu > 0.0 {
+            for (j, t) in [t1, t2].into_iter().enumerate() {
+                data.rows[ROW_FRICTION + 2 * p + j] = SoilRow {
+                    unit: Force::at_point(t, &pl.point),
+                    bound: mu,
+                    normal: slot,
+                    active: true,
+                };
+            }
+        }
     }
-    if !cutting {
-        fb += bear(
-            &model.shell.lip,
-            soil,
-            &data.bed,
-            ground,
-            rot,
-            pos,
-            twist,
-            model.engage_speed,
-            &mut body,
-            &mut data.friction,
-        );
+    // Rows that left keep no warm start.
+    for (l, r) in data.lambda.iter_mut().zip(&data.rows) {
+        if !r.active {
+            *l = 0.0;
+        }
     }
-    data.body_force = fb;
-    data.resist.add(&body);
-    bucket_force.add(&data.resist);
 
     // 4. The edge cuts the bed; into the bucket when cutting, else pushed ahead.
     // An edge that trails (the bucket moves back first) cuts nothing; an edge that leads

@@ -19,10 +19,14 @@
 //!
 //! with the patch's short side `B` and the depth `z` of the point, the cohesion and width
 //! terms mobilized over the first `z_m` = 50 mm of penetration (so that the force is
-//! continuous at first touch). The normal force on the point's share of the area is
-//! blended in over the engagement speed like the cutting resistance, with soil-tool
-//! friction `tan δ` against the sliding velocity. Like the cutting resistance it is a
-//! plastic reaction: it stops the body, never pushes it out (the step's soil limit).
+//! continuous at first touch). The patch's capacity is the sum over its points below the
+//! surface of `q_u` times the point's share of the area, acting at their force-weighted
+//! centre. It bounds a reaction, not a prescribed force: the step's bounded soil solve
+//! (`step::soil_limit`) gives the normal force in `[0, capacity]` that stops the patch
+//! moving into the soil (rigid-plastic soil: the capacity itself when the machine pushes
+//! harder, then the body penetrates), and soil-tool friction up to `tan δ` times it in the
+//! patch plane (sticking below that, sliding at it). Nothing depends on the speed, so a
+//! bucket at rest on the trench floor is held exactly.
 //!
 //! The ground outside the pit is taken as the same soil, undisturbed; the boom and the arm
 //! are not sampled (follow-up: they reach the ground only in poses the trench cycle does
@@ -30,7 +34,6 @@
 
 use super::heightfield::HeightGrid;
 use super::soil::Soil;
-use crate::math::spatial::{Force, Motion};
 use nalgebra::{Matrix3, Vector3};
 
 /// Points per patch at most.
@@ -153,28 +156,37 @@ pub fn surface(bed: &HeightGrid, ground: Option<&HeightGrid>, x: f64, y: f64) ->
     }
 }
 
-/// Bearing and friction of one patch; adds to `out` (about the world origin), adds the
-/// friction part alone to `friction`, and returns the resultant force, world.
-#[allow(clippy::too_many_arguments)]
+/// What the soil can bear on one patch this step: the sum of the ultimate bearing forces
+/// of its points below the surface, where it acts (their force-weighted centre) and the
+/// patch's outward normal (world). The soil pushes along `-normal`, up to `capacity`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PatchLoad {
+    /// N.
+    pub capacity: f64,
+    pub point: Vector3<f64>,
+    pub normal: Vector3<f64>,
+}
+
+/// The bearing capacity of one patch at the current pose, or `None` when no point of it is
+/// below the surface. Rate-independent: the soil is rigid-plastic, so whether the patch
+/// presses in, rests or lifts off is decided by the step's bounded soil solve
+/// (`step::soil_limit`), which gives any force in `[0, capacity]` that stops the patch
+/// moving in, and the capacity itself when the machine pushes harder (the body then
+/// penetrates).
 #[inline]
-pub fn bear(
+pub fn load(
     patch: &Patch,
     soil: &Soil,
     bed: &HeightGrid,
     ground: Option<&HeightGrid>,
     rot: &Matrix3<f64>,
     pos: &Vector3<f64>,
-    twist: &Motion,
-    engage_speed: f64,
-    out: &mut Force,
-    friction: &mut Force,
-) -> Vector3<f64> {
+) -> Option<PatchLoad> {
     let s = &soil.params;
     let [nc, nq, ng] = soil.bearing;
     let gamma = soil.unit_weight;
-    let mu = s.tool_friction_angle.tan();
-    let n = rot * patch.normal;
-    let mut total = Vector3::zeros();
+    let mut capacity = 0.0;
+    let mut moment = Vector3::zeros();
     for p in &patch.points[..patch.count] {
         let pw = rot * p + pos;
         let Some(top) = surface(bed, ground, pw.x, pw.y) else {
@@ -184,24 +196,15 @@ pub fn bear(
         if z <= 0.0 {
             continue;
         }
-        let v = twist.point_velocity(&pw);
-        let vn = v.dot(&n);
-        if vn <= 0.0 {
-            continue;
-        }
         let q = (s.cohesion * nc + 0.5 * gamma * patch.width * ng) * (z / MOBILIZE_DEPTH).min(1.0)
             + gamma * z.min(soil.max_depth) * nq;
-        let fn_ = q * patch.area * (vn / engage_speed).tanh();
-        let mut f = -n * fn_;
-        let vt = v - n * vn;
-        let st = vt.norm();
-        if st > 1e-9 {
-            let ft = vt / st * (-mu * fn_ * (st / engage_speed).tanh());
-            friction.add(&Force::at_point(ft, &pw));
-            f += ft;
-        }
-        out.add(&Force::at_point(f, &pw));
-        total += f;
+        let f = q * patch.area;
+        capacity += f;
+        moment += pw * f;
     }
-    total
+    (capacity > 0.0 && capacity.is_finite()).then(|| PatchLoad {
+        capacity,
+        point: moment / capacity,
+        normal: rot * patch.normal,
+    })
 }

@@ -102,6 +102,11 @@ pub(crate) fn run(
         twist: &twist,
     };
     contact::step(model, data, &bodies, t, H, &mut force);
+    // A prescribed motion: the soil's bounded reactions at the values this motion forces
+    // (each row it presses at its bound).
+    if let Some(sd) = data.soil.as_mut() {
+        force[1].add(&sd.prescribed(&twist[1]));
+    }
     force[1]
 }
 
