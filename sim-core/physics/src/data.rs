@@ -176,8 +176,18 @@ pub struct Data {
     pub contact_force: Vec<Force>,
     /// The work–energy balance since the last reset.
     pub work: Work,
-    pub(crate) soil_jac: Vec<f64>,
-    pub(crate) soil_y: Vec<f64>,
+    /// Stage 4b's rows (the soil's bounded reactions, then the contact forces made
+    /// implicit): `J` and `A⁻¹ Jᵀ` (row-major, `nv` each), `G = J A⁻¹ Jᵀ`, the rows' end
+    /// velocities without them, their start velocities and their solution.
+    pub(crate) imp_jac: Vec<f64>,
+    pub(crate) imp_y: Vec<f64>,
+    pub(crate) imp_g: Vec<f64>,
+    pub(crate) imp_rhs: Vec<f64>,
+    pub(crate) imp_w0: Vec<f64>,
+    pub(crate) imp_x: Vec<f64>,
+    /// The work of stage 4b's forces over this step (trapezoid on the rows' start and end
+    /// velocities), J.
+    pub(crate) imp_work: f64,
 }
 
 impl Data {
@@ -186,6 +196,7 @@ impl Data {
     pub fn unassembled(model: &Model) -> Data {
         let nb = model.bodies.len();
         let (nv, nc) = (model.nv, model.nc);
+        let rows = crate::step::implicit_rows(model);
         Data {
             time: 0.0,
             q: model.q0.clone(),
@@ -232,8 +243,13 @@ impl Data {
             contact: ContactData::new(&model.contact),
             contact_force: vec![Force::ZERO; nb],
             work: Work::default(),
-            soil_jac: vec![0.0; crate::terrain::bucket::SOIL_ROWS * nv],
-            soil_y: vec![0.0; crate::terrain::bucket::SOIL_ROWS * nv],
+            imp_jac: vec![0.0; rows * nv],
+            imp_y: vec![0.0; rows * nv],
+            imp_g: vec![0.0; rows * rows],
+            imp_rhs: vec![0.0; rows],
+            imp_w0: vec![0.0; rows],
+            imp_x: vec![0.0; rows],
+            imp_work: 0.0,
         }
     }
 

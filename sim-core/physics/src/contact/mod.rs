@@ -387,6 +387,9 @@ pub struct ContactData {
     pub counts: Vec<u64>,
     pub discs: Vec<DiscState>,
     pub soil: Option<SoilData>,
+    /// This step's contact forces to be made implicit (normal and two tangents per
+    /// responding pair; capacity three per pair, never grown).
+    pub damp_rows: Vec<penalty::DampRow>,
     pub warnings: ContactWarnings,
     /// Pairs that passed the sphere stage, and pairs with contact points, this step.
     pub tested_pairs: usize,
@@ -415,6 +418,7 @@ impl ContactData {
             counts: vec![0; model.counters.len()],
             discs: vec![DiscState::default(); nd],
             soil: model.soil.as_ref().map(SoilData::new),
+            damp_rows: Vec::with_capacity(3 * np),
             warnings: ContactWarnings::default(),
             tested_pairs: 0,
             active_pairs: 0,
@@ -506,6 +510,7 @@ pub fn step(
     }
     data.tested_pairs = 0;
     data.active_pairs = 0;
+    data.damp_rows.clear();
     let gap = model.release_gap;
     for (k, pair) in model.pairs.iter().enumerate() {
         let (ga, gb) = (&model.geoms[pair.geom_a], &model.geoms[pair.geom_b]);
@@ -594,6 +599,17 @@ pub fn step(
             );
             body_force[ga.body].add(&fa);
             body_force[gb.body].add(&fb);
+            penalty::damp_rows(
+                &model.materials[pair.material],
+                &r,
+                k,
+                ga.body,
+                gb.body,
+                &bodies.twist[ga.body],
+                &bodies.twist[gb.body],
+                h,
+                &mut data.damp_rows,
+            );
             r
         } else {
             data.bristle[k] = Vector3::zeros();

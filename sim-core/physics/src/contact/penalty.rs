@@ -105,6 +105,107 @@ pub struct PairForce {
     pub normal_dir: Vector3<f64>,
 }
 
+/// A contact force made implicit in the step's end velocity (stage 4b,
+/// `step::soil_limit`): along the unit force `unit` at a point (on body B; body A gets
+/// the opposite), the explicit force `f0` the stage applied at the start velocity `w0`
+/// becomes `f0 + Δ` with `Δ = -c (w⁺ - w0)`, the linearization of the force law in the
+/// velocity (damping, and the spring or bristle over the step `h K`, `h σ0`), within
+/// `[lo, hi]` for the total. A tangent row of a LuGre pair also moves its bristle by
+/// `z_gain (w⁺ - w0)` along `unit`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DampRow {
+    pub pair: usize,
+    pub body_a: usize,
+    pub body_b: usize,
+    pub unit: Force,
+    pub c: f64,
+    pub f0: f64,
+    pub w0: f64,
+    pub lo: f64,
+    pub hi: f64,
+    pub z_gain: f64,
+}
+
+/// The implicit rows of one responding pair (normal, two tangents) into `out`, up to its
+/// capacity. `twist_a`, `twist_b`: the start twists; `r`: the pair's response this step.
+#[allow(clippy::too_many_arguments)]
+pub fn damp_rows(
+    mat: &Material,
+    r: &PairForce,
+    pair: usize,
+    body_a: usize,
+    body_b: usize,
+    twist_a: &Motion,
+    twist_b: &Motion,
+    h: f64,
+    out: &mut Vec<DampRow>,
+) {
+    if !(r.normal > 0.0) || r.normal_dir == Vector3::zeros() {
+        return;
+    }
+    let n = r.normal_dir;
+    let p = r.center;
+    let v = twist_b.point_velocity(&p) - twist_a.point_velocity(&p);
+    let vt = v - n * n.dot(&v);
+    let mut t1 = n.cross(&Vector3::x());
+    if t1.norm() < 0.5 {
+        t1 = n.cross(&Vector3::y());
+    }
+    let t1 = t1.normalize();
+    let t2 = n.cross(&t1);
+    let mut push = |row: DampRow| {
+        if out.len() < out.capacity() && row.c > 0.0 && row.c.is_finite() {
+            out.push(row);
+        }
+    };
+    push(DampRow {
+        pair,
+        body_a,
+        body_b,
+        unit: Force::at_point(n, &p),
+        c: mat.damping + h * mat.stiffness,
+        f0: r.normal,
+        w0: n.dot(&v),
+        lo: 0.0,
+        hi: f64::INFINITY,
+        z_gain: 0.0,
+    });
+    let fnorm = r.normal;
+    let (c, mu, z_gain) = match mat.friction {
+        Friction::None => return,
+        Friction::Coulomb { mu, slip_velocity } => {
+            let s = vt.norm();
+            if s >= slip_velocity {
+                return;
+            }
+            (mu * fnorm / slip_velocity, mu, 0.0)
+        }
+        Friction::LuGre(l) => {
+            let s = vt.norm();
+            let d = 1.0 + h * l.sigma0 * s / l.stribeck(s);
+            (
+                fnorm * ((l.sigma0 * h + l.sigma1) / d + l.sigma2),
+                l.mu_static.max(l.mu_coulomb),
+                h / d,
+            )
+        }
+    };
+    for t in [t1, t2] {
+        push(DampRow {
+            pair,
+            body_a,
+            body_b,
+            unit: Force::at_point(t, &p),
+            c,
+            f0: r.friction.dot(&t),
+            w0: t.dot(&vt),
+            lo: -mu * fnorm,
+            hi: mu * fnorm,
+            z_gain,
+        });
+    }
+}
+
 /// Eq. (31) and friction over one pair's points; adds the wrenches to `fa` and `fb`.
 #[allow(clippy::too_many_arguments)]
 pub fn respond(

@@ -34,6 +34,16 @@ mod integrate;
 mod reset;
 mod soil_limit;
 
+/// Capacity of stage 4b's rows: the soil's slots and three per contact pair.
+pub(crate) fn implicit_rows(model: &Model) -> usize {
+    let soil = if model.contact.soil.is_some() {
+        crate::terrain::bucket::SOIL_ROWS
+    } else {
+        0
+    };
+    soil + 3 * model.contact.pairs.len()
+}
+
 pub use crate::data::{Command, Data, Fault, FaultKind, MAX_CHANNELS, RUNAWAY_SPEED, Warnings};
 
 use crate::contact;
@@ -170,9 +180,7 @@ pub fn step(model: &Model, data: &mut Data, command: &Command) {
     data.work.applied += 0.5 * h * (start[0] + end[0]);
     data.work.actuators += 0.5 * h * (start[1] + end[1]);
     data.work.contact += 0.5 * h * (start[2] + end[2]);
-    if let (Some(sm), Some(sd)) = (&model.contact.soil, &data.contact.soil) {
-        // The soil's reactions, found inside the step, on the start and end twists.
-        let end = data.body_twist[sm.bucket.body].dot(&sd.resist);
-        data.work.contact += 0.5 * h * (sd.power_start + end);
-    }
+    // The soil's reactions and the implicit part of the contact forces, found inside the
+    // step.
+    data.work.contact += data.imp_work;
 }

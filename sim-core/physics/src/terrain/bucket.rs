@@ -317,9 +317,6 @@ pub struct SoilData {
     /// The edge midpoint's velocity at the end of the last step as the solve predicted it
     /// without the soil, world, m/s: the way the machine pushes a stalled edge.
     pub free_edge_velocity: Vector3<f64>,
-    /// The power of `resist` on the bucket's twist at the start of the step, W (the work
-    /// ledger's trapezoid).
-    pub power_start: f64,
     /// Tilt of the mouth normal from world up, rad.
     pub tilt: f64,
 }
@@ -346,7 +343,6 @@ impl SoilData {
             rows: [SoilRow::NONE; SOIL_ROWS],
             lambda: [0.0; SOIL_ROWS],
             free_edge_velocity: Vector3::zeros(),
-            power_start: 0.0,
             tilt: 0.0,
         }
     }
@@ -576,10 +572,12 @@ pub fn step(
     // Slow or stalled, the cut faces the way the machine pushes the edge.
     let pushed = data.free_edge_velocity - edge * edge.dot(&data.free_edge_velocity);
     let pn = pushed.norm();
-    let dir = if speed > model.engage_speed || (speed > 1e-9 && pn <= 1e-9) {
-        across / speed
-    } else if pn > 1e-9 {
-        pushed / pn
+    // The push weighs in with at most v_e, so the direction turns over continuously from
+    // the push at a stall to the motion above v_e.
+    let blend = across + pushed * (model.engage_speed / pn.max(model.engage_speed));
+    let bn = blend.norm();
+    let dir = if bn > 1e-9 {
+        blend / bn
     } else {
         let f = -blade - edge * edge.dot(&blade);
         let n = f.norm();

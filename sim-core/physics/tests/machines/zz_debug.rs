@@ -44,10 +44,10 @@ fn zz_debug() {
             let lip = d.body_pos[bk] + d.body_rot[bk] * (0.5 * (sm.bucket.edge_a + sm.bucket.edge_b));
             let bed = s.bed.height_at(lip.x, lip.y);
             let qi = |n: &str| d.q()[m.bodies[m.joint_body(n).unwrap()].joint.q_adr];
-            eprintln!("  t {:6.2} {:>9} q {:6.3} {:6.3} {:6.3} {:6.3} lip x {:5.2} y {:5.2} r {:5.2} z {:5.2} bed {:5.2} cut {} F {:6.1} {:6.1} body {:6.1} {:6.1} kN pay {:5.0} arm pA {:4.1} pB {:4.1} bkt pA {:4.1} pB {:4.1} zz {}",
+            eprintln!("  t {:6.2} {:>9} q {:6.3} {:6.3} {:6.3} {:6.3} lip x {:5.2} y {:5.2} r {:5.2} z {:5.2} bed {:5.2} cut {} F {:6.1} {:6.1} body {:6.1} {:6.1} kN pay {:5.0} arm pA {:4.1} pB {:4.1} bkt pA {:4.1} pB {:4.1} zz {} lam {:?} act {:?} v {:?}",
               d.time, op.phase().name, qi("slew"), qi("boom_pin"), qi("arm_pin"), qi("bucket_pin"), lip.x, lip.y, lip.xy().norm(), lip.z, bed, s.cutting as u8,
               s.force.x / 1e3, s.force.z / 1e3, s.body_force.x / 1e3, s.body_force.z / 1e3, s.payload_mass,
-              d.hydraulics.pressure[cyls[3].1] / 1e6, d.hydraulics.pressure[cyls[3].2] / 1e6, d.hydraulics.pressure[cyls[2].1] / 1e6, d.hydraulics.pressure[cyls[2].2] / 1e6, zz.total());
+              d.hydraulics.pressure[cyls[3].1] / 1e6, d.hydraulics.pressure[cyls[3].2] / 1e6, d.hydraulics.pressure[cyls[2].1] / 1e6, d.hydraulics.pressure[cyls[2].2] / 1e6, zz.total(), s.lambda.iter().map(|l| (l / 100.0).round() / 10.0).collect::<Vec<_>>(), s.rows.iter().map(|r| if r.active { (r.bound/100.0).round()/10.0 } else { -1.0 }).collect::<Vec<_>>(), d.v()[..8].iter().map(|x| (x*1e3).round()/1e3).collect::<Vec<_>>());
         }
         if op.phase_index() != phase || op.timeouts != to {
             let s = d.contact.soil.as_ref().unwrap();
