@@ -34,8 +34,9 @@
 //! 4. Every bed sample the edge passes over (within half a cell across the edge, between
 //!    its ends) is cut down to the edge ([`super::bed::take_to`], loose soil first, then bank:
 //!    exact mass). Cutting, the mass goes into the bucket up to its heaped capacity at the
-//!    loose density `ρ / (1 + swell)`; the rest, and everything the edge displaces when not
-//!    cutting, is put down as loose soil ahead of the edge.
+//!    loose density `ρ / (1 + swell)`; what a full bucket cannot take runs off its load
+//!    into the cut behind the edge (spread over 5 × 5 samples a floor length back);
+//!    everything the edge displaces when not cutting is put down as loose soil ahead of it.
 //! 5. Out of the soil (edge above the surface), the bucket holds its heaped load up to a tilt of the mouth 45° short
 //!    of the dump angle, then less in proportion, nothing past the dump angle; the excess
 //!    pours over the edge at up to `ρ_loose V_heaped / release_time`: into the hopper if the
@@ -539,6 +540,24 @@ fn put_down(model: &SoilModel, data: &mut SoilData, at: &Vector3<f64>, mass: f64
     );
 }
 
+/// Spills `mass` on the bed over the 5 × 5 samples around `at` (or off the site).
+fn put_down_wide(model: &SoilModel, data: &mut SoilData, at: &Vector3<f64>, mass: f64) {
+    if mass <= 0.0 {
+        return;
+    }
+    data.spilled_mass += mass;
+    data.respread_mass += deposit(
+        &mut data.bed,
+        &mut data.loose,
+        &mut data.slump,
+        &model.bed_params,
+        at.x,
+        at.y,
+        2,
+        mass,
+    );
+}
+
 /// One step of the soil stage: the bed, the fill and the ledger; sets the bounded soil
 /// reactions for the step's soil solve ([`SoilData::rows`]) and adds the payload's weight
 /// to `bucket_force`.
@@ -713,7 +732,15 @@ pub fn step(
             0.0
         };
         data.payload_mass += taken;
-        put_down(model, data, &probe, removed - taken, false);
+        if cutting {
+            // What a full bucket cannot take runs off its heaped load to the sides and
+            // back into the cut behind the edge (it does not pile up ahead, where the edge
+            // would cut it again every step and tower it).
+            let behind = m - ahead * model.shell.floor_length;
+            put_down_wide(model, data, &behind, removed - taken);
+        } else {
+            put_down(model, data, &probe, removed - taken, false);
+        }
     }
 
     // 5. Out of the cut, what the tilted bucket cannot hold pours over the edge.

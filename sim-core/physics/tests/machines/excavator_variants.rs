@@ -59,46 +59,19 @@ fn run(bucket: &str, arm: &str) -> Run {
     let tag = format!("bucket {bucket}, arm cylinder {arm}");
     assert!(d.fault.is_none(), "{tag}: {:?}", d.fault_message(&m));
     assert_eq!(op.cycles, 1, "{tag}: no full cycle in 40 s");
-    // The small arm cylinder cannot crowd a full medium or large bucket through the sand
-    // to the crowd pose: it creeps at its pressure cut-off until the phase's time limit, and
-    // the operator curls (the weaker, faster cylinder of the paper's trade-off). Any other
-    // phase ending by its limit is a broken cycle.
-    let allowed: &[&str] = if arm == "small" && bucket != "small" {
-        &["crowd"]
-    } else {
-        &[]
-    };
+    // Every phase ends by reaching its pose, none by its time limit.
+    let allowed: &[&str] = &[];
     assert!(
         timed_out.iter().all(|p| allowed.contains(p)),
         "{tag}: phases ended by their time limit: {timed_out:?}"
     );
     assert_eq!(d.contact.counts, [0, 0, 0], "{tag}: collisions");
-    // A force at its stability limit zigzags hundreds of times (the body's sliding friction
-    // on the bed did, 900 steps in the crowd, before the step limited it on its own); the
-    // edge engaging the sand and the tracks' grip giving as the crowd pulls the machine can
-    // give a few isolated reversals (seen: three, on the carriage's x, bucket small / arm
-    // small, 0.1-0.8 s apart).
-    //
-    // KNOWN DEFECT, left open: while the small arm cylinder creeps at its pressure cut-off
-    // through a full medium or large bucket's cut (drag, crowd and fill), the carriage
-    // chatters laterally (hundreds of steps at 1e-3 m/s): the explicit track contact of
-    // issue 17 item 3 at its limit against the soil-locked bucket. Those three phases are
-    // exempt for those two variants only; every other phase and variant is held to three.
-    let exempt: &[&str] = if arm == "small" && bucket != "small" {
-        &["drag", "crowd", "fill"]
-    } else {
-        &[]
-    };
-    let counted = zigzag_at
-        .iter()
-        .filter(|(_, p)| !exempt.contains(p))
-        .count();
+    // A force at its stability limit zigzags hundreds of times (the explicit track
+    // contact did against the soil-locked bucket, before stage 4b made the contact forces
+    // implicit); the edge engaging the sand and the tracks' grip giving as the crowd pulls
+    // the machine can give a few isolated reversals.
     assert!(
-        if exempt.is_empty() {
-            zigzags.counts.iter().all(|&n| n <= 3)
-        } else {
-            counted <= 3
-        },
+        zigzags.counts.iter().all(|&n| n <= 3),
         "{tag}: step-to-step zigzags of the carriage or the slew {:?} at {zigzag_at:?}",
         zigzags.counts
     );
@@ -148,13 +121,18 @@ fn all_nine_variants_complete_the_cycle_deliver_and_order_by_bucket_and_cylinder
                 r.peak_arm_force / 1e3,
                 r.cycle_s
             );
+            runs.push(r);
+        }
+    }
+    for (k, r) in runs.iter().enumerate() {
+        let (b, a) = (sizes[k / 3], sizes[k % 3]);
+        {
             assert!(
                 r.delivered > 0.8 * r.peak_payload && r.delivered > 100.0,
                 "bucket {b}, arm {a}: delivered {} of {} kg",
                 r.delivered,
                 r.peak_payload
             );
-            runs.push(r);
         }
     }
     let at = |b: usize, a: usize| &runs[3 * b + a];
