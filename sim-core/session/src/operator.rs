@@ -165,7 +165,12 @@ pub const TRENCH: [Waypoint; 12] = [
     // Swing with the arm out towards the hopper's middle (8.1 m from the slew axis, at a
     // bearing of atan2(6.0, 5.4) = 0.84 rad; the slew coasts a few hundredths past its
     // target while the bucket opens, so the target is the bearing itself).
-    wp("swing", &[Some(0.84), Some(0.62), Some(-1.2), None], 0.0, 4.0),
+    wp(
+        "swing",
+        &[Some(0.84), Some(0.62), Some(-1.2), None],
+        0.0,
+        4.0,
+    ),
     wp("dump", &[None, None, None, Some(0.15)], 1.0, 3.5),
     wp("clear", &[None, Some(0.68), None, None], 0.0, 1.5),
 ];

@@ -140,7 +140,7 @@ pub fn damp_rows(
     h: f64,
     out: &mut Vec<DampRow>,
 ) {
-    if !(r.normal > 0.0) || r.normal_dir == Vector3::zeros() {
+    if r.normal.is_nan() || r.normal <= 0.0 || r.normal_dir == Vector3::zeros() {
         return;
     }
     let n = r.normal_dir;

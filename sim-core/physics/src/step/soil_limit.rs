@@ -49,7 +49,6 @@
 //! (vdot, lhs factor, soil rows, contact rows) => (vdot, soil reactions, contact
 //! corrections and bristles, predicted free edge velocity, the rows' work)
 
-
 use crate::data::Data;
 use crate::math::linalg::cholesky_solve;
 use crate::math::spatial::Force;
@@ -61,7 +60,14 @@ pub(crate) const SWEEPS: usize = 60;
 
 /// `J` of a unit force on body `b` (and its opposite on body `a`, 0 for none) over the
 /// joint axes on their paths into `jac`.
-fn row_jacobian(model: &Model, dof_axis: &[crate::math::spatial::Motion], a: usize, b: usize, unit: &Force, jac: &mut [f64]) {
+fn row_jacobian(
+    model: &Model,
+    dof_axis: &[crate::math::spatial::Motion],
+    a: usize,
+    b: usize,
+    unit: &Force,
+    jac: &mut [f64],
+) {
     jac.fill(0.0);
     for (body, sign) in [(b, 1.0), (a, -1.0)] {
         let mut i = body;
@@ -79,7 +85,11 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
     data.imp_work = 0.0;
     let nv = model.nv;
     let h = model.timestep;
-    let soil_rows = if model.contact.soil.is_some() { SOIL_ROWS } else { 0 };
+    let soil_rows = if model.contact.soil.is_some() {
+        SOIL_ROWS
+    } else {
+        0
+    };
     // RK4 evaluates this stage four times a step: the contact forces stay explicit there.
     let nd = match model.integrator {
         crate::model::IntegratorKind::SemiImplicitEuler => data.contact.damp_rows.len(),
@@ -167,10 +177,12 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
     }
     // Start values: the soil's last reactions (warm start), no contact correction.
     let x = &mut data.imp_x;
-    for k in 0..n {
-        x[k] = 0.0;
-    }
-    let engage = model.contact.soil.as_ref().map_or(0.0, |sm| sm.engage_speed);
+    x[..n].fill(0.0);
+    let engage = model
+        .contact
+        .soil
+        .as_ref()
+        .map_or(0.0, |sm| sm.engage_speed);
     let sd_rows = data.contact.soil.as_ref().map(|sd| (sd.rows, sd.lambda));
     if let Some((_, lambda)) = &sd_rows {
         x[..SOIL_ROWS].copy_from_slice(lambda);
@@ -207,7 +219,7 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
         let mut scale: f64 = 0.0;
         for k in 0..n {
             let gkk = data.imp_g[k * n + k];
-            if !active(k, &data.imp_rhs) || !(gkk > 0.0) {
+            if !active(k, &data.imp_rhs) || gkk.is_nan() || gkk <= 0.0 {
                 continue;
             }
             let w = data.imp_rhs[k]

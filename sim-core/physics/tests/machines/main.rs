@@ -5,4 +5,3 @@ mod excavator_variants;
 mod harvester;
 mod projection_cost;
 mod trench_cycles;
-mod zz_debug;
