@@ -32,13 +32,12 @@
   <contact>
     <!-- Steel track shoes on firm ground: K gives ~5 mm static sink with a quarter of the
          machine's weight on each of the four shoes; LuGre for stiction, so the machine
-         stands and the upper structure slews against the tracks' grip. The bristle damping
-         sigma1 is 30 s/m, not the default 2 sqrt(sigma0/g) = 64: the contact force is held
-         over the step, and the damping c = sigma1 Fn of the whole machine's weight acting on
-         the carriage's own yaw inertia must keep c r^2 h / I below 2 (at 64 it is at the
-         limit: the carriage yaw and the slew zigzag from step to step while slewing). -->
+         stands and the upper structure slews against the tracks' grip. sigma0 and sigma1 at
+         their defaults (1e4 1/m, 2 sqrt(sigma0/g) = 64 s/m): the step makes the contact
+         forces implicit in the end velocity, so the physical bristle damping is stable also
+         when the bucket in the soil pins the machine (docs/model-format.md, "Tracks"). -->
     <material name="track_ground" stiffness="1e7" damping="2e5" friction="lugre"
-              mu_coulomb="0.6" mu_static="0.7" stribeck_velocity="0.05" sigma1="30"/>
+              mu_coulomb="0.6" mu_static="0.7" stribeck_velocity="0.05"/>
     <!-- Steel on steel or on the pole: stiff, damped about critically for the ~3 t that the
          boom, arm and bucket put behind an impact (a machine part does not bounce off a
          pole), Coulomb friction. -->

@@ -190,13 +190,24 @@ pub struct Data {
     pub(crate) imp_work: f64,
 }
 
+/// Capacity of stage 4b's rows (`step::soil_limit`): the soil's slots and three per
+/// contact pair.
+fn implicit_rows(model: &Model) -> usize {
+    let soil = if model.contact.soil.is_some() {
+        crate::terrain::bucket::SOIL_ROWS
+    } else {
+        0
+    };
+    soil + 3 * model.contact.pairs.len()
+}
+
 impl Data {
     /// Buffers at the initial coordinates, loops not yet closed: allocation only.
     /// [`Data::new`] (in [`crate::step`]) allocates, resets and assembles.
     pub fn unassembled(model: &Model) -> Data {
         let nb = model.bodies.len();
         let (nv, nc) = (model.nv, model.nc);
-        let rows = crate::step::implicit_rows(model);
+        let rows = implicit_rows(model);
         Data {
             time: 0.0,
             q: model.q0.clone(),

@@ -659,20 +659,27 @@ mod tests {
         op.command(&q, 0.0);
         // Return: at the start the machine is in the first lane already.
         let c = op.command(&q, 0.001);
-        // Reach: boom down (0.6 -> 0.32), arm out (-2.0 -> -1.07), bucket open (0 -> 0.2).
+        // Reach: the boom held high (0.6), arm out (-2.0 -> -1.07), bucket open (0 -> 0.2).
         assert!(
-            c.channels[1] < -0.9 && c.channels[2] > 0.9 && c.channels[3] > 0.5,
+            c.channels[1].abs() < 0.1 && c.channels[2] > 0.9 && c.channels[3] > 0.5,
             "{:?}",
             c.channels
         );
         assert_eq!(op.phase().name, "reach");
-        for (k, x) in [(1, 0.32), (2, -1.07), (3, 0.2)] {
+        for (k, x) in [(2, -1.07), (3, 0.2)] {
             q[op.q_index[k]] = x;
         }
         // There, and the dwell (0.3 s) passes.
         op.command(&q, 0.5);
         assert_eq!(op.phase().name, "reach");
         op.command(&q, 0.85);
+        assert_eq!(op.phase().name, "lower");
+        // Lower: boom down (0.6 -> 0.32).
+        let c = op.command(&q, 0.86);
+        assert!(c.channels[1] < -0.9, "{:?}", c.channels);
+        q[op.q_index[1]] = 0.32;
+        op.command(&q, 0.9);
+        op.command(&q, 1.05);
         assert_eq!(op.phase().name, "penetrate");
         // Time limit.
         op.command(&q, 10.0);

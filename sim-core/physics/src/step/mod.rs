@@ -34,16 +34,6 @@ mod integrate;
 mod reset;
 mod soil_limit;
 
-/// Capacity of stage 4b's rows: the soil's slots and three per contact pair.
-pub(crate) fn implicit_rows(model: &Model) -> usize {
-    let soil = if model.contact.soil.is_some() {
-        crate::terrain::bucket::SOIL_ROWS
-    } else {
-        0
-    };
-    soil + 3 * model.contact.pairs.len()
-}
-
 pub use crate::data::{Command, Data, Fault, FaultKind, MAX_CHANNELS, RUNAWAY_SPEED, Warnings};
 
 use crate::contact;

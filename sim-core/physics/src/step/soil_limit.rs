@@ -18,9 +18,7 @@
 //! (a friction row's bounds move with its normal's `λ`), by projected Gauss-Seidel:
 //! `λ_k ← clamp(λ_k − w_k / (h G_kk), lo_k, hi_k)`, warm-started with the last step's `λ`,
 //! to a relative change of 1e-10 or [`SWEEPS`] sweeps. Then `z̈ += A⁻¹ Jᵀ λ`. Friction
-//! rows are regularized: below the engagement speed `v_e` they act as the implicit damper
-//! `λ = -(μ λ_n / v_e) w` (the row's equation `w + r λ = 0`, `r = v_e / (μ λ_n)`), which
-//! reaches the Coulomb bound at `v_e`.
+//! sticks exactly below its bound (a bucket resting in the trench does not creep).
 //!
 //! Cost: one back-substitution per active row for `A⁻¹ Jᵀ` (at most ten), the ≤ 10 × 10
 //! `G`, and the sweeps. Nothing depends on the speed, so a stalled bucket is held exactly,
@@ -178,11 +176,6 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
     // Start values: the soil's last reactions (warm start), no contact correction.
     let x = &mut data.imp_x;
     x[..n].fill(0.0);
-    let engage = model
-        .contact
-        .soil
-        .as_ref()
-        .map_or(0.0, |sm| sm.engage_speed);
     let sd_rows = data.contact.soil.as_ref().map(|sd| (sd.rows, sd.lambda));
     if let Some((_, lambda)) = &sd_rows {
         x[..SOIL_ROWS].copy_from_slice(lambda);
@@ -230,14 +223,7 @@ pub(crate) fn limit_soil(model: &Model, data: &mut Data) {
                     .sum::<f64>();
             let (lo, hi) = bounds(k, x);
             let new = if k < soil_rows {
-                // Soil friction sticks viscously below the engagement speed (`w = -r λ`,
-                // reaching the Coulomb bound at `v_e`).
-                let r = if k >= ROW_FRICTION && hi > 0.0 {
-                    engage / hi
-                } else {
-                    0.0
-                };
-                x[k] - (w + r * x[k]) / (h * gkk + r)
+                x[k] - w / (h * gkk)
             } else {
                 let r = &rows[k - soil_rows];
                 let inv_c = 1.0 / r.c;

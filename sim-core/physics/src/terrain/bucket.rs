@@ -709,7 +709,9 @@ pub fn step(
     // An edge that trails (the bucket moves back first) cuts nothing; an edge that leads
     // but does not cut (mouth away from the motion) pushes the soil ahead, if the motion
     // has a horizontal part to push it along.
-    let sweeps = cutting || (depth > 0.0 && speed > 1e-9 && lead > -LEAD_SIN && an > 0.1);
+    // A stalled edge (below 1 mm/s) sweeps nothing: it is where it cut last.
+    let moving = speed > 1e-3;
+    let sweeps = moving && (cutting || (depth > 0.0 && lead > -LEAD_SIN && an > 0.1));
     let removed = if sweeps {
         sweep(
             &mut data.bed,
