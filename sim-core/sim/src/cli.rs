@@ -412,6 +412,29 @@ pub enum StudySub {
     /// next three values and, with --write, generate their variant folders and add them to
     /// the machine's slot.
     Refine(RefineArgs),
+    /// Merge the job records of plan runs (shards, nodes, Ray tasks) into one study
+    ///
+    /// Reads DIR/jobs/*.rec and DIR/series/ of every DIR, checks that every job of the plan
+    /// is there (once, or with the same metrics), and writes metrics.csv, summary.md,
+    /// timing.csv, series/ and the plots into --out, in the plan's job order
+    /// (docs/study-plan.md).
+    Gather(GatherArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct GatherArgs {
+    /// The plan the jobs ran
+    #[arg(long, value_name = "FILE")]
+    pub plan: PathBuf,
+    /// Output folder
+    #[arg(short, long, value_name = "DIR", default_value = "study")]
+    pub out: PathBuf,
+    /// The folders holding jobs/ and series/ (each a `--shard` or `--job` output)
+    #[arg(value_name = "DIR", required = true)]
+    pub parts: Vec<PathBuf>,
+    /// No summary line
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -460,6 +483,24 @@ pub struct StudyArgs {
     /// clearances get a distribution; the same seed gives bit-identical results
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10000))]
     pub seeds: Option<u32>,
+    /// Run a study plan file (docs/study-plan.md) instead: its slots, parameters, soils,
+    /// seeds and cycle; every job, then the gather into --out
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["model", "sweep", "variant", "cycle", "cycles", "seconds", "arm_cylinder", "series_hz", "no_plots", "seeds"])]
+    pub plan: Option<PathBuf>,
+    /// With --plan: run only shard K of N (job i when i mod N = K, K from 0) and write its
+    /// records into --out (no gather: `sim study gather`)
+    #[arg(long, value_name = "K/N", requires = "plan", conflicts_with = "job", value_parser = shard_arg)]
+    pub shard: Option<(u64, u64)>,
+    /// With --plan: run only this job (an id of --list-jobs) and write its record into --out
+    #[arg(long, value_name = "ID", requires = "plan")]
+    pub job: Option<String>,
+    /// With --plan: print the plan's jobs as JSON lines and exit
+    #[arg(long, requires = "plan", conflicts_with_all = ["shard", "job"])]
+    pub list_jobs: bool,
+}
+
+fn shard_arg(s: &str) -> Result<(u64, u64), String> {
+    study::plan::parse_shard(s)
 }
 
 fn sweep_arg(s: &str) -> Result<(String, Option<Vec<String>>), String> {

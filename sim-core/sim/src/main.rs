@@ -29,6 +29,9 @@ enum Job {
     Replay(sim::record::replay::ReplayConfig),
     Study(Box<sim::study::StudyConfig>),
     Refine(Box<sim::study::refine::RefineConfig>),
+    Plan(Box<sim::study::jobs::PlanRun>),
+    ListJobs(std::path::PathBuf),
+    Gather(sim::cli::GatherArgs),
     Ctl(sim::cli::CtlArgs),
 }
 
@@ -102,6 +105,26 @@ fn job(cli: Cli) -> Job {
         }
         Some(Command::Study(s)) => match s.refine {
             Some(StudySub::Refine(r)) => Job::Refine(Box::new(r.into_config())),
+            Some(StudySub::Gather(g)) => Job::Gather(g),
+            None if s.study.plan.is_some() => {
+                let a = s.study;
+                let plan = a.plan.unwrap_or_default();
+                if a.list_jobs {
+                    return Job::ListJobs(plan);
+                }
+                use sim::study::jobs::{PlanRun, Select};
+                Job::Plan(Box::new(PlanRun {
+                    plan,
+                    out: a.out,
+                    select: match (a.shard, a.job) {
+                        (Some((k, n)), _) => Select::Shard(k, n),
+                        (None, Some(id)) => Select::Job(id),
+                        (None, None) => Select::All,
+                    },
+                    threads: a.threads.map(usize::from),
+                    quiet: a.quiet,
+                }))
+            }
             None => {
                 if let Err(e) = check_choices(&s.study.model(), &s.study.variant, &s.study.sweep) {
                     refuse(&e)
@@ -117,6 +140,22 @@ fn job(cli: Cli) -> Job {
                 std::process::exit(1)
             }
         },
+    }
+}
+
+/// A plan run's exit: 0, [`sim::study::EXIT_MODEL_ERROR`] for an error of the model, plan or
+/// cycle (the same on every node: not worth a retry), 1 for anything else.
+fn plan_exit(r: Result<(), sim::study::StudyError>) -> ExitCode {
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sim: {e}");
+            if e.is_model_error() {
+                ExitCode::from(sim::study::EXIT_MODEL_ERROR)
+            } else {
+                ExitCode::FAILURE
+            }
+        }
     }
 }
 
@@ -165,6 +204,27 @@ fn main() -> ExitCode {
             }
             Err(e) => Err(e.into()),
         },
+        Job::Plan(c) => return plan_exit(sim::study::jobs::run(&c).map(|_| ())),
+        Job::ListJobs(p) => {
+            return plan_exit(sim::study::plan::Plan::load(&p).map_err(Into::into).map(|plan| {
+                for j in plan.jobs() {
+                    sim::outln!("{}", sim::study::plan::job_json(&j));
+                }
+            }));
+        }
+        Job::Gather(g) => {
+            return plan_exit(sim::study::jobs::gather(&g.plan, &g.out, &g.parts).map(|r| {
+                if !g.quiet {
+                    sim::outln!(
+                        "sim study gather: {} jobs from {} folder(s); wrote {} ({})",
+                        r.runs.len(),
+                        g.parts.len(),
+                        g.out.display(),
+                        r.files.join(", ")
+                    );
+                }
+            }));
+        }
         Job::Refine(c) => sim::study::refine::run(&c)
             .map(|o| {
                 for line in sim::study::refine::report_lines(&c, &o) {

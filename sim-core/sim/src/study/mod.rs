@@ -21,8 +21,10 @@
 //! docs/study.md has the columns, the cycle format and an example.
 
 pub mod cycle;
+pub mod jobs;
 pub mod measures;
 pub mod metrics;
+pub mod plan;
 pub mod plots;
 pub mod refine;
 pub mod report;
@@ -77,7 +79,35 @@ pub enum StudyError {
     File(FileError),
     /// A worker thread panicked: its results are missing.
     WorkerPanicked,
+    /// A plan's job could not be set up (its parameters could not be written).
+    Job { id: String, error: String },
+    /// `--job ID` names no job of the plan.
+    NoJob { id: String, count: u64 },
+    /// The records of a gather are incomplete, of another plan, or disagree.
+    Gather(String),
 }
+
+impl StudyError {
+    /// An error of the model, the plan or the cycle: running the same job again, on any
+    /// node, fails the same way (the Ray driver does not retry it: `sim` exits with
+    /// [`EXIT_MODEL_ERROR`]).
+    pub fn is_model_error(&self) -> bool {
+        matches!(
+            self,
+            StudyError::Load(_)
+                | StudyError::Variant { .. }
+                | StudyError::Sweep(_)
+                | StudyError::Cycle(_)
+                | StudyError::ArmCylinder(_)
+                | StudyError::Job { .. }
+                | StudyError::NoJob { .. }
+                | StudyError::SeriesRate(_)
+        )
+    }
+}
+
+/// `sim study --plan`'s exit status for a model, plan or cycle error (any other failure: 1).
+pub const EXIT_MODEL_ERROR: u8 = 3;
 
 impl fmt::Display for StudyError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -90,6 +120,13 @@ impl fmt::Display for StudyError {
             StudyError::ArmCylinder(e) => write!(f, "{e}"),
             StudyError::File(e) => write!(f, "{e}"),
             StudyError::WorkerPanicked => write!(f, "a study worker panicked"),
+            StudyError::Job { id, error } => write!(f, "job {id}: {error}"),
+            StudyError::NoJob { id, count } => write!(
+                f,
+                "--job {id}: the plan has no such job (its {count} jobs are j000000 to {})",
+                plan::job_id(count.saturating_sub(1))
+            ),
+            StudyError::Gather(e) => write!(f, "gather: {e}"),
         }
     }
 }
@@ -102,7 +139,11 @@ impl std::error::Error for StudyError {
             StudyError::Cycle(e) => Some(e),
             StudyError::ArmCylinder(e) => Some(e),
             StudyError::File(e) => Some(e),
-            StudyError::SeriesRate(_) | StudyError::WorkerPanicked => None,
+            StudyError::SeriesRate(_)
+            | StudyError::WorkerPanicked
+            | StudyError::Job { .. }
+            | StudyError::NoJob { .. }
+            | StudyError::Gather(_) => None,
         }
     }
 }

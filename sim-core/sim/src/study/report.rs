@@ -92,8 +92,19 @@ pub fn metric_value(m: &Metrics, column: &str) -> Option<f64> {
 /// The CSV text of the metrics (written by the `csv` crate: a label or a warning with a
 /// comma or a quote is quoted).
 pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
+    metrics_csv_jobs(slots, rows, None)
+}
+
+/// [`metrics_csv`] of a plan run (`ids`: the jobs' ids, one per row): a `job` column first
+/// and `wall_s` left empty, so that the table is the same bytes whichever node ran a job
+/// (docs/study-plan.md).
+pub fn metrics_csv_jobs(slots: &[String], rows: &[Metrics], ids: Option<&[String]>) -> String {
     let pairs = pair_names(rows);
-    let mut header: Vec<String> = vec!["variant".to_owned()];
+    let mut header: Vec<String> = Vec::new();
+    if ids.is_some() {
+        header.push("job".to_owned());
+    }
+    header.push("variant".to_owned());
     header.extend(slots.iter().cloned());
     for c in METRIC_COLUMNS {
         header.push(c.to_string());
@@ -102,8 +113,12 @@ pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
         }
     }
     let mut records = vec![header];
-    for m in rows {
-        let mut r = vec![m.label()];
+    for (k, m) in rows.iter().enumerate() {
+        let mut r = Vec::new();
+        if let Some(ids) = ids {
+            r.push(ids.get(k).cloned().unwrap_or_default());
+        }
+        r.push(m.label());
         for sl in slots {
             let v = m
                 .choices
@@ -118,6 +133,7 @@ pub fn metrics_csv(slots: &[String], rows: &[Metrics]) -> String {
                 "fault" => r.push(m.fault.clone().unwrap_or_default()),
                 "dumps" => r.push(m.dumps.to_string()),
                 "seed" => r.push(m.seed.map_or_else(String::new, |s| s.to_string())),
+                "wall_s" if ids.is_some() => r.push(String::new()),
                 "collisions_total" => {
                     r.push(m.collisions_total().to_string());
                     for i in 0..pairs.len() {
