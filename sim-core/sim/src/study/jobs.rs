@@ -342,9 +342,16 @@ pub fn run_job(sh: &Shared, job: &Job, out: &Path, progress: impl FnMut(u64)) ->
     for (s, v) in plan.fixed.iter().chain(job.choices.iter()) {
         l = l.variant(s, v);
     }
-    let loaded = l.load();
+    let mut loaded = l.load();
     if model_dir.is_some() {
         let _ = std::fs::remove_dir_all(&scratch);
+        let _ = std::fs::remove_dir(out.join(".scratch"));
+        // The error names the machine's own file (the parameters are in the message).
+        if let Err(e) = &mut loaded
+            && let Ok(rel) = e.location.file.strip_prefix(&scratch)
+        {
+            e.location.file = plan.model.join(rel);
+        }
     }
     let model = loaded.map_err(|error| StudyError::Variant {
         choices: job

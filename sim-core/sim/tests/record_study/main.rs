@@ -3,6 +3,7 @@
 
 mod record_replay;
 mod robust_replay;
+mod study_plan;
 mod study_sweep;
 
 /// The `sim` binary of this package.

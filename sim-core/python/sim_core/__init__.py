@@ -1,0 +1,1 @@
+"""Python side of the machine simulator (the Ray driver of design studies: study_ray)."""

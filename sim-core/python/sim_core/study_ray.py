@@ -1,0 +1,314 @@
+"""Run a study plan on a Ray cluster: one Ray task per job, the rows gathered by `sim`.
+
+    sim-study-ray --plan study.xml --out study [--address HOST:PORT] [--sim PATH]
+
+The driver does not interpret the plan: `sim study --plan FILE --list-jobs` lists the jobs
+(JSON lines), each Ray task (named by its job id, as the dashboard shows it) runs
+`sim study --plan FILE --job ID` on its node and returns the job's record and series, and
+`sim study gather` writes metrics.csv, summary.md, timing.csv and the plots, exactly as a
+local `sim study --plan FILE` does. The `sim` binary, the plan and the model must be at the
+same paths on every node (a shared folder, or the same checkout).
+
+Faults: a worker process or node that dies under a task has the task run again elsewhere
+(Ray's `max_retries`, `--max-retries`); a `sim` that dies of a signal is retried the same
+way. A job that fails with a model error (`sim` exits 3: the plan, the model or the cycle
+is wrong, and would be on any node) is not retried: it is reported with `sim`'s message.
+The retry count is printed and written to OUT/ray.json.
+
+docs/study.md ("A study on Ray") and docs/study-plan.md describe the plan and the outputs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+#: `sim study --plan`'s exit status for a model, plan or cycle error (sim::study::EXIT_MODEL_ERROR).
+EXIT_MODEL_ERROR = 3
+
+
+class ModelError(Exception):
+    """`sim` refused the job for an error of the model, the plan or the cycle."""
+
+    def __init__(self, job_id: str, message: str):
+        super().__init__(f"job {job_id}: {message}")
+        self.job_id = job_id
+        self.message = message
+
+    def __reduce__(self):
+        return (ModelError, (self.job_id, self.message))
+
+
+class SimCrashed(Exception):
+    """`sim` ended for another reason (a signal, an I/O error): worth another try."""
+
+    def __init__(self, job_id: str, status: int, message: str):
+        super().__init__(f"job {job_id}: sim exited with {status}: {message}")
+        self.job_id = job_id
+        self.status = status
+        self.message = message
+
+    def __reduce__(self):
+        return (SimCrashed, (self.job_id, self.status, self.message))
+
+
+def _die_with_parent():
+    """The `sim` child is killed when the Ray worker running it dies (Linux)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001 - not Linux: the child simply outlives a killed worker
+        pass
+
+
+def list_jobs(sim: str, plan: str) -> list[dict]:
+    """The plan's jobs, as `sim study --plan FILE --list-jobs` prints them."""
+    p = subprocess.run(
+        [sim, "study", "--plan", plan, "--list-jobs"], capture_output=True, text=True
+    )
+    if p.returncode != 0:
+        raise ModelError("(plan)", p.stderr.strip()) if p.returncode == EXIT_MODEL_ERROR else (
+            RuntimeError(f"sim study --list-jobs exited {p.returncode}: {p.stderr.strip()}")
+        )
+    return [json.loads(line) for line in p.stdout.splitlines() if line.strip()]
+
+
+def run_one(sim: str, plan: str, job_id: str) -> dict:
+    """Runs one job with `sim` in a temporary folder; returns its record and series."""
+    with tempfile.TemporaryDirectory(prefix=f"sim-{job_id}-") as d:
+        p = subprocess.run(
+            [sim, "study", "--plan", plan, "--job", job_id, "--out", d, "-q"],
+            capture_output=True,
+            text=True,
+            preexec_fn=_die_with_parent,
+        )
+        if p.returncode == EXIT_MODEL_ERROR:
+            raise ModelError(job_id, p.stderr.strip())
+        if p.returncode != 0:
+            raise SimCrashed(job_id, p.returncode, p.stderr.strip())
+        with open(os.path.join(d, "jobs", f"{job_id}.rec"), encoding="utf-8") as f:
+            record = f.read()
+        series_name = next(
+            line.split("\t", 1)[1] for line in record.splitlines() if line.startswith("series\t")
+        )
+        with open(os.path.join(d, "series", series_name), encoding="utf-8") as f:
+            series = f.read()
+    return {"id": job_id, "record": record, "series_name": series_name, "series": series}
+
+
+def _progress(total: int, quiet: bool):
+    """A tqdm bar when tqdm is installed, else a plain counter on stderr."""
+    if quiet:
+        return None, lambda: None, lambda: None
+    try:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="job", desc="sim study", file=sys.stderr)
+        return bar, lambda: bar.update(1), bar.close
+    except ImportError:
+        done = [0]
+
+        def tick():
+            done[0] += 1
+            print(f"sim study: {done[0]}/{total} jobs", file=sys.stderr, flush=True)
+
+        return None, tick, lambda: None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="sim-study-ray", description="Run a sim study plan on a Ray cluster."
+    )
+    ap.add_argument("--plan", required=True, help="the study plan file (docs/study-plan.md)")
+    ap.add_argument("--out", default="study", help="output folder [study]")
+    ap.add_argument("--sim", default=None, help="the sim binary [sim on the PATH]")
+    ap.add_argument("--address", default=None, help="the Ray cluster [RAY_ADDRESS, else auto]")
+    ap.add_argument("--max-retries", type=int, default=3, help="retries of a job whose worker died [3]")
+    ap.add_argument("--parquet", action="store_true", help="also write metrics.parquet (pyarrow)")
+    ap.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    a = ap.parse_args(argv)
+
+    sim = a.sim or shutil.which("sim")
+    if not sim:
+        print("sim-study-ray: no sim binary (give --sim PATH)", file=sys.stderr)
+        return 2
+    sim = os.path.abspath(sim)
+    plan = os.path.abspath(a.plan)
+    out = os.path.abspath(a.out)
+    try:
+        jobs = list_jobs(sim, plan)
+    except ModelError as e:
+        print(f"sim-study-ray: {e.message}", file=sys.stderr)
+        return EXIT_MODEL_ERROR
+    except RuntimeError as e:
+        print(f"sim-study-ray: {e}", file=sys.stderr)
+        return 1
+
+    import ray
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    t0 = time.monotonic()
+    ray.init(address=a.address or os.environ.get("RAY_ADDRESS") or "auto", log_to_driver=False)
+    here = ray.get_runtime_context().get_node_id()
+
+    @ray.remote(num_cpus=0)
+    class Attempts:
+        """Counts the attempts of each job (the driver's node: it outlives worker nodes)."""
+
+        def __init__(self):
+            self.n: dict[str, int] = {}
+
+        def start(self, job_id: str) -> int:
+            self.n[job_id] = self.n.get(job_id, 0) + 1
+            return self.n[job_id]
+
+        def all(self) -> dict:
+            return dict(self.n)
+
+    attempts = Attempts.options(
+        scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=here, soft=False)
+    ).remote()
+
+    @ray.remote(num_cpus=1)
+    def sim_job(sim: str, plan: str, job_id: str, counter) -> dict:
+        ray.get(counter.start.remote(job_id))
+        r = run_one(sim, plan, job_id)
+        r["node"] = ray.get_runtime_context().get_node_id()
+        r["pid"] = os.getpid()
+        return r
+
+    refs = {}
+    for j in jobs:
+        ref = sim_job.options(
+            name=j["id"], max_retries=a.max_retries, retry_exceptions=[SimCrashed]
+        ).remote(sim, plan, j["id"], attempts)
+        refs[ref] = j["id"]
+
+    os.makedirs(os.path.join(out, "jobs"), exist_ok=True)
+    os.makedirs(os.path.join(out, "series"), exist_ok=True)
+    bar, tick, close = _progress(len(jobs), a.quiet)
+    failed: dict[str, str] = {}
+    model_errors = 0
+    per_node: dict[str, int] = {}
+    pending = list(refs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        for ref in done:
+            jid = refs[ref]
+            try:
+                r = ray.get(ref)
+            except ModelError as e:  # Ray's task error is also an instance of the cause
+                failed[jid] = f"model error: {e.message}"
+                model_errors += 1
+            except ray.exceptions.RayTaskError as e:
+                cause = e.cause if hasattr(e, "cause") else e
+                if isinstance(cause, ModelError):
+                    failed[jid] = f"model error: {cause.message}"
+                    model_errors += 1
+                else:
+                    failed[jid] = str(cause).strip().splitlines()[-1] if str(cause).strip() else repr(cause)
+            except ray.exceptions.RayError as e:
+                failed[jid] = f"{type(e).__name__}: its worker died {a.max_retries + 1} times"
+            else:
+                with open(os.path.join(out, "series", r["series_name"]), "w", encoding="utf-8") as f:
+                    f.write(r["series"])
+                tmp = os.path.join(out, "jobs", f".{jid}.rec.tmp")
+                with open(tmp, "w", encoding="utf-8") as f:
+                    f.write(r["record"])
+                os.replace(tmp, os.path.join(out, "jobs", f"{jid}.rec"))
+                per_node[r["node"]] = per_node.get(r["node"], 0) + 1
+            tick()
+    close()
+    counts = ray.get(attempts.all.remote())
+    retries = sum(max(0, n - 1) for n in counts.values())
+    wall = time.monotonic() - t0
+    report = {
+        "jobs": len(jobs),
+        "done": len(jobs) - len(failed),
+        "retries": retries,
+        "attempts": counts,
+        "failed": failed,
+        "jobs_per_node": per_node,
+        "wall_s": wall,
+    }
+    ray.shutdown()
+    with open(os.path.join(out, "ray.json"), "w", encoding="utf-8") as f:
+        json.dump(report, f, indent=1, sort_keys=True)
+    for jid in sorted(failed):
+        print(f"sim-study-ray: {jid} failed: {failed[jid]}", file=sys.stderr)
+    if failed:
+        print(
+            f"sim-study-ray: {len(failed)} of {len(jobs)} jobs failed ({retries} retries); "
+            f"their records are missing from {out}/jobs",
+            file=sys.stderr,
+        )
+        return EXIT_MODEL_ERROR if model_errors == len(failed) else 1
+    g = subprocess.run(
+        [sim, "study", "gather", "--plan", plan, "--out", out, out, "-q"],
+        capture_output=True,
+        text=True,
+    )
+    if g.returncode != 0:
+        print(f"sim-study-ray: gather: {g.stderr.strip()}", file=sys.stderr)
+        return 1
+    files = ["metrics.csv", "summary.md", "timing.csv", "series/", "ray.json"]
+    if a.parquet:
+        write_parquet(os.path.join(out, "metrics.csv"), os.path.join(out, "metrics.parquet"))
+        files.append("metrics.parquet")
+    print(
+        f"sim-study-ray: {len(jobs)} jobs on {len(per_node)} nodes "
+        f"({', '.join(str(n) for n in sorted(per_node.values(), reverse=True))} jobs per node), "
+        f"{retries} retries, {wall:.1f} s wall; wrote {out} ({', '.join(files)})"
+    )
+    return 0
+
+
+def write_parquet(csv_path: str, parquet_path: str) -> None:
+    """metrics.csv as Parquet, the same columns (text columns as strings, the rest doubles,
+    empty cells null)."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+    import pyarrow.parquet as pq
+
+    with open(csv_path, encoding="utf-8") as f:
+        header = f.readline().rstrip("\n").split(",")
+    text = {"job", "variant", "warnings", "fault", "soil"}
+    table = pcsv.read_csv(csv_path)
+    slots = header[2 : header.index("seed")] if "seed" in header else []
+    types = {}
+    for c in header:
+        if c in text or c in slots and not _numeric(table.column(c)):
+            types[c] = pa.string()
+        elif c in ("seed", "dumps") or c.startswith("collisions"):
+            types[c] = pa.int64()
+        else:
+            types[c] = pa.float64()
+    table = pcsv.read_csv(
+        csv_path,
+        convert_options=pcsv.ConvertOptions(
+            column_types=types, strings_can_be_null=False, quoted_strings_can_be_null=False
+        ),
+    )
+    pq.write_table(table, parquet_path)
+
+
+def _numeric(col) -> bool:
+    import pyarrow as pa
+
+    return pa.types.is_integer(col.type) or pa.types.is_floating(col.type)
+
+
+if __name__ == "__main__":
+    # Through the installed module, so that Ray pickles the task and the exceptions by
+    # reference (sim_core.study_ray), not as copies of __main__'s.
+    from sim_core.study_ray import main as _main
+
+    sys.exit(_main())
