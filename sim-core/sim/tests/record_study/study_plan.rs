@@ -316,7 +316,7 @@ impl Cluster {
                 return;
             }
             assert!(
-                t0.elapsed() < Duration::from_secs(90),
+                t0.elapsed() < Duration::from_secs(150),
                 "ray start did not start: {text}"
             );
             std::thread::sleep(Duration::from_millis(100));
@@ -335,6 +335,9 @@ impl Cluster {
             // Ray's token authentication, with a token of this cluster only.
             ("RAY_AUTH_TOKEN".to_owned(), token),
             ("RAY_USAGE_STATS_ENABLED".to_owned(), "0".to_owned()),
+            // A raylet has 30 s to register by default: not always enough on a busy
+            // 2-core machine.
+            ("RAY_raylet_start_wait_time_s".to_owned(), "120".to_owned()),
             // The workers import the driver's module (sim_core.study_ray) from the checkout.
             ("PYTHONPATH".to_owned(), py.display().to_string()),
         ];
@@ -384,9 +387,10 @@ impl Cluster {
                 &format!("worker{k}.log"),
             );
             c.workers.push(w);
+            // One node at a time: two raylets registering at once on a loaded 2-core
+            // machine can miss Ray's registration timeout.
+            c.wait_started(&format!("worker{k}.log"));
         }
-        c.wait_started("worker0.log");
-        c.wait_started("worker1.log");
         c
     }
 
@@ -493,6 +497,10 @@ fn ray_cluster_gathers_the_local_table_and_survives_a_killed_worker() {
     assert!(out1.join("metrics.parquet").is_file());
     let r = ray_report(&out1);
     assert_eq!(r["done"], 27, "{r}");
+    eprintln!(
+        "ray run 1: {} jobs, {} retries, {:.1} s wall, jobs per node {}",
+        r["done"], r["retries"], r["wall_s"].as_f64().unwrap_or(0.0), r["jobs_per_node"]
+    );
 
     // 2. A worker process on a worker node killed by its PID while it runs a job.
     let out2 = dir.join("ray2");
@@ -501,10 +509,18 @@ fn ray_cluster_gathers_the_local_table_and_survives_a_killed_worker() {
     assert_eq!(raylets.len(), 2, "the worker nodes' raylets");
     let t0 = Instant::now();
     let killed = loop {
-        let busy = processes()
-            .into_iter()
-            .find(|(_, pp, cmd)| raylets.contains(pp) && cmd.starts_with("ray::j0"));
-        if let Some((pid, _, cmd)) = busy {
+        // A worker of a worker node whose `sim` child is running: mid-job for sure (a
+        // worker's title keeps the task's name for a moment after the task returned).
+        let ps = processes();
+        let busy = ps.iter().find(|(pid, pp, cmd)| {
+            raylets.contains(pp)
+                && cmd.starts_with("ray::j0")
+                && ps
+                    .iter()
+                    .any(|(_, cp, c)| cp == pid && c.contains(" study --plan "))
+        });
+        if let Some((pid, _, cmd)) = busy.cloned() {
+            let cmd = cmd.trim().to_owned();
             // SAFETY: kill(2) on a Ray worker of this test's cluster.
             unsafe {
                 libc::kill(pid, libc::SIGKILL);
@@ -516,12 +532,16 @@ fn ray_cluster_gathers_the_local_table_and_survives_a_killed_worker() {
             "the driver ended before a worker ran a job"
         );
         assert!(t0.elapsed() < Duration::from_secs(120), "no worker ran a job");
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     };
     let o = drv.wait_with_output().expect("driver");
     assert!(o.status.success(), "killed {killed:?}: {o:?}");
     let r = ray_report(&out2);
     assert!(r["retries"].as_u64().unwrap_or(0) >= 1, "killed {killed:?}: {r}");
+    eprintln!(
+        "ray run 2: killed worker {killed:?}; {} jobs, {} retries, {:.1} s wall",
+        r["done"], r["retries"], r["wall_s"].as_f64().unwrap_or(0.0)
+    );
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("{} retries", r["retries"])));
     assert_eq!(read(&out2.join("metrics.csv")), table, "killed {killed:?}");
 
