@@ -180,7 +180,11 @@ def main(argv: list[str] | None = None) -> int:
     @ray.remote(num_cpus=1)
     def sim_job(sim: str, plan: str, job_id: str, counter) -> dict:
         ray.get(counter.start.remote(job_id))
+        t = time.monotonic()
         r = run_one(sim, plan, job_id)
+        # The task's own time (the sim process included), against the job's wall_s in
+        # timing.csv: the per-job cost of running it as a process of a Ray task.
+        r["task_s"] = time.monotonic() - t
         r["node"] = ray.get_runtime_context().get_node_id()
         r["pid"] = os.getpid()
         return r
@@ -198,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     failed: dict[str, str] = {}
     model_errors = 0
     per_node: dict[str, int] = {}
+    task_s: dict[str, float] = {}
     pending = list(refs)
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
@@ -225,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
                     f.write(r["record"])
                 os.replace(tmp, os.path.join(out, "jobs", f"{jid}.rec"))
                 per_node[r["node"]] = per_node.get(r["node"], 0) + 1
+                task_s[jid] = r["task_s"]
             tick()
     close()
     counts = ray.get(attempts.all.remote())
@@ -237,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         "attempts": counts,
         "failed": failed,
         "jobs_per_node": per_node,
+        "task_s": task_s,
         "wall_s": wall,
     }
     ray.shutdown()

@@ -665,6 +665,18 @@ fn gather_loaded(
             }
             Err(e) => res.notes.push(format!("plots not written: {e}")),
         }
+        for p in &plan.parameters {
+            let Some(k) = slots.iter().position(|c| *c == p.name) else {
+                continue;
+            };
+            match super::plots::write_parameter(out, &p.name, k, &res.runs) {
+                Ok(files) => {
+                    pngs.extend(files.iter().filter(|f| f.ends_with(".png")).cloned());
+                    res.files.extend(files);
+                }
+                Err(e) => res.notes.push(format!("plot of {} not written: {e}", p.name)),
+            }
+        }
     }
     let step = plan.timestep;
     let facts = report::RunFacts {

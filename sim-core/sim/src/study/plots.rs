@@ -427,3 +427,151 @@ pub fn write_all(dir: &Path, slots: &[String], runs: &[VariantRun]) -> Result<Ve
     files.extend(write_chart(dir, "tradeoff", &trade)?);
     Ok(files)
 }
+
+/// One panel of [`ParameterChart`]: `(group, x, y)` points.
+struct Panel {
+    y_desc: String,
+    points: Vec<(String, f64, f64)>,
+}
+
+/// A continuous parameter against the metrics (a study plan's `<parameter>`): pick force
+/// above, fuel below; one colour per combination of the other columns (seeds pooled), a
+/// line through each group's mean at each value.
+struct ParameterChart {
+    name: String,
+    panels: Vec<Panel>,
+}
+
+impl Chart for ParameterChart {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        area.fill(&WHITE).map_err(err)?;
+        let parts = area.split_evenly((self.panels.len().max(1), 1));
+        for (panel, part) in self.panels.iter().zip(parts.iter()) {
+            let (mut xl, mut xh, mut yl, mut yh) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            for (_, x, y) in &panel.points {
+                xl = xl.min(*x);
+                xh = xh.max(*x);
+                yl = yl.min(*y);
+                yh = yh.max(*y);
+            }
+            let mut chart = ChartBuilder::on(part)
+                .caption(format!("{} against {}", panel.y_desc, self.name), (FONT, 18))
+                .margin(10)
+                .x_label_area_size(36)
+                .y_label_area_size(70)
+                .build_cartesian_2d(range(xl, xh), range(yl, yh))
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(self.name.as_str())
+                .y_desc(panel.y_desc.as_str())
+                .label_style((FONT, 13))
+                .draw()
+                .map_err(err)?;
+            let mut groups: Vec<&str> = Vec::new();
+            for (g, _, _) in &panel.points {
+                if !groups.contains(&g.as_str()) {
+                    groups.push(g);
+                }
+            }
+            for (gi, g) in groups.iter().enumerate() {
+                let pts: Vec<(f64, f64)> = panel
+                    .points
+                    .iter()
+                    .filter(|(h, _, _)| h == g)
+                    .map(|(_, x, y)| (*x, *y))
+                    .collect();
+                let mut xs: Vec<f64> = pts.iter().map(|p| p.0).collect();
+                xs.sort_by(f64::total_cmp);
+                xs.dedup();
+                let means: Vec<(f64, f64)> = xs
+                    .iter()
+                    .map(|x| {
+                        let ys: Vec<f64> =
+                            pts.iter().filter(|p| p.0 == *x).map(|p| p.1).collect();
+                        (*x, ys.iter().sum::<f64>() / ys.len() as f64)
+                    })
+                    .collect();
+                let c = color(gi);
+                chart
+                    .draw_series(LineSeries::new(means, c.stroke_width(2)))
+                    .map_err(err)?
+                    .label(g.to_string())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+                chart
+                    .draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))
+                    .map_err(err)?;
+            }
+            if groups.len() > 1 || !groups.first().is_some_and(|g| g.is_empty()) {
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font((FONT, 12))
+                    .draw()
+                    .map_err(err)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `parameter_<name>.png/.svg`: the parameter (column `k` of the choices) against the pick
+/// force and the fuel per tonne (fuel per hour when nothing was delivered).
+pub fn write_parameter(
+    dir: &Path,
+    name: &str,
+    k: usize,
+    runs: &[VariantRun],
+) -> Result<Vec<String>, String> {
+    font()?;
+    let x = |r: &VariantRun| r.metrics.choices.get(k).and_then(|c| c.1.parse::<f64>().ok());
+    let group = |r: &VariantRun| {
+        r.metrics
+            .choices
+            .iter()
+            .enumerate()
+            .filter(|(i, (s, _))| *i != k && s != "soil")
+            .map(|(_, (s, v))| format!("{s}={v}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let panel = |y_desc: &str, f: &dyn Fn(&VariantRun) -> Option<f64>| Panel {
+        y_desc: y_desc.to_owned(),
+        points: runs
+            .iter()
+            .filter_map(|r| Some((group(r), x(r)?, f(r)?)))
+            .collect(),
+    };
+    let mut panels = vec![panel("pick force (kN)", &|r| {
+        r.metrics.pick_force_dig_n.map(|v| v / 1e3)
+    })];
+    if runs.iter().any(|r| r.metrics.fuel_per_tonne_l.is_some()) {
+        panels.push(panel("fuel (L/t)", &|r| r.metrics.fuel_per_tonne_l));
+    } else {
+        panels.push(panel("fuel (L/h)", &|r| Some(r.metrics.fuel_per_hour_l)));
+    }
+    panels.retain(|p| !p.points.is_empty());
+    if panels.is_empty() {
+        return Ok(Vec::new());
+    }
+    let safe: String = name
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric() || "-_".contains(*c))
+        .collect();
+    write_chart(
+        dir,
+        &format!("parameter_{safe}"),
+        &ParameterChart {
+            name: name.to_owned(),
+            panels,
+        },
+    )
+}
