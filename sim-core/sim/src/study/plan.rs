@@ -315,7 +315,12 @@ fn points(params: &[Parameter], sampling: &Sampling) -> Vec<Vec<f64>> {
                         } else if k + 1 == p.levels {
                             p.max
                         } else {
-                            p.min + (p.max - p.min) * f64::from(k) / f64::from(p.levels - 1)
+                            // Rounded to 12 significant digits: 0.17, not 0.16999999999999998
+                            // (exact and the same on every machine: Rust's formatting and
+                            // parsing are correctly rounded).
+                            let x =
+                                p.min + (p.max - p.min) * f64::from(k) / f64::from(p.levels - 1);
+                            format!("{x:.11e}").parse().unwrap_or(x)
                         }
                     })
                     .collect();
