@@ -164,75 +164,80 @@ fn main() -> ExitCode {
     cli.log.init(Cli::command());
     let job = job(cli);
     // Each job's own error type; printed by its `Display`.
-    let result: Result<(), Box<dyn std::error::Error>> = match job {
-        Job::Run(c) => launcher::run(&c).map_err(Into::into),
-        Job::Solver(c) => solver::run(&c)
-            .map(|s| {
-                if !c.quiet {
-                    for line in solver::summary_lines(&s) {
+    let result: Result<(), Box<dyn std::error::Error>> =
+        match job {
+            Job::Run(c) => launcher::run(&c).map_err(Into::into),
+            Job::Solver(c) => solver::run(&c)
+                .map(|s| {
+                    if !c.quiet {
+                        for line in solver::summary_lines(&s) {
+                            sim::outln!("{line}");
+                        }
+                    }
+                })
+                .map_err(Into::into),
+            Job::Script(c) => script::run(&c).map(|_| ()).map_err(Into::into),
+            Job::Offline(c) => offline::run(&c).map_err(Into::into),
+            Job::Record(c) => sim::record::recorder::run(&c)
+                .map(|s| {
+                    if !c.quiet {
+                        sim::outln!("{}", sim::record::recorder::summary_line(&c, &s));
+                    }
+                })
+                .map_err(Into::into),
+            Job::Replay(c) => match sim::record::replay::run(&c) {
+                Ok(r) => {
+                    for line in sim::record::replay::report_lines(&r) {
                         sim::outln!("{line}");
                     }
+                    if r.first_mismatch.is_some() {
+                        return ExitCode::FAILURE;
+                    }
+                    Ok(())
                 }
-            })
-            .map_err(Into::into),
-        Job::Script(c) => script::run(&c).map(|_| ()).map_err(Into::into),
-        Job::Offline(c) => offline::run(&c).map_err(Into::into),
-        Job::Record(c) => sim::record::recorder::run(&c)
-            .map(|s| {
-                if !c.quiet {
-                    sim::outln!("{}", sim::record::recorder::summary_line(&c, &s));
-                }
-            })
-            .map_err(Into::into),
-        Job::Replay(c) => match sim::record::replay::run(&c) {
-            Ok(r) => {
-                for line in sim::record::replay::report_lines(&r) {
+                Err(e) => Err(e.into()),
+            },
+            Job::Study(c) => sim::study::run(&c).map(|_| ()).map_err(Into::into),
+            Job::Ctl(c) => match sim::app::ctl::run(&c.prefix, c.timeout, &c.request) {
+                Ok(line) => {
                     sim::outln!("{line}");
+                    Ok(())
                 }
-                if r.first_mismatch.is_some() {
-                    return ExitCode::FAILURE;
-                }
-                Ok(())
+                Err(e) => Err(e.into()),
+            },
+            Job::Plan(c) => return plan_exit(sim::study::jobs::run(&c).map(|_| ())),
+            Job::ListJobs(p) => {
+                return plan_exit(sim::study::plan::Plan::load(&p).map_err(Into::into).map(
+                    |plan| {
+                        for j in plan.jobs() {
+                            sim::outln!("{}", sim::study::plan::job_json(&j));
+                        }
+                    },
+                ));
             }
-            Err(e) => Err(e.into()),
-        },
-        Job::Study(c) => sim::study::run(&c).map(|_| ()).map_err(Into::into),
-        Job::Ctl(c) => match sim::app::ctl::run(&c.prefix, c.timeout, &c.request) {
-            Ok(line) => {
-                sim::outln!("{line}");
-                Ok(())
+            Job::Gather(g) => {
+                return plan_exit(
+                    sim::study::jobs::gather(&g.plan, &g.out, &g.parts).map(|r| {
+                        if !g.quiet {
+                            sim::outln!(
+                                "sim study gather: {} jobs from {} folder(s); wrote {} ({})",
+                                r.runs.len(),
+                                g.parts.len(),
+                                g.out.display(),
+                                r.files.join(", ")
+                            );
+                        }
+                    }),
+                );
             }
-            Err(e) => Err(e.into()),
-        },
-        Job::Plan(c) => return plan_exit(sim::study::jobs::run(&c).map(|_| ())),
-        Job::ListJobs(p) => {
-            return plan_exit(sim::study::plan::Plan::load(&p).map_err(Into::into).map(|plan| {
-                for j in plan.jobs() {
-                    sim::outln!("{}", sim::study::plan::job_json(&j));
-                }
-            }));
-        }
-        Job::Gather(g) => {
-            return plan_exit(sim::study::jobs::gather(&g.plan, &g.out, &g.parts).map(|r| {
-                if !g.quiet {
-                    sim::outln!(
-                        "sim study gather: {} jobs from {} folder(s); wrote {} ({})",
-                        r.runs.len(),
-                        g.parts.len(),
-                        g.out.display(),
-                        r.files.join(", ")
-                    );
-                }
-            }));
-        }
-        Job::Refine(c) => sim::study::refine::run(&c)
-            .map(|o| {
-                for line in sim::study::refine::report_lines(&c, &o) {
-                    sim::outln!("{line}");
-                }
-            })
-            .map_err(Into::into),
-    };
+            Job::Refine(c) => sim::study::refine::run(&c)
+                .map(|o| {
+                    for line in sim::study::refine::report_lines(&c, &o) {
+                        sim::outln!("{line}");
+                    }
+                })
+                .map_err(Into::into),
+        };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

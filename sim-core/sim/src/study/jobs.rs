@@ -129,8 +129,14 @@ fn metrics_body(m: &Metrics) -> String {
     kv("pump_energy_per_tonne_kj", of(m.pump_energy_per_tonne_kj));
     kv("pole_clearance_min_m", of(m.pole_clearance_min_m));
     kv("rim_clearance_min_m", of(m.rim_clearance_min_m));
-    kv("pole_clearance_per_cycle_m", vf(&m.pole_clearance_per_cycle_m));
-    kv("rim_clearance_per_cycle_m", vf(&m.rim_clearance_per_cycle_m));
+    kv(
+        "pole_clearance_per_cycle_m",
+        vf(&m.pole_clearance_per_cycle_m),
+    );
+    kv(
+        "rim_clearance_per_cycle_m",
+        vf(&m.rim_clearance_per_cycle_m),
+    );
     kv("dumps", m.dumps.to_string());
     kv("delivered_kg", f(m.delivered_kg));
     kv("productivity_kg_per_h", f(m.productivity_kg_per_h));
@@ -172,7 +178,9 @@ pub fn record_text(digest: &str, job: &Job, m: &Metrics, series: &str, host: &st
 pub fn parse_record(text: &str) -> Result<Record, String> {
     let mut lines = text.lines();
     if lines.next() != Some(MAGIC) {
-        return Err(format!("not a job record (the first line is not '{MAGIC}')"));
+        return Err(format!(
+            "not a job record (the first line is not '{MAGIC}')"
+        ));
     }
     let mut head: BTreeMap<&str, String> = BTreeMap::new();
     let mut kv: BTreeMap<&str, String> = BTreeMap::new();
@@ -181,7 +189,9 @@ pub fn parse_record(text: &str) -> Result<Record, String> {
     for (n, line) in lines.enumerate() {
         let mut parts = line.splitn(3, '\t');
         let key = parts.next().unwrap_or("");
-        let a = parts.next().ok_or_else(|| format!("line {}: no value", n + 2))?;
+        let a = parts
+            .next()
+            .ok_or_else(|| format!("line {}: no value", n + 2))?;
         match key {
             "plan" | "id" | "index" | "wall_s" | "host" | "series" => {
                 head.insert(key, unesc(a));
@@ -206,7 +216,8 @@ pub fn parse_record(text: &str) -> Result<Record, String> {
     };
     let num = |k: &str| -> Result<f64, String> {
         let v = get(&kv, k)?;
-        v.parse().map_err(|_| format!("'{k}': '{v}' is not a number"))
+        v.parse()
+            .map_err(|_| format!("'{k}': '{v}' is not a number"))
     };
     let onum = |k: &str| -> Result<Option<f64>, String> {
         let v = get(&kv, k)?;
@@ -221,18 +232,25 @@ pub fn parse_record(text: &str) -> Result<Record, String> {
     let vnum = |k: &str| -> Result<Vec<f64>, String> {
         get(&kv, k)?
             .split_whitespace()
-            .map(|x| x.parse().map_err(|_| format!("'{k}': '{x}' is not a number")))
+            .map(|x| {
+                x.parse()
+                    .map_err(|_| format!("'{k}': '{x}' is not a number"))
+            })
             .collect()
     };
     let int = |k: &str| -> Result<u64, String> {
         let v = get(&kv, k)?;
-        v.parse().map_err(|_| format!("'{k}': '{v}' is not a count"))
+        v.parse()
+            .map_err(|_| format!("'{k}': '{v}' is not a count"))
     };
     let seed = get(&kv, "seed")?;
     m.seed = if seed.is_empty() {
         None
     } else {
-        Some(seed.parse().map_err(|_| "'seed' is not a number".to_owned())?)
+        Some(
+            seed.parse()
+                .map_err(|_| "'seed' is not a number".to_owned())?,
+        )
     };
     m.sim_time_s = num("sim_time_s")?;
     m.steps = int("steps")?;
@@ -258,7 +276,10 @@ pub fn parse_record(text: &str) -> Result<Record, String> {
     m.payload_per_cycle_kg = num("payload_per_cycle_kg")?;
     m.collisions = get(&kv, "collisions")?
         .split_whitespace()
-        .map(|x| x.parse().map_err(|_| format!("'collisions': '{x}' is not a count")))
+        .map(|x| {
+            x.parse()
+                .map_err(|_| format!("'collisions': '{x}' is not a count"))
+        })
         .collect::<Result<_, _>>()?;
     m.peak_pressure_pa = num("peak_pressure_pa")?;
     m.arm_peak_pressure_a_pa = onum("arm_peak_pressure_a_pa")?;
@@ -331,7 +352,12 @@ impl Shared {
 }
 
 /// Runs one job and writes its record and series into `out` (`jobs/`, `series/`).
-pub fn run_job(sh: &Shared, job: &Job, out: &Path, progress: impl FnMut(u64)) -> Result<Record, StudyError> {
+pub fn run_job(
+    sh: &Shared,
+    job: &Job,
+    out: &Path,
+    progress: impl FnMut(u64),
+) -> Result<Record, StudyError> {
     let plan = &sh.plan;
     let scratch = out.join(".scratch").join(&job.id);
     let model_dir = plan::edited_model(plan, job, &scratch).map_err(|e| StudyError::Job {
@@ -378,7 +404,10 @@ pub fn run_job(sh: &Shared, job: &Job, out: &Path, progress: impl FnMut(u64)) ->
         error,
     })?;
     let text = record_text(&sh.digest, job, &m, &name, &host());
-    write_atomic(&out.join("jobs").join(format!("{}.rec", job.id)), text.as_bytes())?;
+    write_atomic(
+        &out.join("jobs").join(format!("{}.rec", job.id)),
+        text.as_bytes(),
+    )?;
     parse_record(&text).map_err(|e| StudyError::Gather(format!("{}: {e}", job.id)))
 }
 
@@ -455,7 +484,10 @@ pub fn run(cfg: &PlanRun) -> Result<Option<super::StudyResult>, StudyError> {
         }
     });
     bar.finish_and_clear();
-    if let Some(e) = first_error.into_inner().map_err(|_| StudyError::WorkerPanicked)? {
+    if let Some(e) = first_error
+        .into_inner()
+        .map_err(|_| StudyError::WorkerPanicked)?
+    {
         return Err(e);
     }
     let wall = t0.elapsed().as_secs_f64();
@@ -499,7 +531,11 @@ fn read_series(path: &Path) -> Result<Vec<SeriesRow>, String> {
     for rec in r.records() {
         let rec = rec.map_err(|e| e.to_string())?;
         if rec.len() != SERIES_COLUMNS.len() {
-            return Err(format!("a row of {} cells, {} expected", rec.len(), SERIES_COLUMNS.len()));
+            return Err(format!(
+                "a row of {} cells, {} expected",
+                rec.len(),
+                SERIES_COLUMNS.len()
+            ));
         }
         let mut row: SeriesRow = [f64::NAN; 9];
         for (i, c) in rec.iter().enumerate() {
@@ -513,7 +549,11 @@ fn read_series(path: &Path) -> Result<Vec<SeriesRow>, String> {
 }
 
 /// `sim study gather`: the records of `parts` into `out`.
-pub fn gather(plan: &Path, out: &Path, parts: &[PathBuf]) -> Result<super::StudyResult, StudyError> {
+pub fn gather(
+    plan: &Path,
+    out: &Path,
+    parts: &[PathBuf],
+) -> Result<super::StudyResult, StudyError> {
     let sh = Shared::new(Plan::load(plan)?)?;
     gather_loaded(&sh, out, parts, None)
 }
@@ -543,8 +583,9 @@ fn gather_loaded(
             if p.extension().and_then(|x| x.to_str()) != Some("rec") {
                 continue;
             }
-            let text = sim_physics::load::file::read_text_bounded(&p, MAX_RECORD_BYTES, "job record")
-                .map_err(|e| gerr(e.to_string()))?;
+            let text =
+                sim_physics::load::file::read_text_bounded(&p, MAX_RECORD_BYTES, "job record")
+                    .map_err(|e| gerr(e.to_string()))?;
             let r = parse_record(&text).map_err(|e| gerr(format!("{}: {e}", p.display())))?;
             if r.digest != sh.digest {
                 return Err(gerr(format!(
@@ -612,7 +653,13 @@ fn gather_loaded(
         if src != dst {
             std::fs::copy(&src, &dst).map_err(|error| FileError { path: dst, error })?;
         }
-        let _ = writeln!(timing, "{},{:?},{}", r.id, r.wall_s, r.host.replace(',', " "));
+        let _ = writeln!(
+            timing,
+            "{},{:?},{}",
+            r.id,
+            r.wall_s,
+            r.host.replace(',', " ")
+        );
         if !hosts.contains(&r.host) {
             hosts.push(r.host.clone());
         }
@@ -651,7 +698,10 @@ fn gather_loaded(
         std::fs::write(&path, text).map_err(|error| FileError { path, error })
     };
     let rows: Vec<Metrics> = res.runs.iter().map(|r| r.metrics.clone()).collect();
-    write("metrics.csv", &report::metrics_csv_jobs(&slots, &rows, Some(&ids)))?;
+    write(
+        "metrics.csv",
+        &report::metrics_csv_jobs(&slots, &rows, Some(&ids)),
+    )?;
     write("timing.csv", &timing)?;
     res.files.push("metrics.csv".to_owned());
     res.files.push("timing.csv".to_owned());
@@ -660,7 +710,11 @@ fn gather_loaded(
     if plan.plots {
         match super::plots::write_all(out, &slots, &res.runs) {
             Ok(files) => {
-                pngs = files.iter().filter(|f| f.ends_with(".png")).cloned().collect();
+                pngs = files
+                    .iter()
+                    .filter(|f| f.ends_with(".png"))
+                    .cloned()
+                    .collect();
                 res.files.extend(files);
             }
             Err(e) => res.notes.push(format!("plots not written: {e}")),
@@ -674,7 +728,9 @@ fn gather_loaded(
                     pngs.extend(files.iter().filter(|f| f.ends_with(".png")).cloned());
                     res.files.extend(files);
                 }
-                Err(e) => res.notes.push(format!("plot of {} not written: {e}", p.name)),
+                Err(e) => res
+                    .notes
+                    .push(format!("plot of {} not written: {e}", p.name)),
             }
         }
     }

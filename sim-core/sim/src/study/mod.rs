@@ -80,9 +80,15 @@ pub enum StudyError {
     /// A worker thread panicked: its results are missing.
     WorkerPanicked,
     /// A plan's job could not be set up (its parameters could not be written).
-    Job { id: String, error: String },
+    Job {
+        id: String,
+        error: String,
+    },
     /// `--job ID` names no job of the plan.
-    NoJob { id: String, count: u64 },
+    NoJob {
+        id: String,
+        count: u64,
+    },
     /// The records of a gather are incomplete, of another plan, or disagree.
     Gather(String),
 }

@@ -114,7 +114,11 @@ impl Job {
     /// The table's columns of this job: slots, parameters (shortest exact decimal), soil.
     pub fn columns(&self) -> Vec<(String, String)> {
         let mut c = self.choices.clone();
-        c.extend(self.parameters.iter().map(|(n, v)| (n.clone(), format!("{v}"))));
+        c.extend(
+            self.parameters
+                .iter()
+                .map(|(n, v)| (n.clone(), format!("{v}"))),
+        );
         c.push(("soil".to_owned(), self.soil.clone()));
         c
     }
@@ -395,7 +399,10 @@ fn target_file(
             let xml = std::fs::read_to_string(&machine)
                 .map_err(|e| format!("{}: {e}", machine.display()))?;
             let rel = refine::slot_variant_path(&xml, slot, variant).map_err(|_| {
-                format!("slot '{slot}' has no variant '{variant}' in {}", machine.display())
+                format!(
+                    "slot '{slot}' has no variant '{variant}' in {}",
+                    machine.display()
+                )
             })?;
             let rel = PathBuf::from(rel);
             if model.join(&rel).is_dir() {
@@ -418,7 +425,8 @@ pub fn edited_model(plan: &Plan, job: &Job, scratch: &Path) -> Result<Option<Pat
     for (p, (_, value)) in plan.parameters.iter().zip(&job.parameters) {
         let rel = target_file(&plan.model, p, &job.choices, &plan.fixed)?;
         let file = scratch.join(&rel);
-        let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let text =
+            std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
         let edited = refine::edit_component(&text, std::slice::from_ref(&p.set), &[], *value, 1.0)
             .map_err(|e| format!("parameter '{}' in {}: {e}", p.name, rel.display()))?;
         std::fs::write(&file, edited).map_err(|e| format!("{}: {e}", file.display()))?;
@@ -448,7 +456,10 @@ fn copy_dir(from: &Path, to: &Path, depth: usize) -> Result<usize, String> {
             n += 1;
         }
         if n > MAX_COPY_FILES {
-            return Err(format!("{}: more than {MAX_COPY_FILES} files", from.display()));
+            return Err(format!(
+                "{}: more than {MAX_COPY_FILES} files",
+                from.display()
+            ));
         }
     }
     Ok(n)
@@ -484,7 +495,10 @@ impl Plan {
         let name = cx.get(root, "name").unwrap_or("study").to_owned();
         let model = base.join(cx.req(root, "model")?);
         let loaded = sim_physics::model::Model::load(&model).map_err(|e| {
-            cx.invalid(root, format!("the model {} does not load: {e}", model.display()))
+            cx.invalid(
+                root,
+                format!("the model {} does not load: {e}", model.display()),
+            )
         })?;
         let mut plan = Plan {
             path: path.to_path_buf(),
@@ -577,10 +591,9 @@ impl Plan {
                                 ));
                             }
                             if v.len() > MAX_VARIANTS {
-                                return Err(cx.invalid(
-                                    el,
-                                    format!("more than {MAX_VARIANTS} variants"),
-                                ));
+                                return Err(
+                                    cx.invalid(el, format!("more than {MAX_VARIANTS} variants"))
+                                );
                             }
                             for x in &v {
                                 if !decl.variants.contains(x) {
@@ -673,14 +686,12 @@ impl Plan {
                         (None, Some(f)) => {
                             let p = PathBuf::from(f);
                             if p.is_absolute()
-                                || p.components().any(|c| {
-                                    matches!(c, std::path::Component::ParentDir)
-                                })
+                                || p.components()
+                                    .any(|c| matches!(c, std::path::Component::ParentDir))
                             {
-                                return Err(cx.invalid(
-                                    el,
-                                    "file: a path inside the machine folder".into(),
-                                ));
+                                return Err(
+                                    cx.invalid(el, "file: a path inside the machine folder".into())
+                                );
                             }
                             Target::File(p)
                         }
@@ -804,8 +815,9 @@ impl Plan {
                             }
                         }
                         None => {
-                            let from =
-                                cx.int(el, "from", 0, u64::MAX / 2, "0 to 2^63")?.unwrap_or(1);
+                            let from = cx
+                                .int(el, "from", 0, u64::MAX / 2, "0 to 2^63")?
+                                .unwrap_or(1);
                             let count = cx
                                 .int(el, "count", 1, MAX_SEEDS, "1 to 100000")?
                                 .ok_or_else(|| cx.e(el, ErrorKind::MissingAttribute("count")))?;
@@ -858,7 +870,11 @@ impl Plan {
             ));
         }
         if !plan.seeds.is_empty() && plan.cycle != CycleSource::Operator {
-            let el = root.children.iter().find(|c| c.name == "seeds").unwrap_or(root);
+            let el = root
+                .children
+                .iter()
+                .find(|c| c.name == "seeds")
+                .unwrap_or(root);
             return Err(cx.invalid(
                 el,
                 "seeds vary the scripted operator only: the cycle's source must be 'operator'"
@@ -917,7 +933,8 @@ impl Plan {
                 .find(|c| c.name == "parameter" && c.line == p.line)
                 .unwrap_or(root);
             for c in &plan.combos {
-                let rel = target_file(&plan.model, p, c, &plan.fixed).map_err(|e| cx.invalid(pel, e))?;
+                let rel =
+                    target_file(&plan.model, p, c, &plan.fixed).map_err(|e| cx.invalid(pel, e))?;
                 let file = plan.model.join(&rel);
                 let text = std::fs::read_to_string(&file)
                     .map_err(|e| cx.invalid(pel, format!("{}: {e}", file.display())))?;
@@ -986,17 +1003,31 @@ impl Plan {
         };
         eat(&self.model.to_string_lossy());
         eat(&format!("{:?}", self.cycle));
-        eat(&format!("{} {:?}", self.repeats, self.seconds.map(f64::to_bits)));
+        eat(&format!(
+            "{} {:?}",
+            self.repeats,
+            self.seconds.map(f64::to_bits)
+        ));
         eat(&format!("{:?} {:?}", self.fixed, self.sweep));
         for p in &self.parameters {
-            eat(&format!("{} {:?} {:?} {:?} {:?}", p.name, p.target, p.set, p.min.to_bits(), p.max.to_bits()));
+            eat(&format!(
+                "{} {:?} {:?} {:?} {:?}",
+                p.name,
+                p.target,
+                p.set,
+                p.min.to_bits(),
+                p.max.to_bits()
+            ));
         }
         for pt in &self.points {
             for v in pt {
                 eat(&v.to_bits().to_string());
             }
         }
-        eat(&format!("{:?} {:?} {:?}", self.soils, self.seeds, self.arm_cylinder));
+        eat(&format!(
+            "{:?} {:?} {:?}",
+            self.soils, self.seeds, self.arm_cylinder
+        ));
         eat(&self.series_hz.to_bits().to_string());
         format!("{h:016x}")
     }
@@ -1060,7 +1091,8 @@ pub fn job_json(job: &Job) -> String {
         json_str(&job.id),
         job.index,
         json_str(&label),
-        job.seed.map_or_else(|| "null".to_owned(), |s| s.to_string())
+        job.seed
+            .map_or_else(|| "null".to_owned(), |s| s.to_string())
     )
 }
 
@@ -1084,15 +1116,40 @@ mod tests {
             line: 1,
         };
         let ps = [p("a"), p("b")];
-        let pts = points(&ps, &Sampling::LatinHypercube { samples: 10, seed: 7 });
+        let pts = points(
+            &ps,
+            &Sampling::LatinHypercube {
+                samples: 10,
+                seed: 7,
+            },
+        );
         assert_eq!(pts.len(), 10);
         for k in 0..2 {
-            let mut strata: Vec<usize> = pts.iter().map(|q| ((q[k] - 1.0) / 0.2) as usize).collect();
+            let mut strata: Vec<usize> =
+                pts.iter().map(|q| ((q[k] - 1.0) / 0.2) as usize).collect();
             strata.sort_unstable();
             assert_eq!(strata, (0..10).collect::<Vec<_>>());
         }
-        assert_eq!(pts, points(&ps, &Sampling::LatinHypercube { samples: 10, seed: 7 }));
-        assert_ne!(pts, points(&ps, &Sampling::LatinHypercube { samples: 10, seed: 8 }));
+        assert_eq!(
+            pts,
+            points(
+                &ps,
+                &Sampling::LatinHypercube {
+                    samples: 10,
+                    seed: 7
+                }
+            )
+        );
+        assert_ne!(
+            pts,
+            points(
+                &ps,
+                &Sampling::LatinHypercube {
+                    samples: 10,
+                    seed: 8
+                }
+            )
+        );
         let ff = points(&ps, &Sampling::FullFactorial);
         assert_eq!(ff.len(), 9);
         assert_eq!(ff[0], vec![1.0, 1.0]);

@@ -460,7 +460,10 @@ impl Chart for ParameterChart {
                 yh = yh.max(*y);
             }
             let mut chart = ChartBuilder::on(part)
-                .caption(format!("{} against {}", panel.y_desc, self.name), (FONT, 18))
+                .caption(
+                    format!("{} against {}", panel.y_desc, self.name),
+                    (FONT, 18),
+                )
                 .margin(10)
                 .x_label_area_size(36)
                 .y_label_area_size(70)
@@ -492,8 +495,7 @@ impl Chart for ParameterChart {
                 let means: Vec<(f64, f64)> = xs
                     .iter()
                     .map(|x| {
-                        let ys: Vec<f64> =
-                            pts.iter().filter(|p| p.0 == *x).map(|p| p.1).collect();
+                        let ys: Vec<f64> = pts.iter().filter(|p| p.0 == *x).map(|p| p.1).collect();
                         (*x, ys.iter().sum::<f64>() / ys.len() as f64)
                     })
                     .collect();
@@ -532,7 +534,12 @@ pub fn write_parameter(
     runs: &[VariantRun],
 ) -> Result<Vec<String>, String> {
     font()?;
-    let x = |r: &VariantRun| r.metrics.choices.get(k).and_then(|c| c.1.parse::<f64>().ok());
+    let x = |r: &VariantRun| {
+        r.metrics
+            .choices
+            .get(k)
+            .and_then(|c| c.1.parse::<f64>().ok())
+    };
     let group = |r: &VariantRun| {
         r.metrics
             .choices

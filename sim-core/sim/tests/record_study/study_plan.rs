@@ -53,7 +53,10 @@ fn series(dir: &Path) -> Vec<(String, String)> {
         .expect("series")
         .map(|e| {
             let p = e.expect("entry").path();
-            (p.file_name().unwrap().to_string_lossy().into_owned(), read(&p))
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                read(&p),
+            )
         })
         .collect();
     v.sort();
@@ -121,7 +124,10 @@ fn plan_errors_name_file_line_and_element() {
         .output()
         .expect("sim");
     assert_eq!(o.status.code(), Some(3), "{o:?}");
-    assert!(String::from_utf8_lossy(&o.stderr).contains("plan.xml:2:"), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("plan.xml:2:"),
+        "{o:?}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -155,7 +161,11 @@ fn shards_and_single_jobs_gather_into_the_whole_runs_bytes() {
     let lines: Vec<&str> = table.lines().collect();
     assert_eq!(lines.len(), 7, "{table}");
     assert!(lines[0].starts_with("job,variant,bucket,arm_bore,soil,seed,sim_time_s,wall_s,"));
-    assert!(lines[1].starts_with("j000000,bucket=small arm_bore="), "{}", lines[1]);
+    assert!(
+        lines[1].starts_with("j000000,bucket=small arm_bore="),
+        "{}",
+        lines[1]
+    );
     // The bore really is the cylinder's: the ISO 6015 stall force (relief pressure × piston
     // area, through the same linkage) scales with d², to rounding.
     let stall: Vec<(f64, f64)> = res
@@ -169,12 +179,18 @@ fn shards_and_single_jobs_gather_into_the_whole_runs_bytes() {
     let bores: Vec<f64> = stall.iter().map(|s| s.0).collect();
     assert!(bores.iter().all(|d| (0.16..0.22).contains(d)), "{bores:?}");
     // Latin hypercube: one bore in each third of the range.
-    let mut thirds: Vec<usize> = bores[..3].iter().map(|d| ((d - 0.16) / 0.02) as usize).collect();
+    let mut thirds: Vec<usize> = bores[..3]
+        .iter()
+        .map(|d| ((d - 0.16) / 0.02) as usize)
+        .collect();
     thirds.sort_unstable();
     assert_eq!(thirds, [0, 1, 2], "{bores:?}");
     for (d, f) in &stall[1..3] {
         let want = stall[0].1 * (d / stall[0].0).powi(2);
-        assert!((f / want - 1.0).abs() < 1e-9, "{d} m: {f} N, (d/d0)² gives {want} N");
+        assert!(
+            (f / want - 1.0).abs() < 1e-9,
+            "{d} m: {f} N, (d/d0)² gives {want} N"
+        );
     }
     // N = 1: one shard is the whole.
     let one = dir.join("one");
@@ -189,7 +205,10 @@ fn shards_and_single_jobs_gather_into_the_whole_runs_bytes() {
     let e = jobs::gather(&plan, &dir.join("g"), &[parts[0].clone(), parts[2].clone()])
         .expect_err("shard 1 missing")
         .to_string();
-    assert!(e.contains("2 of 6 jobs have no record") && e.contains("j000001, j000004"), "{e}");
+    assert!(
+        e.contains("2 of 6 jobs have no record") && e.contains("j000001, j000004"),
+        "{e}"
+    );
     let g3 = dir.join("g3");
     jobs::gather(&plan, &g3, &parts).expect("gather N=3");
     assert_eq!(read(&g3.join("metrics.csv")), table);
@@ -218,9 +237,13 @@ fn shards_and_single_jobs_gather_into_the_whole_runs_bytes() {
     let rec = parts[1].join("jobs/j000004.rec");
     let t = read(&rec).replace("\ndumps\t", "\ndumps\t9");
     std::fs::write(single.join("jobs/j000004.rec"), t).expect("write");
-    let e = jobs::gather(&plan, &dir.join("g4"), &[parts[0].clone(), parts[1].clone(), parts[2].clone(), single])
-        .expect_err("two records")
-        .to_string();
+    let e = jobs::gather(
+        &plan,
+        &dir.join("g4"),
+        &[parts[0].clone(), parts[1].clone(), parts[2].clone(), single],
+    )
+    .expect_err("two records")
+    .to_string();
     assert!(e.contains("job j000004 has two different records"), "{e}");
     // --job of no job: exit 3, the ids named.
     let o = Command::new(crate::SIM)
@@ -231,7 +254,10 @@ fn shards_and_single_jobs_gather_into_the_whole_runs_bytes() {
         .output()
         .expect("sim");
     assert_eq!(o.status.code(), Some(3), "{o:?}");
-    assert!(String::from_utf8_lossy(&o.stderr).contains("j000000 to j000005"), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("j000000 to j000005"),
+        "{o:?}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -295,7 +321,12 @@ fn descendants(roots: &[i32]) -> Vec<i32> {
     out
 }
 
-fn ray_start(dir: &Path, env: &[(String, String)], args: &[&str], log: &str) -> std::process::Child {
+fn ray_start(
+    dir: &Path,
+    env: &[(String, String)],
+    args: &[&str],
+    log: &str,
+) -> std::process::Child {
     let f = std::fs::File::create(dir.join(log)).expect("log");
     Command::new("ray")
         .args(args)
@@ -330,7 +361,10 @@ impl Cluster {
             .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut token))
             .expect("urandom");
         let token: String = token.iter().map(|b| format!("{b:02x}")).collect();
-        let py = root().join("sim-core/python").canonicalize().expect("sim-core/python");
+        let py = root()
+            .join("sim-core/python")
+            .canonicalize()
+            .expect("sim-core/python");
         let env = vec![
             // Ray's token authentication, with a token of this cluster only.
             ("RAY_AUTH_TOKEN".to_owned(), token),
@@ -488,18 +522,40 @@ fn ray_cluster_gathers_the_local_table_and_survives_a_killed_worker() {
     let cluster = Cluster::start(&dir.join("cluster"));
     // 1. The plain run: the same bytes, every node used.
     let out1 = dir.join("ray1");
-    let o = cluster.driver(&plan, &out1).wait_with_output().expect("driver");
+    let o = cluster
+        .driver(&plan, &out1)
+        .wait_with_output()
+        .expect("driver");
     assert!(o.status.success(), "{o:?}");
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(said.contains("27 jobs on 3 nodes"), "{said}");
     assert_eq!(read(&out1.join("metrics.csv")), table);
     assert_eq!(series(&out1), series(&local));
-    assert!(out1.join("metrics.parquet").is_file());
+    // Parquet: the columns of metrics.csv, its rows, its numbers.
+    let check = "import csv, sys, pyarrow.parquet as pq\n\
+        t = pq.read_table(sys.argv[1]).to_pydict()\n\
+        rows = list(csv.DictReader(open(sys.argv[2])))\n\
+        assert list(t) == list(rows[0]), (list(t), list(rows[0]))\n\
+        assert len(t['job']) == len(rows) == 27\n\
+        for k, r in enumerate(rows):\n\
+        \x20   assert t['job'][k] == r['job'] and t['bucket'][k] == r['bucket']\n\
+        \x20   assert t['stall_force_iso6015_N'][k] == float(r['stall_force_iso6015_N'])\n\
+        \x20   assert t['wall_s'][k] is None\n";
+    let o = Command::new("python3")
+        .args(["-c", check])
+        .arg(out1.join("metrics.parquet"))
+        .arg(out1.join("metrics.csv"))
+        .output()
+        .expect("python3");
+    assert!(o.status.success(), "{o:?}");
     let r = ray_report(&out1);
     assert_eq!(r["done"], 27, "{r}");
     eprintln!(
         "ray run 1: {} jobs, {} retries, {:.1} s wall, jobs per node {}",
-        r["done"], r["retries"], r["wall_s"].as_f64().unwrap_or(0.0), r["jobs_per_node"]
+        r["done"],
+        r["retries"],
+        r["wall_s"].as_f64().unwrap_or(0.0),
+        r["jobs_per_node"]
     );
 
     // 2. A worker process on a worker node killed by its PID while it runs a job.
@@ -531,16 +587,24 @@ fn ray_cluster_gathers_the_local_table_and_survives_a_killed_worker() {
             drv.try_wait().expect("driver").is_none(),
             "the driver ended before a worker ran a job"
         );
-        assert!(t0.elapsed() < Duration::from_secs(120), "no worker ran a job");
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no worker ran a job"
+        );
         std::thread::sleep(Duration::from_millis(5));
     };
     let o = drv.wait_with_output().expect("driver");
     assert!(o.status.success(), "killed {killed:?}: {o:?}");
     let r = ray_report(&out2);
-    assert!(r["retries"].as_u64().unwrap_or(0) >= 1, "killed {killed:?}: {r}");
+    assert!(
+        r["retries"].as_u64().unwrap_or(0) >= 1,
+        "killed {killed:?}: {r}"
+    );
     eprintln!(
         "ray run 2: killed worker {killed:?}; {} jobs, {} retries, {:.1} s wall",
-        r["done"], r["retries"], r["wall_s"].as_f64().unwrap_or(0.0)
+        r["done"],
+        r["retries"],
+        r["wall_s"].as_f64().unwrap_or(0.0)
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("{} retries", r["retries"])));
     assert_eq!(read(&out2.join("metrics.csv")), table, "killed {killed:?}");
@@ -556,7 +620,10 @@ fn ray_cluster_gathers_the_local_table_and_survives_a_killed_worker() {
          min=\"0.05\" max=\"0.19\" levels=\"2\"/>\n  <output plots=\"false\"/>\n",
     );
     let out3 = dir.join("ray3");
-    let o = cluster.driver(&bad, &out3).wait_with_output().expect("driver");
+    let o = cluster
+        .driver(&bad, &out3)
+        .wait_with_output()
+        .expect("driver");
     assert_eq!(o.status.code(), Some(3), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
