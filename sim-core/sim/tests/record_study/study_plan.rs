@@ -321,6 +321,21 @@ fn descendants(roots: &[i32]) -> Vec<i32> {
     out
 }
 
+/// The `ray` command: on the PATH, else beside the `python3` that has the package.
+fn ray_cli() -> Option<PathBuf> {
+    sim_testkit::process::which("ray").or_else(|| {
+        let o = Command::new("python3")
+            .args([
+                "-c",
+                "import sysconfig; print(sysconfig.get_path('scripts'))",
+            ])
+            .output()
+            .ok()?;
+        let p = PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()).join("ray");
+        p.is_file().then_some(p)
+    })
+}
+
 fn ray_start(
     dir: &Path,
     env: &[(String, String)],
@@ -328,7 +343,7 @@ fn ray_start(
     log: &str,
 ) -> std::process::Child {
     let f = std::fs::File::create(dir.join(log)).expect("log");
-    Command::new("ray")
+    Command::new(ray_cli().expect("the ray command"))
         .args(args)
         .envs(env.iter().map(|(k, v)| (k.as_str(), v.as_str())))
         .stdin(Stdio::null())
@@ -377,7 +392,12 @@ impl Cluster {
         ];
         let port = free_port();
         let p = port.to_string();
-        let temp = dir.join("ray").display().to_string();
+        // Ray's session folder holds its sockets: a short path (a Unix socket's path is
+        // at most 107 bytes), removed with the cluster.
+        let temp = std::env::temp_dir()
+            .join(format!("ray{}", std::process::id()))
+            .display()
+            .to_string();
         let head = ray_start(
             dir,
             &env,
@@ -474,6 +494,9 @@ impl Drop for Cluster {
         if !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
+        let _ = std::fs::remove_dir_all(
+            std::env::temp_dir().join(format!("ray{}", std::process::id())),
+        );
     }
 }
 
@@ -497,7 +520,7 @@ fn ray_cluster_gathers_the_local_table_and_survives_a_killed_worker() {
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success());
-    if !have || sim_testkit::process::which("ray").is_none() {
+    if !have || ray_cli().is_none() {
         sim_testkit::process::skip_or_fail(
             "python3 cannot import ray, tqdm and pyarrow or no `ray` on the PATH \
              (pip install ray==2.61.0 tqdm pyarrow; .ci/run installs them)",
