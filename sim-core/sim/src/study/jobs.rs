@@ -744,10 +744,75 @@ fn gather_loaded(
         ),
         threads: res.threads,
         wall_s: res.wall_s,
+        hosts: run.is_none().then_some(hosts.len()),
         plots: &pngs,
         notes: &res.notes,
     };
     write("summary.md", &report::summary_md(&rows, &facts))?;
     res.files.push("summary.md".to_owned());
     Ok(res)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_reads_back_to_the_same_bits() {
+        let m = Metrics {
+            choices: vec![
+                ("bucket".into(), "small".into()),
+                ("arm_bore".into(), "0.17".into()),
+            ],
+            sim_time_s: 1.999_999_999_999_890_5,
+            steps: 2000,
+            wall_s: 0.25,
+            arm_force_peak_n: Some(52_904.017_754_931_02),
+            arm_force_mean_n: None,
+            fuel_l: 1e-300,
+            cycle_time_s: Some(f64::NAN),
+            seed: Some(u64::MAX),
+            pole_clearance_per_cycle_m: vec![0.1, 0.2, 1.0 / 3.0],
+            collisions: vec![0, 7, 2],
+            pair_names: vec!["bucket-hopper".into(), "pole".into(), "a b".into()],
+            peak_pressure_pa: f64::INFINITY,
+            warnings: "relief=3; x\ty".into(),
+            fault: Some("line one\nline two \\ end".into()),
+            ..Metrics::default()
+        };
+        let job = Job {
+            index: 3,
+            id: plan::job_id(3),
+            choices: Vec::new(),
+            parameters: Vec::new(),
+            soil: plan::DEFAULT_SOIL.into(),
+            seed: m.seed,
+        };
+        let text = record_text("00ff", &job, &m, "s.csv", "node\t1");
+        let r = parse_record(&text).expect("parse");
+        assert_eq!(
+            (r.id.as_str(), r.index, r.host.as_str()),
+            ("j000003", 3, "node\t1")
+        );
+        assert_eq!(metrics_body(&r.metrics), metrics_body(&m));
+        assert_eq!(r.metrics.sim_time_s.to_bits(), m.sim_time_s.to_bits());
+        assert_eq!(r.metrics.fuel_l.to_bits(), m.fuel_l.to_bits());
+        assert!(r.metrics.cycle_time_s.is_some_and(f64::is_nan));
+        assert_eq!(r.metrics.arm_force_mean_n, None);
+        assert_eq!(r.metrics.fault, m.fault);
+        assert_eq!(r.metrics.warnings, m.warnings);
+        assert_eq!(r.metrics.pair_names, m.pair_names);
+        assert_eq!(
+            r.metrics.pole_clearance_per_cycle_m,
+            m.pole_clearance_per_cycle_m
+        );
+        let no_fault = Metrics {
+            fault: None,
+            ..m.clone()
+        };
+        let r = parse_record(&record_text("00ff", &job, &no_fault, "s.csv", "h")).expect("parse");
+        assert_eq!(r.metrics.fault, None);
+        assert!(parse_record("sim-study-job 2\n").is_err());
+        assert!(parse_record(&text.replace("\nsteps\t2000", "\nsteps\tmany")).is_err());
+    }
 }

@@ -472,6 +472,7 @@ fn write_outputs(
         ),
         threads: res.threads,
         wall_s: res.wall_s,
+        hosts: None,
         plots: &pngs,
         notes: &res.notes,
     };

@@ -195,6 +195,9 @@ pub struct RunFacts<'a> {
     pub cycle: &'a str,
     pub threads: usize,
     pub wall_s: f64,
+    /// A gather of jobs run elsewhere: the hosts that ran them (`wall_s` is then the sum
+    /// of the jobs' own run times, `threads` unused).
+    pub hosts: Option<usize>,
     pub plots: &'a [String],
     pub notes: &'a [String],
 }
@@ -206,6 +209,21 @@ fn kn(x: Option<f64>) -> String {
 /// The Markdown summary.
 pub fn summary_md(rows: &[Metrics], f: &RunFacts<'_>) -> String {
     let sim: f64 = rows.iter().map(|m| m.sim_time_s).sum();
+    if let Some(hosts) = f.hosts {
+        let mut s = format!(
+            "# Design study: {}\n\nCycle: {}. {} jobs, {:.1} s simulated in total; the jobs' own \
+             run times add up to {:.2} s on {} host(s): {:.0}x real time per job on average.\n\n",
+            f.model,
+            f.cycle,
+            rows.len(),
+            sim,
+            f.wall_s,
+            hosts,
+            if f.wall_s > 0.0 { sim / f.wall_s } else { 0.0 }
+        );
+        s.push_str(&summary_body(rows, f));
+        return s;
+    }
     let mut s = format!(
         "# Design study: {}\n\nCycle: {}. {} variants, {:.1} s simulated in total in {:.2} s wall \
          on {} threads: {:.0}x real time in aggregate.\n\n",
@@ -217,6 +235,13 @@ pub fn summary_md(rows: &[Metrics], f: &RunFacts<'_>) -> String {
         f.threads,
         if f.wall_s > 0.0 { sim / f.wall_s } else { 0.0 }
     );
+    s.push_str(&summary_body(rows, f));
+    s
+}
+
+/// The summary's table, legend, plots and notes.
+fn summary_body(rows: &[Metrics], f: &RunFacts<'_>) -> String {
+    let mut s = String::new();
     s.push_str(
         "| variant | pick force (digging) kN | stall force ISO 6015 kN | cycle time s | \
          fill factor | payload/cycle kg | delivered kg | productivity t/h | fuel L/h | \
