@@ -198,6 +198,10 @@ def main(argv: list[str] | None = None) -> int:
 
     os.makedirs(os.path.join(out, "jobs"), exist_ok=True)
     os.makedirs(os.path.join(out, "series"), exist_ok=True)
+    # The run rewrites every record: older ones (of another plan) must not stay.
+    for name in os.listdir(os.path.join(out, "jobs")):
+        if name.endswith(".rec"):
+            os.remove(os.path.join(out, "jobs", name))
     bar, tick, close = _progress(len(jobs), a.quiet)
     failed: dict[str, str] = {}
     model_errors = 0

@@ -435,6 +435,10 @@ pub fn run(cfg: &PlanRun) -> Result<Option<super::StudyResult>, StudyError> {
         }
     };
     mkdir(&cfg.out)?;
+    if cfg.select == Select::All {
+        // A whole run rewrites every record: older ones (of another plan) must not stay.
+        clear_records(&cfg.out.join("jobs"))?;
+    }
     let threads = cfg
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
@@ -519,6 +523,20 @@ pub fn run(cfg: &PlanRun) -> Result<Option<super::StudyResult>, StudyError> {
         );
     }
     Ok(Some(res))
+}
+
+/// Removes the `*.rec` files of a `jobs/` folder (nothing else).
+fn clear_records(dir: &Path) -> Result<(), FileError> {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.extension().and_then(|x| x.to_str()) == Some("rec") {
+            std::fs::remove_file(&p).map_err(|error| FileError { path: p, error })?;
+        }
+    }
+    Ok(())
 }
 
 fn read_series(path: &Path) -> Result<Vec<SeriesRow>, String> {
@@ -650,7 +668,12 @@ fn gather_loaded(
             Vec::new()
         };
         let dst = out.join("series").join(&r.series);
-        if src != dst {
+        // Never a copy of a file onto itself (it would be truncated): `./study` and `study`
+        // are one folder.
+        let same = std::fs::canonicalize(&src)
+            .ok()
+            .is_some_and(|a| std::fs::canonicalize(&dst).is_ok_and(|b| a == b));
+        if !same {
             std::fs::copy(&src, &dst).map_err(|error| FileError { path: dst, error })?;
         }
         let _ = writeln!(
@@ -681,12 +704,8 @@ fn gather_loaded(
         notes: Vec::new(),
     };
     if run.is_none() {
-        res.notes.push(format!(
-            "gathered from {} folder(s), jobs run on {} host(s): the wall time is the sum of the \
-             jobs' own run times",
-            parts.len(),
-            hosts.len()
-        ));
+        res.notes
+            .push(format!("gathered from {} folder(s)", parts.len()));
     }
     res.notes.push(
         "plan run: metrics.csv leaves wall_s empty so that the table is the same bytes on every \
