@@ -226,7 +226,23 @@ impl Engine {
 
     /// One step of length `h` with the pumps' torque `load` (N·m at the crankshaft).
     pub fn advance(&self, s: &mut EngineState, throttle: f64, load: f64, h: f64) {
+        self.advance_faulted(s, throttle, load, h, 1.0, false);
+    }
+
+    /// [`Engine::advance`] with a malfunction ([`super::fault`]): the full-load torque times
+    /// `torque_factor` (a derate; 1 healthy), or no combustion torque at all when `stalled`
+    /// (the engine runs down under its load, friction and accessories and burns no fuel).
+    pub fn advance_faulted(
+        &self,
+        s: &mut EngineState,
+        throttle: f64,
+        load: f64,
+        h: f64,
+        torque_factor: f64,
+        stalled: bool,
+    ) {
         let p = &self.params;
+        let factor = if stalled { 0.0 } else { torque_factor };
         let w_set = p.reference_speed(throttle);
         let g = p.governor_gain + h * p.governor_integral_gain;
         let jh = p.inertia / h;
@@ -234,7 +250,12 @@ impl Engine {
         let tf = p.friction_torque(w0);
         let ta = p.accessory_torque(w0);
         let t_full = p.max_torque.at(w0).max(0.0);
-        let t_max = p.full_load_torque(w0, s.boost) + tf;
+        // Indicated torque limit; a stalled engine has none (not even its own friction).
+        let t_max = if stalled {
+            0.0
+        } else {
+            factor * p.full_load_torque(w0, s.boost) + tf
+        };
         // Droop: ω_ref = w_set (1 − δ (T_i − T_f)/T_rated) = r0 − k T_i.
         let t_rated = p.max_torque.at(p.rated_speed).max(1.0);
         let k = w_set * p.droop / t_rated;
@@ -267,7 +288,11 @@ impl Engine {
         s.load_torque = load;
         s.friction_torque = tf;
         s.accessory_torque = ta;
-        s.available_torque = p.available_torque(s.speed, s.boost);
+        s.available_torque = if factor == 1.0 {
+            p.available_torque(s.speed, s.boost)
+        } else {
+            (factor * p.full_load_torque(s.speed, s.boost) - p.accessory_torque(s.speed)).max(0.0)
+        };
         s.power = tb * s.speed;
         s.fuel_rate_kg_per_s = p.fuel_rate(s.speed, tb);
         s.fuel_rate_l_per_h = s.fuel_rate_kg_per_s / p.fuel_density * 1e3 * 3600.0;

@@ -84,6 +84,7 @@ pub mod check;
 pub mod counterbalance;
 pub mod cylinder;
 pub mod engine;
+pub mod fault;
 pub mod interp;
 pub mod motor;
 pub mod network;
@@ -99,6 +100,7 @@ use nalgebra::Vector3;
 
 pub use cylinder::{Cylinder, Linearized};
 pub use engine::{Engine, EngineState};
+pub use fault::{Malfunction, MalfunctionError, Malfunctions};
 pub use motor::Motor;
 pub use pump::Pump;
 pub use tank::Tank;
@@ -653,6 +655,8 @@ pub struct State {
     /// Per net (free nets first, as [`Circuit::nets`]; tanks stay zero): the cavitating
     /// steps of [`HydraulicWarnings::cavitating_steps`] it took part in, since reset.
     pub net_cavitation: Vec<NetCavitation>,
+    /// Malfunctions in force ([`fault`]); cleared by [`State::reset`].
+    pub faults: Malfunctions,
     pub(crate) scratch: Scratch,
 }
 
@@ -741,6 +745,7 @@ impl State {
             oil: OilBalance::default(),
             warnings: HydraulicWarnings::default(),
             net_cavitation: vec![NetCavitation::default(); nn],
+            faults: Malfunctions::new(c),
             scratch,
         };
         s.reset(c);
@@ -770,6 +775,7 @@ impl State {
         self.oil = OilBalance::default();
         self.warnings = HydraulicWarnings::default();
         self.net_cavitation.fill(NetCavitation::default());
+        self.faults.clear_all();
         self.scratch.predicted = false;
     }
 

@@ -18,9 +18,17 @@ use super::valve::Path;
 use super::{Circuit, LinkLaw, MAX_ACTIVE_SET_ITERATIONS, PumpMode, RUNAWAY_PRESSURE, State};
 
 /// `(g, q)` of a link's flow `Q = g (p_a − p_b) + q` around a pressure difference `dp`,
-/// on the branch `open` for one-way elements.
+/// on the branch `open` for one-way elements; `setting_factor` scales a relief's setting
+/// (a [`super::Malfunction::ReliefSetting`]; 1 otherwise).
 #[inline(always)]
-fn linearize(c: &Circuit, law: &LinkLaw, cv: f64, dp: f64, open: bool) -> (f64, f64) {
+fn linearize(
+    c: &Circuit,
+    law: &LinkLaw,
+    cv: f64,
+    dp: f64,
+    open: bool,
+    setting_factor: f64,
+) -> (f64, f64) {
     let p_tr = c.fluid.laminar_pressure;
     match *law {
         LinkLaw::Valve { valve, path } => {
@@ -54,7 +62,7 @@ fn linearize(c: &Circuit, law: &LinkLaw, cv: f64, dp: f64, open: bool) -> (f64, 
         LinkLaw::Relief(r) => {
             if open {
                 let g = r.gain();
-                (g, -g * r.setting)
+                (g, -g * r.setting * setting_factor)
             } else {
                 (0.0, 0.0)
             }
@@ -224,6 +232,20 @@ fn assemble(c: &Circuit, s: &mut State, h: f64) {
             sc.r[i] -= q0;
         }
     }
+    // Hose bursts: an orifice to the tank, chord-linearized like any restrictor.
+    let faults = &mut s.faults;
+    if faults.burst_tank != usize::MAX {
+        let pt = p[faults.burst_tank];
+        for i in 0..nf {
+            let cv = faults.burst_cv[i];
+            if cv > 0.0 {
+                let g = cv * chord(p[i] - pt, c.fluid.laminar_pressure);
+                faults.burst_g[i] = g;
+                sc.k[i * nf + i] += g;
+                sc.r[i] += g * pt;
+            }
+        }
+    }
     for i in 0..nf {
         if sc.floored[i] {
             // The equation the floor replaces, kept for the vapour volume.
@@ -274,6 +296,8 @@ fn update_active_set(c: &Circuit, s: &mut State, h: f64) -> bool {
         let Some(crack) = link.one_way else {
             continue;
         };
+        let factor = s.faults.relief_factor[l];
+        let crack = crack * factor;
         let sc = &mut s.scratch;
         let dp = sc.p_star[link.a] - sc.p_star[link.b];
         let open = dp > crack;
@@ -283,7 +307,7 @@ fn update_active_set(c: &Circuit, s: &mut State, h: f64) -> bool {
                 usize::MAX => dp,
                 d => sc.p_star[link.a] - sc.p_star[d],
             };
-            let (g, q) = linearize(c, &link.law, sc.link_cv[l], dp, open);
+            let (g, q) = linearize(c, &link.law, sc.link_cv[l], dp, open, factor);
             sc.link_g[l] = g;
             sc.link_q[l] = q;
             changed = true;
@@ -339,6 +363,7 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
     let fluid = &c.fluid;
     {
         let p = &s.pressure;
+        let faults = &s.faults;
         let sc = &mut s.scratch;
         for (i, (n, &pi)) in c.nets[..nf].iter().zip(&p[..nf]).enumerate() {
             sc.compliance[i] = n.volume / fluid.oil_bulk_modulus(pi) + n.wall_compliance;
@@ -411,7 +436,8 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
                 _ => usize::MAX,
             };
             let dp = p[link.a] - p[link.b];
-            let open = link.one_way.is_none_or(|crack| dp > crack);
+            let factor = faults.relief_factor[l];
+            let open = link.one_way.is_none_or(|crack| dp > crack * factor);
             sc.link_open[l] = open;
             let dp = match sc.link_ctrl[l] {
                 usize::MAX => dp,
@@ -424,7 +450,7 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
             let (g, q) = if closed_edge {
                 (0.0, 0.0)
             } else {
-                linearize(c, &link.law, cv, dp, open)
+                linearize(c, &link.law, cv, dp, open, factor)
             };
             sc.link_g[l] = g;
             sc.link_q[l] = q;
@@ -442,7 +468,8 @@ pub(crate) fn predict(c: &Circuit, s: &mut State, h: f64) -> bool {
     for k in 0..c.pumps.len() {
         let pump = &c.pumps[k];
         let sc = &mut s.scratch;
-        sc.pump_speed[k] = pump.params.shaft_speed(s.engine.speed);
+        // A pump that lost displacement (a malfunction) acts as one turning that much slower.
+        sc.pump_speed[k] = pump.params.shaft_speed(s.engine.speed) * s.faults.pump_factor[k];
         let tc = pump.params.torque_control;
         sc.pump_power_cap[k] = match pump.params.drive {
             super::pump::Drive::Engine { .. } if tc.is_active() && c.engine.is_some() => {
@@ -594,6 +621,17 @@ pub(crate) fn finish(c: &Circuit, s: &mut State, h: f64) -> Result<(), PressureF
             oil.leaked_internal += h * q.abs();
         } else {
             oil.leaked += into_tank;
+        }
+    }
+    let faults = &mut s.faults;
+    if faults.burst_tank != usize::MAX {
+        let pt = sc.p_new[faults.burst_tank];
+        for i in 0..nf {
+            if faults.burst_cv[i] > 0.0 {
+                let q = faults.burst_g[i] * (sc.p_new[i] - pt);
+                faults.burst_flow[i] = q;
+                oil.returned += h * q;
+            }
         }
     }
     for (k, pump) in c.pumps.iter().enumerate() {

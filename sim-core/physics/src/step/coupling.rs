@@ -337,7 +337,12 @@ pub fn predict(model: &Model, data: &mut Data) {
         let s = &mut data.hydraulics;
         for (k, v) in c.valves.iter().enumerate() {
             let command = data.input.channels[v.params.channel];
-            let u = v.advance_spool(s.spool[k], command);
+            // A stuck spool (a malfunction) keeps its position.
+            let u = if s.faults.spool_stuck[k] {
+                s.spool[k]
+            } else {
+                v.advance_spool(s.spool[k], command)
+            };
             s.scratch.spool_next[k] = u;
             s.scratch.valve_open[k] = v.params.openings(u);
         }
@@ -386,9 +391,18 @@ pub fn finish(model: &Model, data: &mut Data) -> Result<(), FaultKind> {
         let mut load = 0.0;
         for (k, p) in c.pumps.iter().enumerate() {
             let dp = s.pressure[p.outlet] - s.pressure[p.inlet];
-            load += p.params.engine_torque(s.pump_displacement[k], dp);
+            let eps = s.pump_displacement[k] * s.faults.pump_factor[k];
+            load += p.params.engine_torque(eps, dp);
         }
-        e.advance(&mut s.engine, data.input.throttle, load, h);
+        let f = &s.faults;
+        e.advance_faulted(
+            &mut s.engine,
+            data.input.throttle,
+            load,
+            h,
+            f.engine_torque_factor,
+            f.engine_stalled,
+        );
     }
     Ok(())
 }

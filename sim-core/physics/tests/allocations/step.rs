@@ -165,3 +165,55 @@ fn step_allocates_nothing_with_flow_sharing_a_counterbalance_and_a_torque_limite
     assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
     assert_eq!(allocations, 0, "step allocated {allocations} times");
 }
+
+#[test]
+fn step_allocates_nothing_with_every_malfunction_injected_and_cleared_under_watch() {
+    use sim_physics::hydraulics::Malfunction;
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../benches/models/excavator_hydraulic"
+    );
+    let model = Model::load(path).expect("hydraulic excavator loads");
+    let c = &model.hydraulics;
+    let mut data = Data::new(&model);
+    let net = c.net("boom_a").expect("boom_a");
+    let link = c.link("relief").expect("relief");
+    let faults = [
+        Malfunction::HoseBurst { net, cv: 2e-7 },
+        Malfunction::SpoolStuck { valve: 2 },
+        Malfunction::PumpDisplacement {
+            pump: 0,
+            factor: 0.6,
+        },
+        Malfunction::ReliefSetting { link, factor: 0.5 },
+        Malfunction::EngineDerate { factor: 0.5 },
+        Malfunction::EngineStall,
+    ];
+    let ((), allocations) = watched(|| {
+        let mut cmd = Command::default();
+        for i in 0..12_000 {
+            let t = i as f64 * model.timestep;
+            // One more malfunction every second, all cleared at 8 s.
+            if i % 1000 == 0 && i / 1000 < faults.len() {
+                data.hydraulics
+                    .faults
+                    .inject(c, faults[i / 1000])
+                    .expect("inject");
+            }
+            if i == 8000 {
+                for f in faults {
+                    data.hydraulics.faults.clear(f).expect("clear");
+                }
+            }
+            cmd.throttle = 0.9;
+            cmd.channels[1] = (0.7 * t).sin();
+            cmd.channels[2] = (0.9 * t).cos();
+            cmd.channels[3] = if (t % 4.0) < 2.0 { 1.0 } else { -1.0 };
+            step(&model, &mut data, &cmd);
+        }
+    });
+    assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+    assert!(!data.hydraulics.faults.any());
+    assert!(data.hydraulics.oil.returned > 0.0);
+    assert_eq!(allocations, 0, "step allocated {allocations} times");
+}

@@ -4,6 +4,7 @@
 mod doc;
 mod errors;
 mod excavator;
+mod faults;
 mod power;
 mod validation;
 mod valves;
