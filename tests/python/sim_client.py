@@ -20,7 +20,7 @@ import iceoryx2 as iox2
 
 import sim_layout
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 SOURCE_TEST = 5
 
 

@@ -1,4 +1,4 @@
-"""Puts one command of another layout version (2) on the gateway's `{key}/command`, with a
+"""Puts one command of another layout version (99) on the gateway's `{key}/command`, with a
 well-formed gateway attachment, so the solver-side gateway must refuse it by name.
 
     zenoh_bad_command.py ENDPOINT KEY CA CERT KEY
@@ -24,8 +24,8 @@ def main():
     conf.insert_json5("transport/link/tls/enable_mtls", "true")
     session = zenoh.open(conf)
     time.sleep(0.5)
-    # CommandMsg header of layout 2: layout_version, msg_size, seq, send_time_ns; rest 0.
-    payload = struct.pack("<IIQQ", 2, 176, 1, 0) + bytes(176 - 24)
+    # CommandMsg header of layout 99: layout_version, msg_size, seq, send_time_ns; rest 0.
+    payload = struct.pack("<IIQQ", 99, 176, 1, 0) + bytes(176 - 24)
     attachment = struct.pack("<IIQQ", 1, 1, 12345, time.monotonic_ns())
     session.put(f"{key}/command", payload, attachment=attachment)
     time.sleep(0.5)

@@ -17,7 +17,7 @@ use iceoryx2::prelude::ZeroCopySend;
 /// Bumped whenever any message layout changes. Also part of every `type_name`, so a process
 /// built against another layout cannot open the services (iceoryx2 reports
 /// `IncompatibleTypes`) instead of misreading them.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 
 /// Command channels (valve spools / joystick functions): the physics' `MAX_CHANNELS`
 /// (`sim-session` checks at compile time that the two agree).
@@ -80,7 +80,7 @@ pub const COMMAND_FLAG_NEUTRAL: u32 = 1 << 0;
 /// the channel the model's valve listens to. Which bridge sent it is in `source`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("sim_core.CommandMsg.v1")]
+#[type_name("sim_core.CommandMsg.v2")]
 pub struct CommandMsg {
     pub layout_version: u32,
     pub msg_size: u32,
@@ -157,7 +157,7 @@ pub enum FaultCode {
 /// cylinders, volumes and pairs are in model order. Units are SI (m, rad, s, N, Pa, kg).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("sim_core.StateMsg.v1")]
+#[type_name("sim_core.StateMsg.v2")]
 pub struct StateMsg {
     pub layout_version: u32,
     pub msg_size: u32,
@@ -237,6 +237,10 @@ pub struct StateMsg {
     pub pair_collisions: [u64; MAX_PAIRS],
     /// 1 while the pair is in contact, else 0.
     pub pair_in_contact: [u32; MAX_PAIRS],
+    /// Malfunctions in force: bit `1 << k` for each [`MalfunctionKind`] `k` on any target.
+    pub malfunctions: u32,
+    /// Malfunction requests (inject and clear) applied since the solver started.
+    pub malfunction_events: u32,
 }
 
 /// [`DiagnosticsMsg::rt_flags`] bit: the solver thread is pinned to `rt_core`.
@@ -255,7 +259,7 @@ pub const RT_FLAG_OFFLINE: u32 = 1 << 4;
 /// since `stats_since_ns`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("sim_core.DiagnosticsMsg.v1")]
+#[type_name("sim_core.DiagnosticsMsg.v2")]
 pub struct DiagnosticsMsg {
     pub layout_version: u32,
     pub msg_size: u32,
@@ -321,6 +325,11 @@ pub enum ControlKind {
     LoadModel = 5,
     /// Change the loop rate to `rate_hz`.
     SetRate = 6,
+    /// Put malfunction `fault` ([`MalfunctionKind`]) on `fault_target` with parameter
+    /// `fault_value` (or on the element named by `path`, when `path` is not empty).
+    InjectFault = 7,
+    /// Clear malfunction `fault` on its target; `fault` 0 clears every malfunction.
+    ClearFault = 8,
 }
 
 impl ControlKind {
@@ -334,6 +343,8 @@ impl ControlKind {
             4 => Some(ControlKind::SelectVariants),
             5 => Some(ControlKind::LoadModel),
             6 => Some(ControlKind::SetRate),
+            7 => Some(ControlKind::InjectFault),
+            8 => Some(ControlKind::ClearFault),
             _ => None,
         }
     }
@@ -343,7 +354,7 @@ impl ControlKind {
 /// with zero bytes; one that fills its array has no terminator.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("sim_core.ControlRequest.v1")]
+#[type_name("sim_core.ControlRequest.v2")]
 pub struct ControlRequest {
     pub layout_version: u32,
     pub msg_size: u32,
@@ -360,8 +371,78 @@ pub struct ControlRequest {
     pub variant_slot: [[u8; NAME_LEN]; MAX_VARIANT_CHOICES],
     /// Variant names, e.g. "trenching_600".
     pub variant_name: [[u8; NAME_LEN]; MAX_VARIANT_CHOICES],
-    /// Model tree path (`LoadModel`).
+    /// Model tree path (`LoadModel`); for `InjectFault` / `ClearFault`, the target element's
+    /// name (empty: `fault_target` is the index).
     pub path: [u8; PATH_LEN],
+    /// A [`MalfunctionKind`] value (`InjectFault`, `ClearFault`; 0 with `ClearFault`: all).
+    pub fault: u32,
+    /// The malfunction's target: a net, valve, pump, relief link, command channel or
+    /// actuator index, per [`MalfunctionKind`] (ignored when `path` names it).
+    pub fault_target: u32,
+    /// The malfunction's parameter: a burst's orifice `Cv` (m³/(s·√Pa)) or a factor.
+    pub fault_value: f64,
+}
+
+/// The malfunctions an instructor injects ([`ControlKind::InjectFault`],
+/// [`StateMsg::malfunctions`] bit `1 << value`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum MalfunctionKind {
+    /// A hose or line bursts: an orifice of `Cv` = `fault_value` from the net to the tank.
+    HoseBurst = 1,
+    /// A valve spool sticks where it is.
+    SpoolStuck = 2,
+    /// A pump keeps `fault_value` (0..1) of its displacement.
+    PumpDisplacement = 3,
+    /// The engine gives `fault_value` (0..1) of its full-load torque.
+    EngineDerate = 4,
+    EngineStall = 5,
+    /// A relief valve cracks at `fault_value` times its setting.
+    ReliefSetting = 6,
+    /// A command channel (joystick axis, CAN valve command) holds its value.
+    ChannelFrozen = 7,
+    /// A command channel is lost: neutral.
+    ChannelLost = 8,
+    /// The published stroke of an actuator holds its value.
+    SensorFrozen = 9,
+}
+
+impl MalfunctionKind {
+    pub const ALL: [MalfunctionKind; 9] = [
+        MalfunctionKind::HoseBurst,
+        MalfunctionKind::SpoolStuck,
+        MalfunctionKind::PumpDisplacement,
+        MalfunctionKind::EngineDerate,
+        MalfunctionKind::EngineStall,
+        MalfunctionKind::ReliefSetting,
+        MalfunctionKind::ChannelFrozen,
+        MalfunctionKind::ChannelLost,
+        MalfunctionKind::SensorFrozen,
+    ];
+
+    /// The kind for a raw value, `None` for unknown values.
+    pub fn from_u32(v: u32) -> Option<MalfunctionKind> {
+        MalfunctionKind::ALL.into_iter().find(|k| *k as u32 == v)
+    }
+
+    /// The name in scenario files and on the command line, e.g. `hose_burst`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MalfunctionKind::HoseBurst => "hose_burst",
+            MalfunctionKind::SpoolStuck => "spool_stuck",
+            MalfunctionKind::PumpDisplacement => "pump_displacement",
+            MalfunctionKind::EngineDerate => "engine_derate",
+            MalfunctionKind::EngineStall => "engine_stall",
+            MalfunctionKind::ReliefSetting => "relief_setting",
+            MalfunctionKind::ChannelFrozen => "channel_frozen",
+            MalfunctionKind::ChannelLost => "channel_lost",
+            MalfunctionKind::SensorFrozen => "sensor_frozen",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<MalfunctionKind> {
+        MalfunctionKind::ALL.into_iter().find(|k| k.name() == name)
+    }
 }
 
 /// [`ControlResponse::status`].
@@ -399,7 +480,7 @@ impl ControlStatus {
 /// The solver's answer to a [`ControlRequest`].
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("sim_core.ControlResponse.v1")]
+#[type_name("sim_core.ControlResponse.v2")]
 pub struct ControlResponse {
     pub layout_version: u32,
     pub msg_size: u32,
@@ -450,7 +531,7 @@ impl TerrainKind {
 /// `(i, j) = (c % nx, c / nx)` at world `origin + (i dx, j dy)`, height along world z.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("sim_core.TerrainMsg.v1")]
+#[type_name("sim_core.TerrainMsg.v2")]
 pub struct TerrainMsg {
     pub layout_version: u32,
     pub msg_size: u32,
@@ -541,12 +622,12 @@ macro_rules! impl_message {
     };
 }
 
-impl_message!(CommandMsg, "sim_core.CommandMsg.v1");
-impl_message!(StateMsg, "sim_core.StateMsg.v1");
-impl_message!(DiagnosticsMsg, "sim_core.DiagnosticsMsg.v1");
-impl_message!(ControlRequest, "sim_core.ControlRequest.v1");
-impl_message!(ControlResponse, "sim_core.ControlResponse.v1");
-impl_message!(TerrainMsg, "sim_core.TerrainMsg.v1");
+impl_message!(CommandMsg, "sim_core.CommandMsg.v2");
+impl_message!(StateMsg, "sim_core.StateMsg.v2");
+impl_message!(DiagnosticsMsg, "sim_core.DiagnosticsMsg.v2");
+impl_message!(ControlRequest, "sim_core.ControlRequest.v2");
+impl_message!(ControlResponse, "sim_core.ControlResponse.v2");
+impl_message!(TerrainMsg, "sim_core.TerrainMsg.v2");
 
 /// A string does not fit its fixed-size field.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -630,6 +711,39 @@ impl ControlRequest {
         let mut r = ControlRequest::of(ControlKind::LoadModel);
         r.path = encode_str(path)?;
         Ok(r)
+    }
+
+    /// An `InjectFault` request for `kind` on target index `target` with parameter `value`.
+    pub fn inject_fault(kind: MalfunctionKind, target: u32, value: f64) -> ControlRequest {
+        let mut r = ControlRequest::of(ControlKind::InjectFault);
+        r.fault = kind as u32;
+        r.fault_target = target;
+        r.fault_value = value;
+        r
+    }
+
+    /// An `InjectFault` (or, `clear`, `ClearFault`) request for `kind` on the element named
+    /// `target` (a net, valve, pump or relief of the circuit, an actuator).
+    pub fn fault_on(
+        kind: MalfunctionKind,
+        target: &str,
+        value: f64,
+        clear: bool,
+    ) -> Result<ControlRequest, StringTooLong> {
+        let mut r = ControlRequest::inject_fault(kind, 0, value);
+        if clear {
+            r.kind = ControlKind::ClearFault as u32;
+        }
+        r.path = encode_str(target)?;
+        Ok(r)
+    }
+
+    /// A `ClearFault` request for `kind` on target index `target`; `None`: every malfunction.
+    pub fn clear_fault(kind: Option<MalfunctionKind>, target: u32) -> ControlRequest {
+        let mut r = ControlRequest::of(ControlKind::ClearFault);
+        r.fault = kind.map_or(0, |k| k as u32);
+        r.fault_target = target;
+        r
     }
 
     /// A `SetRate` request.

@@ -18,9 +18,25 @@
 //!   throttle idle (0), [`SafetyState::WatchdogNeutral`] is reported and a trip is counted
 //!   (once per silence). Before the first command the state is neutral too, without a trip.
 //! - [`COMMAND_FLAG_NEUTRAL`] gives neutral channels while set (the operator's own stop).
+//! - Channel malfunctions (issue 21, [`ChannelFault`]): a frozen channel (a joystick axis or
+//!   CAN valve command stuck) keeps the value it had when it froze, a lost one is neutral;
+//!   they act on the operator's command only (the watchdog and the neutral flag still put
+//!   every channel to neutral).
 
 use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandMsg, Message, SafetyState};
+use sim_physics::data::MAX_CHANNELS;
 use sim_physics::step::Command;
+
+/// A malfunction of one command channel.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum ChannelFault {
+    #[default]
+    Healthy,
+    /// Holds this value whatever the operator commands.
+    Frozen(f64),
+    /// Lost (no message from the axis or the CAN valve command): neutral.
+    Lost,
+}
 
 /// Counters of the command path (cumulative over the process).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -76,6 +92,8 @@ pub struct CommandGate {
     slots: [SeqSlot; PUBLISHER_SLOTS],
     heard: u64,
     pub counters: CommandCounters,
+    /// Per channel: its malfunction, if any.
+    pub channel_faults: [ChannelFault; MAX_CHANNELS],
 }
 
 /// `x` clamped into `lo..=hi`, NaN/inf to `neutral`; counts into `(nonfinite, clamped)`.
@@ -121,6 +139,7 @@ impl CommandGate {
             slots: [SeqSlot::default(); PUBLISHER_SLOTS],
             heard: 0,
             counters: CommandCounters::default(),
+            channel_faults: [ChannelFault::Healthy; MAX_CHANNELS],
         }
     }
 
@@ -219,7 +238,41 @@ impl CommandGate {
         if last.flags & COMMAND_FLAG_NEUTRAL != 0 {
             return (Command::default(), SafetyState::Ok);
         }
-        (last.command, SafetyState::Ok)
+        let mut c = last.command;
+        for (x, f) in c.channels.iter_mut().zip(&self.channel_faults) {
+            match *f {
+                ChannelFault::Healthy => {}
+                ChannelFault::Frozen(v) => *x = v,
+                ChannelFault::Lost => *x = 0.0,
+            }
+        }
+        (c, SafetyState::Ok)
+    }
+
+    /// Freezes `channel` at the value the operator commands now (0 before any command);
+    /// false if there is no such channel.
+    pub fn freeze_channel(&mut self, channel: usize) -> bool {
+        let Some(f) = self.channel_faults.get_mut(channel) else {
+            return false;
+        };
+        let now = match (&self.last, *f) {
+            (_, ChannelFault::Frozen(v)) => v,
+            (Some(t), _) if t.flags & COMMAND_FLAG_NEUTRAL == 0 => t.command.channels[channel],
+            _ => 0.0,
+        };
+        *f = ChannelFault::Frozen(now);
+        true
+    }
+
+    /// Sets `channel`'s malfunction; false if there is no such channel.
+    pub fn set_channel_fault(&mut self, channel: usize, fault: ChannelFault) -> bool {
+        match self.channel_faults.get_mut(channel) {
+            Some(f) => {
+                *f = fault;
+                true
+            }
+            None => false,
+        }
     }
 }
 
@@ -233,6 +286,30 @@ mod tests {
         m.channels[0] = ch0;
         m.throttle = 0.5;
         m
+    }
+
+    #[test]
+    fn a_frozen_channel_holds_its_value_and_a_lost_one_is_neutral_until_cleared() {
+        let mut g = CommandGate::new(100);
+        let mut m = msg(1, 0.6);
+        m.channels[1] = -0.4;
+        g.take(&m, 0);
+        assert!(g.freeze_channel(0));
+        assert!(g.set_channel_fault(1, ChannelFault::Lost));
+        assert!(!g.freeze_channel(MAX_CHANNELS));
+        let mut m = msg(2, -0.9);
+        m.channels[1] = 0.8;
+        m.channels[2] = 0.3;
+        g.take(&m, 10);
+        let (c, s) = g.effective(20);
+        assert_eq!(s, SafetyState::Ok);
+        assert_eq!(&c.channels[..3], &[0.6, 0.0, 0.3], "frozen at 0.6, lost, healthy");
+        // The watchdog still wins.
+        assert_eq!(g.effective(500).0, Command::default());
+        g.take(&msg(3, -0.9), 600);
+        g.set_channel_fault(0, ChannelFault::Healthy);
+        g.set_channel_fault(1, ChannelFault::Healthy);
+        assert_eq!(g.effective(601).0.channels[0], -0.9);
     }
 
     #[test]

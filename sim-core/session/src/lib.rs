@@ -4,6 +4,8 @@
 //!
 //! - [`command`]: the command gate (every received `CommandMsg` checked and counted, the
 //!   watchdog) => [`sim_physics::step::Command`]
+//! - [`fault`]: malfunctions (issue 21) routed to the circuit, the gate or the published
+//!   sensors, without allocating
 //! - [`state`]: filling the published `StateMsg` from `Data`, the seat tracker
 //! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
 //! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`)
@@ -16,6 +18,7 @@
 #![allow(clippy::result_large_err)]
 
 pub mod command;
+pub mod fault;
 pub mod loading;
 pub mod operator;
 pub mod state;

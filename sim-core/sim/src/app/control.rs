@@ -319,6 +319,9 @@ pub fn handle(shared: &Shared, req: &ControlRequest) -> ControlResponse {
             }
             load_and_hand_over(shared, req, path, choices)
         }
+        ControlKind::InjectFault | ControlKind::ClearFault => {
+            fault(shared, req, kind == ControlKind::ClearFault)
+        }
         ControlKind::LoadModel => match decode_str(&req.path) {
             Ok(p) if !p.is_empty() => load_and_hand_over(shared, req, PathBuf::from(p), Vec::new()),
             Ok(_) => reject(shared, req, ControlStatus::Invalid, "empty model path"),
@@ -329,6 +332,104 @@ pub fn handle(shared: &Shared, req: &ControlRequest) -> ControlResponse {
                 &format!("bad UTF-8: {e}"),
             ),
         },
+    }
+}
+
+/// How long a malfunction request may wait for the loop to apply it.
+const FAULT_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Resolves an inject / clear fault request against the running model and hands it to the
+/// loop through the mailbox ([`super::shared::FaultMailbox`]); answered once applied.
+fn fault(shared: &Shared, req: &ControlRequest, clear: bool) -> ControlResponse {
+    use super::shared::{FAULT_APPLIED, FAULT_BAD_VALUE};
+    use sim_ipc::MalfunctionKind;
+    let model = current(shared).1;
+    let kind = MalfunctionKind::from_u32(req.fault);
+    let all = clear && req.fault == 0;
+    let Some(kind) = kind.or(if all { Some(MalfunctionKind::HoseBurst) } else { None }) else {
+        return reject(
+            shared,
+            req,
+            ControlStatus::Invalid,
+            &format!("unknown malfunction kind {}", req.fault),
+        );
+    };
+    let target = match decode_str(&req.path) {
+        Ok("") => req.fault_target,
+        Ok(name) if !all => match sim_session::fault::resolve_target(&model, kind, name) {
+            Ok(t) => t,
+            Err(e) => return reject(shared, req, ControlStatus::Invalid, &e),
+        },
+        Ok(_) => 0,
+        Err(e) => {
+            return reject(
+                shared,
+                req,
+                ControlStatus::Invalid,
+                &format!("bad UTF-8: {e}"),
+            );
+        }
+    };
+    let mb = &shared.faults;
+    let start = Instant::now();
+    // One request at a time: the previous one is applied (or abandoned after its timeout).
+    while mb.posted.load(Ordering::Acquire) != mb.done.load(Ordering::Acquire) {
+        if start.elapsed() > FAULT_TIMEOUT {
+            return ControlResponse::answer(
+                req,
+                ControlStatus::Busy,
+                "the solver loop has not taken the previous malfunction request",
+            );
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    mb.kind.store(req.fault, Ordering::Relaxed);
+    mb.target.store(target, Ordering::Relaxed);
+    mb.value_bits
+        .store(req.fault_value.to_bits(), Ordering::Relaxed);
+    mb.clear.store(clear, Ordering::Relaxed);
+    let seq = mb.posted.load(Ordering::Relaxed) + 1;
+    mb.posted.store(seq, Ordering::Release);
+    while mb.done.load(Ordering::Acquire) != seq {
+        if start.elapsed() > FAULT_TIMEOUT {
+            return ControlResponse::answer(
+                req,
+                ControlStatus::Busy,
+                "the solver loop did not apply the malfunction within 2 s",
+            );
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let what = if all {
+        "every malfunction".to_owned()
+    } else {
+        sim_session::fault::describe(
+            &model,
+            &sim_session::fault::FaultRequest {
+                kind,
+                target,
+                value: req.fault_value,
+            },
+        )
+    };
+    match mb.result.load(Ordering::Relaxed) {
+        FAULT_APPLIED => ControlResponse::answer(
+            req,
+            ControlStatus::Ok,
+            &format!("{} {what}", if clear { "cleared" } else { "injected" }),
+        ),
+        FAULT_BAD_VALUE => reject(
+            shared,
+            req,
+            ControlStatus::Invalid,
+            &format!("{what}: parameter not finite or out of range"),
+        ),
+        _ => reject(
+            shared,
+            req,
+            ControlStatus::Invalid,
+            &format!("{what}: no such target in model '{}'", model.name),
+        ),
     }
 }
 

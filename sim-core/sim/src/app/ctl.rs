@@ -3,7 +3,17 @@
 //! tests use), its answer as one line.
 
 use clap::Subcommand;
-use sim_ipc::{self as ipc, ControlKind, ControlRequest, ControlStatus, IpcError, decode_str};
+use sim_ipc::{
+    self as ipc, ControlKind, ControlRequest, ControlStatus, IpcError, MalfunctionKind, decode_str,
+};
+
+/// A malfunction kind by name.
+fn malfunction_kind(s: &str) -> Result<MalfunctionKind, String> {
+    MalfunctionKind::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = MalfunctionKind::ALL.iter().map(|k| k.name()).collect();
+        format!("unknown malfunction '{s}' (one of {})", names.join(", "))
+    })
+}
 use std::fmt;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -31,6 +41,29 @@ pub enum CtlRequest {
         /// SLOT=NAME, one or more
         #[arg(value_name = "SLOT=NAME", required = true, value_parser = sim_ipc::cli::clap_args::slot_variant)]
         choices: Vec<(String, String)>,
+    },
+    /// Inject a malfunction (docs/instructor.md): KIND TARGET [VALUE], e.g.
+    /// `hose_burst boom_a 2e-7`, `spool_stuck valve_boom`, `engine_derate - 0.5`,
+    /// `channel_frozen 1`, `sensor_frozen boom_cyl_left`
+    Fault {
+        /// hose_burst, spool_stuck, pump_displacement, engine_derate, engine_stall,
+        /// relief_setting, channel_frozen, channel_lost, sensor_frozen
+        #[arg(value_name = "KIND", value_parser = malfunction_kind)]
+        kind: MalfunctionKind,
+        /// The element's name (or index; `-` for the engine kinds)
+        #[arg(value_name = "TARGET", default_value = "-")]
+        target: String,
+        /// Burst orifice Cv, m³/(s·√Pa), or the factor
+        #[arg(value_name = "VALUE", default_value_t = 0.0, allow_negative_numbers = true)]
+        value: f64,
+    },
+    /// Clear a malfunction (KIND TARGET), or every one (`all`)
+    Clear {
+        /// A malfunction kind, or `all`
+        #[arg(value_name = "KIND")]
+        kind: String,
+        #[arg(value_name = "TARGET", default_value = "-")]
+        target: String,
     },
     /// Set the loop rate, Hz
     Rate {
@@ -86,6 +119,25 @@ pub fn request(r: &CtlRequest) -> Result<ControlRequest, CtlError> {
         CtlRequest::Resume => ControlRequest::of(ControlKind::Resume),
         CtlRequest::Rate { hz } => ControlRequest::set_rate(*hz),
         CtlRequest::Variant { choices } => select(choices)?,
+        CtlRequest::Fault {
+            kind,
+            target,
+            value,
+        } => {
+            let t = if target == "-" { "" } else { target.as_str() };
+            ControlRequest::fault_on(*kind, t, *value, false)
+                .map_err(|e| CtlError::Encode(format!("{e:?}")))?
+        }
+        CtlRequest::Clear { kind, target } if kind == "all" => {
+            let _ = target;
+            ControlRequest::clear_fault(None, 0)
+        }
+        CtlRequest::Clear { kind, target } => {
+            let kind = malfunction_kind(kind).map_err(CtlError::Encode)?;
+            let t = if target == "-" { "" } else { target.as_str() };
+            ControlRequest::fault_on(kind, t, 0.0, true)
+                .map_err(|e| CtlError::Encode(format!("{e:?}")))?
+        }
         CtlRequest::Load { model } => ControlRequest::load_model(&model.to_string_lossy())
             .map_err(|e| CtlError::Encode(format!("{e:?}")))?,
     })

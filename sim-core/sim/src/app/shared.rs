@@ -27,6 +27,9 @@ pub struct Instance {
     /// The soil bed as last published on `{prefix}/terrain`, allocated here, off the
     /// real-time thread, for this model's bed.
     pub terrain: TerrainTracker,
+    /// Frozen sensors and the malfunction event count (the circuit's malfunctions are in
+    /// `data`, the channels' in the loop's command gate).
+    pub faults: sim_session::fault::Faults,
 }
 
 impl Instance {
@@ -44,6 +47,7 @@ impl Instance {
             seat,
             generation,
             terrain,
+            faults: sim_session::fault::Faults::default(),
         }
     }
 }
@@ -128,6 +132,69 @@ pub struct Shared {
     pub reopen: AtomicU32,
     /// Times the loop opened its services again.
     pub reopened: AtomicU64,
+    /// Malfunction requests from the control thread to the loop.
+    pub faults: FaultMailbox,
+}
+
+/// A single-slot mailbox of atomics carrying one malfunction request from the control
+/// thread to the real-time loop (no lock, no allocation): the control thread waits until
+/// `done == posted`, writes the fields and bumps `posted` (release); the loop, seeing
+/// `posted != done` (acquire), reads them, applies the request between two steps, stores
+/// `result` and sets `done = posted` (release). Only the control thread posts.
+#[derive(Debug, Default)]
+pub struct FaultMailbox {
+    pub posted: AtomicU64,
+    pub done: AtomicU64,
+    /// `MalfunctionKind` (0 with `clear`: every malfunction).
+    pub kind: AtomicU32,
+    pub target: AtomicU32,
+    pub value_bits: AtomicU64,
+    pub clear: AtomicBool,
+    /// 0 applied, 1 no such target, 2 bad value.
+    pub result: AtomicU32,
+}
+
+/// [`FaultMailbox::result`] values.
+pub const FAULT_APPLIED: u32 = 0;
+pub const FAULT_NO_TARGET: u32 = 1;
+pub const FAULT_BAD_VALUE: u32 = 2;
+
+impl FaultMailbox {
+    /// The loop's side: applies a posted request to `inst`, if there is one.
+    pub fn take(&self, inst: &mut Instance, gate: &mut sim_session::command::CommandGate) {
+        let posted = self.posted.load(Ordering::Acquire);
+        if posted == self.done.load(Ordering::Relaxed) {
+            return;
+        }
+        let kind = self.kind.load(Ordering::Relaxed);
+        let clear = self.clear.load(Ordering::Relaxed);
+        let result = match ipc::MalfunctionKind::from_u32(kind) {
+            None if clear && kind == 0 => {
+                inst.faults.clear_all(&mut inst.data, gate);
+                FAULT_APPLIED
+            }
+            None => FAULT_NO_TARGET,
+            Some(kind) => {
+                let req = sim_session::fault::FaultRequest {
+                    kind,
+                    target: self.target.load(Ordering::Relaxed),
+                    value: f64::from_bits(self.value_bits.load(Ordering::Relaxed)),
+                };
+                match inst
+                    .faults
+                    .apply(&inst.model, &mut inst.data, gate, &req, clear)
+                {
+                    Ok(()) => FAULT_APPLIED,
+                    Err(sim_physics::hydraulics::MalfunctionError::NoSuchTarget) => {
+                        FAULT_NO_TARGET
+                    }
+                    Err(sim_physics::hydraulics::MalfunctionError::BadValue) => FAULT_BAD_VALUE,
+                }
+            }
+        };
+        self.result.store(result, Ordering::Relaxed);
+        self.done.store(posted, Ordering::Release);
+    }
 }
 
 /// How often the main thread checks that the services are still the solver's.

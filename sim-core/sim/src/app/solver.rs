@@ -453,9 +453,14 @@ fn rt_main(
             every = diag_every(period, cfg.diagnostics_hz);
             terrain_every = diag_every(period, cfg.terrain_hz);
         }
+        let events = inst.faults.events;
         if shared.exchange.swap_in(&mut inst) {
             shared.generation.store(inst.generation, Ordering::Relaxed);
+            // A reset or a new model clears every malfunction, the channels' too.
+            inst.faults.clear_all(&mut inst.data, &mut gate);
+            inst.faults.events = events;
         }
+        shared.faults.take(&mut inst, &mut gate);
         let stale = shared.reopen.load(Ordering::Acquire);
         if stale != 0 {
             // Another process removed or replaced a service (the main thread saw it): the
@@ -523,6 +528,7 @@ fn rt_main(
                 };
                 let st = sample.payload_mut();
                 fill_state(st, &inst_ref.model, &inst_ref.data, &inputs);
+                inst_ref.faults.publish(st, &inst_ref.data, &gate);
                 st.stamp_ns = monotonic_ns();
                 if ipc::send(sample).is_err() {
                     diag.publish_failures += 1;
@@ -858,6 +864,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
         }),
         next_generation: AtomicU64::new(2),
         service_ids: Mutex::new([0; 4]),
+        faults: Default::default(),
         reopen: AtomicU32::new(0),
         reopened: AtomicU64::new(0),
     });

@@ -139,6 +139,8 @@ pub const STATE_FIELDS: &[Field] = fields!(StateMsg;
     volume_pressure: F64[MAX_VOLUMES] "Pa",
     pair_collisions: U64[MAX_PAIRS] "collisions per named pair since load or reset",
     pair_in_contact: U32[MAX_PAIRS] "1 while the pair is in contact",
+    malfunctions: U32[1] "malfunctions in force: bit 1 << MalfunctionKind",
+    malfunction_events: U32[1] "malfunction requests applied since the solver started",
 );
 
 /// The table covers `T` exactly: fields in order, contiguous, no gap, ending at its size.

@@ -70,7 +70,7 @@ fn messages() -> Vec<(&'static str, usize, usize, Vec<Field>)> {
                 fuel_total, payload_mass, delivered_mass, seat_specific_force,
                 seat_angular_velocity, seat_angular_acceleration, body_position,
                 body_quaternion, q, v, cylinder_stroke, cylinder_velocity, cylinder_force,
-                volume_pressure, pair_collisions, pair_in_contact),
+                volume_pressure, pair_collisions, pair_in_contact, malfunctions, malfunction_events),
         ),
         (
             DiagnosticsMsg::TYPE_NAME,
@@ -94,7 +94,8 @@ fn messages() -> Vec<(&'static str, usize, usize, Vec<Field>)> {
             size_of::<ControlRequest>(),
             align_of::<ControlRequest>(),
             layout!(ControlRequest; layout_version, msg_size, seq, stamp_ns, kind,
-                variant_count, rate_hz, variant_slot, variant_name, path),
+                variant_count, rate_hz, variant_slot, variant_name, path, fault, fault_target,
+                fault_value),
         ),
         (
             ControlResponse::TYPE_NAME,
@@ -148,7 +149,7 @@ fn every_message_starts_with_the_common_header() {
         assert_eq!(fields[2].name, "seq");
     }
     assert_eq!(
-        LAYOUT_VERSION, 1,
+        LAYOUT_VERSION, 2,
         "update docs/ipc-layout.md with the version"
     );
 }
@@ -160,7 +161,7 @@ fn documented() -> Vec<(String, usize, Vec<Field>)> {
     let mut out: Vec<(String, usize, Vec<Field>)> = Vec::new();
     for line in text.lines() {
         if let Some(h) = line.strip_prefix("### `") {
-            // "### `sim_core.StateMsg.v1` (6976 bytes)"
+            // "### `sim_core.StateMsg.v2` (6984 bytes)"
             let name = h
                 .split('`')
                 .next()

@@ -216,3 +216,131 @@ fn sim_ctl_pauses_resumes_resets_and_pings_a_running_solver() {
     assert!(text.contains("golden"), "{text}");
     assert!(solver.terminate().success(), "{}", solver.stderr());
 }
+
+/// Malfunctions through the control service (issue 21 item 2): injected by name, seen in
+/// the state (`malfunctions` bits, `malfunction_events`, the physical effect), refused for
+/// an unknown target, cleared one by one and all at once, and by a reset.
+#[test]
+fn malfunctions_are_injected_seen_in_the_state_and_cleared_through_the_control_service() {
+    use sim_ipc::MalfunctionKind as K;
+    let prefix = prefix("control_faults");
+    let mut client = Client::new(&prefix);
+    let path = workspace_root()
+        .join("benches/models/excavator_hydraulic")
+        .to_string_lossy()
+        .into_owned();
+    let mut solver = Proc::solver(SIM, &prefix, &["--model", &path]);
+    // Throttle up and hold the boom; 1.5 s to settle.
+    let s0 = client.send_until(
+        "settled",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.sim_time > 1.5,
+    );
+    // The boom piston line: net index from the answer's name (boom_a).
+    let burst = ControlRequest::fault_on(K::HoseBurst, "boom_a", 2.07e-7, false).unwrap();
+    let (st, msg) = answer(&client, &burst);
+    assert_eq!(st, ControlStatus::Ok, "{msg}");
+    assert!(msg.contains("hose_burst on boom_a"), "{msg}");
+    let bit = |k: K| 1u32 << (k as u32);
+    let s1 = client.send_until(
+        "burst in force",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.malfunctions & bit(K::HoseBurst) != 0,
+    );
+    assert_eq!(s1.malfunction_events, 1);
+    // The boom sinks: its cylinder strokes shorten by ~20 mm/s (tests/hydraulics/faults.rs).
+    let s2 = client.send_until(
+        "boom sinking",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.sim_time > s1.sim_time + 0.5,
+    );
+    let sunk = s1.cylinder_stroke[0] - s2.cylinder_stroke[0];
+    assert!(sunk > 5e-3, "boom sank {sunk} m in 0.5 s (before: {:?})", s0.cylinder_stroke[0]);
+
+    // Unknown target and kind: Invalid, nothing changes.
+    let bad = ControlRequest::fault_on(K::SpoolStuck, "valve_nowhere", 0.0, false).unwrap();
+    let (st, msg) = answer(&client, &bad);
+    assert_eq!(st, ControlStatus::Invalid);
+    assert!(msg.contains("valve_nowhere"), "{msg}");
+    let mut unknown = ControlRequest::inject_fault(K::SpoolStuck, 0, 0.0);
+    unknown.fault = 77;
+    assert_eq!(answer(&client, &unknown).0, ControlStatus::Invalid);
+    let bad_value = ControlRequest::fault_on(K::EngineDerate, "", 3.0, false).unwrap();
+    assert_eq!(answer(&client, &bad_value).0, ControlStatus::Invalid);
+
+    // A frozen sensor: the published boom stroke stops while the boom keeps sinking.
+    let freeze = ControlRequest::fault_on(K::SensorFrozen, "boom_cyl_left", 0.0, false).unwrap();
+    assert_eq!(answer(&client, &freeze).0, ControlStatus::Ok);
+    let f1 = client.send_until(
+        "sensor frozen",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.malfunctions & bit(K::SensorFrozen) != 0,
+    );
+    let f2 = client.send_until(
+        "0.3 s later",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.sim_time > f1.sim_time + 0.3,
+    );
+    assert_eq!(f2.cylinder_stroke[0], f1.cylinder_stroke[0], "frozen reading");
+    assert!(
+        f1.cylinder_stroke[1] - f2.cylinder_stroke[1] > 3e-3,
+        "the right boom cylinder (not frozen) still sinks"
+    );
+
+    // Clear the burst by name; then everything at once.
+    let clear = ControlRequest::fault_on(K::HoseBurst, "boom_a", 0.0, true).unwrap();
+    let (st, msg) = answer(&client, &clear);
+    assert_eq!(st, ControlStatus::Ok, "{msg}");
+    client.send_until(
+        "burst cleared",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.malfunctions == bit(K::SensorFrozen),
+    );
+    assert_eq!(
+        answer(&client, &ControlRequest::clear_fault(None, 0)).0,
+        ControlStatus::Ok
+    );
+    let done = client.send_until(
+        "all cleared",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.malfunctions == 0,
+    );
+    assert_eq!(done.malfunction_events, 4, "burst, freeze, clear, clear all");
+
+    // A lost channel, then a reset clears it.
+    let lost = ControlRequest::inject_fault(K::ChannelLost, 1, 0.0);
+    assert_eq!(answer(&client, &lost).0, ControlStatus::Ok);
+    client.send_until(
+        "channel lost",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.malfunctions == bit(K::ChannelLost),
+    );
+    assert_eq!(
+        answer(&client, &ControlRequest::of(ControlKind::Reset)).0,
+        ControlStatus::Ok
+    );
+    client.send_until(
+        "reset clears it",
+        &[],
+        0.9,
+        || solver.assert_running(),
+        |s| s.malfunctions == 0 && s.step_count < 100,
+    );
+    solver.terminate();
+}
