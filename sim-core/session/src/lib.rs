@@ -8,6 +8,8 @@
 //!   sensors, without allocating
 //! - [`state`]: filling the published `StateMsg` from `Data`, the seat tracker
 //! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
+//! - [`scenario`]: training scenarios (file format, validation, the offline session runner
+//!   and its report); [`scoring`]: the trainee's score, live, without allocation
 //! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`)
 //! - [`trench`]: the open-loop trenching lever timeline
 //! - [`variability`]: a seeded model of operator variability (reaction delay, target
@@ -21,6 +23,8 @@ pub mod command;
 pub mod fault;
 pub mod loading;
 pub mod operator;
+pub mod scenario;
+pub mod scoring;
 pub mod state;
 pub mod timeline;
 pub mod trench;

@@ -69,6 +69,12 @@ pub enum Command {
     Study(StudyCommand),
     /// Send one request to a running solver's control service
     Ctl(CtlArgs),
+    /// Run a training scenario offline with its scripted trainee and write the session report
+    ///
+    /// The scenario file (docs/instructor.md) names the model, the trainee, the objective,
+    /// the scheduled malfunctions and the scoring rules. Prints the score; --report writes
+    /// the Markdown session report.
+    Scenario(ScenarioArgs),
     #[command(flatten)]
     Meta(Meta),
 }
@@ -577,6 +583,17 @@ impl RefineArgs {
             write: self.write,
         }
     }
+}
+
+/// `sim scenario`: one training session offline.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// The scenario file (XML)
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Write the session report (Markdown) here
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
 }
 
 /// `sim ctl`: one request to a running solver's control service.

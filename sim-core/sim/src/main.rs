@@ -30,6 +30,7 @@ enum Job {
     Study(Box<sim::study::StudyConfig>),
     Refine(Box<sim::study::refine::RefineConfig>),
     Ctl(sim::cli::CtlArgs),
+    Scenario(sim::cli::ScenarioArgs),
 }
 
 /// The job the command line asks for; a `--variant` the model does not declare, or a usage
@@ -110,6 +111,7 @@ fn job(cli: Cli) -> Job {
             }
         },
         Some(Command::Ctl(c)) => Job::Ctl(c),
+        Some(Command::Scenario(a)) => Job::Scenario(a),
         Some(Command::Meta(m)) => match run_meta(Cli::command(), &m) {
             Ok(()) => std::process::exit(0),
             Err(e) => {
@@ -165,6 +167,7 @@ fn main() -> ExitCode {
             }
             Err(e) => Err(e.into()),
         },
+        Job::Scenario(a) => sim::app::scenario::run(&a).map_err(Into::into),
         Job::Refine(c) => sim::study::refine::run(&c)
             .map(|o| {
                 for line in sim::study::refine::report_lines(&c, &o) {

@@ -15,6 +15,7 @@
 //! - [`launcher`]: `sim` with no subcommand: solver and script as child processes, a live
 //!   status line from the state and diagnostics services, a summary at the end.
 //! - [`offline`]: the in-process offline run with its summary.
+//! - [`scenario`]: `sim scenario`, a training session offline (sim_session::scenario) and its report.
 //! - [`shared`]: what the solver's threads share (the loaded instance, the atomics, the
 //!   fault sentence), below both the solver loop and the control service.
 //!
@@ -27,6 +28,7 @@ pub mod ctl;
 pub mod launcher;
 pub mod offline;
 pub mod out;
+pub mod scenario;
 pub mod script;
 pub mod shared;
 pub mod solver;

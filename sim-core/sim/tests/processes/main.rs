@@ -11,6 +11,7 @@ mod python_client;
 mod reconnect;
 mod robust_control;
 mod robust_ipc;
+mod scenario;
 mod solver;
 mod terrain;
 

@@ -1,0 +1,64 @@
+//! `sim scenario FILE`: a training session offline (issue 21): the scenario loaded and
+//! validated ([`sim_session::scenario`]), run with its scripted trainee faster than real
+//! time, the score printed and the Markdown session report written.
+
+use crate::cli::ScenarioArgs;
+use sim_session::scenario::{ScenarioError, load, prepare, run as run_session};
+use std::fmt;
+use std::path::PathBuf;
+
+/// Why `sim scenario` failed.
+#[derive(Debug)]
+pub enum RunScenarioError {
+    Scenario(ScenarioError),
+    /// The report could not be written.
+    Report { path: PathBuf, error: std::io::Error },
+}
+
+impl fmt::Display for RunScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunScenarioError::Scenario(e) => write!(f, "{e}"),
+            RunScenarioError::Report { path, error } => {
+                write!(f, "cannot write the report {}: {error}", path.display())
+            }
+        }
+    }
+}
+
+impl std::error::Error for RunScenarioError {}
+
+impl From<ScenarioError> for RunScenarioError {
+    fn from(e: ScenarioError) -> Self {
+        RunScenarioError::Scenario(e)
+    }
+}
+
+pub fn run(a: &ScenarioArgs) -> Result<(), RunScenarioError> {
+    let s = load(&a.file).map_err(ScenarioError::File)?;
+    let p = prepare(&s)?;
+    let session = run_session(&s, &p)?;
+    let sc = &session.scorer;
+    crate::outln!(
+        "scenario '{}' on {}: {:.3} s, delivered {:.1} kg, score {:.2} of {}",
+        session.scenario,
+        session.model,
+        session.time,
+        session.delivered_kg,
+        sc.score(),
+        sc.initial
+    );
+    for (i, r) in sc.rules.iter().enumerate() {
+        crate::outln!("  {:24} {:16} -{:.3}", r.name, r.kind.name(), sc.penalty(i));
+    }
+    if let Some(path) = &a.report {
+        std::fs::write(path, session.report_markdown()).map_err(|error| {
+            RunScenarioError::Report {
+                path: path.clone(),
+                error,
+            }
+        })?;
+        crate::outln!("report: {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,125 @@
+//! Training scenarios (issue 21 items 1 and 3): a scenario with a scheduled hose burst
+//! run by `sim scenario` and by the library, its penalties exactly what the rules say for
+//! the scripted trainee's known mistakes (a slow reaction, the exercise not finished, the
+//! soil it spilled), and scenario files with mistakes refused at their file:line:element.
+
+use crate::SIM;
+use sim_session::scenario::{ScenarioError, load, prepare, run as run_session};
+use sim_testkit::process::*;
+use std::path::PathBuf;
+
+/// A 12 s exercise: burst on the boom piston line at 3 s, cleared at 9 s; the trainee
+/// reacts after 2.5 s.
+fn scenario_text(model: &str) -> String {
+    format!(
+        r#"<scenario name="burst drill" model="{model}" time_limit="12">
+  <trainee kind="operator" reaction="2.5"/>
+  <objective kind="deliver" tonnes="5"/>
+  <event at="3" clear="9" fault="hose_burst" target="boom_a" value="2.07e-7"/>
+  <scoring initial="100">
+    <rule name="pole hit" kind="collision" counter="pole" penalty="20"/>
+    <rule name="reaction" kind="fault_reaction" limit="1.0" penalty="4"/>
+    <rule name="spill" kind="spill" penalty="0.05"/>
+    <rule name="unfinished" kind="time_limit" penalty="25"/>
+  </scoring>
+</scenario>
+"#
+    )
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let path = temp_file(name);
+    std::fs::write(&path, text).expect("write the scenario");
+    path
+}
+
+fn model_path() -> String {
+    workspace_root()
+        .join("models/excavator")
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn a_scheduled_burst_and_a_slow_trainee_take_exactly_the_penalties_of_the_rules() {
+    let path = write("burst_drill.xml", &scenario_text(&model_path()));
+    let s = load(&path).expect("scenario loads");
+    let p = prepare(&s).expect("scenario prepares");
+    let session = run_session(&s, &p).expect("session runs");
+    let sc = &session.scorer;
+    let report = session.report_markdown();
+    println!("{report}");
+    // The trainee goes to neutral 2.5 s after the burst: 2500 steps; the limit is 1.0 s, so
+    // steps 1001..=2500 after it (1500 steps = 1.5 s) take 4 per second: 6.
+    assert_eq!(sc.counts(1), (1, 1500));
+    assert_eq!(sc.penalty(1), 1500.0 * 1e-3 * 4.0);
+    assert_eq!(sc.measured(1), &[2.5]);
+    // 5 t in 12 s is out of reach: the time-limit rule takes its 25 once.
+    assert!(session.met_at.is_none() && session.delivered_kg < 5000.0);
+    assert_eq!(sc.penalty(3), 25.0);
+    // Collisions and spill are what the contact counters and the soil ledger say.
+    let pole = session
+        .collisions
+        .iter()
+        .find(|(c, _)| c == "pole")
+        .map(|(_, k)| *k)
+        .expect("pole counter");
+    assert_eq!(sc.penalty(0), pole as f64 * 20.0);
+    assert_eq!(sc.penalty(2), session.spilled_kg * 0.05);
+    let expected = 100.0 - (sc.penalty(0) + 6.0 + session.spilled_kg * 0.05 + 25.0);
+    assert!((sc.score() - expected.max(0.0)).abs() < 1e-9, "{} vs {expected}", sc.score());
+    assert!(report.contains("injected hose_burst on boom_a") && report.contains("cleared hose_burst"));
+    assert!(report.contains("| reaction | fault_reaction | 2.500 s | 1 | 6.000 |"), "{report}");
+
+    // The same session through the command line writes the same report.
+    let out_path = temp_file("burst_drill.md");
+    let out = run(
+        SIM,
+        &[
+            "scenario",
+            &path.to_string_lossy(),
+            "--report",
+            &out_path.to_string_lossy(),
+        ],
+    );
+    assert!(out.status.success(), "{}", output_text(&out));
+    let text = output_text(&out);
+    assert!(text.contains(&format!("score {:.2} of 100", sc.score())), "{text}");
+    let written = std::fs::read_to_string(&out_path).expect("report written");
+    assert_eq!(written, report, "sim scenario is the library's session, bit for bit");
+}
+
+#[test]
+fn scenario_files_with_mistakes_are_refused_at_their_line_and_element() {
+    let model = model_path();
+    let good = scenario_text(&model);
+    // (what is changed, the text the error must hold)
+    let cases: [(&str, &str, &str); 6] = [
+        ("fault=\"hose_burst\"", "fault=\"hose_brust\"", ":4:3: in <event>: "),
+        ("target=\"boom_a\"", "target=\"boom_z\"", ":4:3: in <event>: "),
+        ("counter=\"pole\"", "counter=\"lamp\"", ":6:5: in <rule>: "),
+        ("limit=\"1.0\"", "limit=\"soon\"", ":7:"),
+        ("kind=\"spill\"", "kind=\"spil\"", ":8:5: in <rule>: "),
+        ("reaction=\"2.5\"", "reaction=\"2.5\" mood=\"calm\"", ":2:"),
+    ];
+    for (i, (from, to, want)) in cases.iter().enumerate() {
+        assert!(good.contains(from));
+        let path = write(&format!("bad_scenario_{i}.xml"), &good.replacen(from, to, 1));
+        let err = match load(&path).map_err(ScenarioError::File).and_then(|s| prepare(&s)) {
+            Ok(_) => panic!("case {i} ({to}) was accepted"),
+            Err(e) => e.to_string(),
+        };
+        println!("{err}");
+        assert!(err.contains(&*path.to_string_lossy()), "names the file: {err}");
+        assert!(err.contains(want), "case {i}: {err}");
+        let bad_word = to.split('"').nth(1).unwrap_or("");
+        let named = if *from == "reaction=\"2.5\"" { "mood" } else { bad_word };
+        assert!(err.contains(named), "case {i} names '{named}': {err}");
+    }
+    // The command line says the same and exits non-zero.
+    let path = write("bad_scenario_cli.xml", &good.replacen("tonnes=\"5\"", "tonnes=\"-5\"", 1));
+    let out = run(SIM, &["scenario", &path.to_string_lossy()]);
+    assert!(!out.status.success());
+    let text = output_text(&out);
+    assert!(text.contains(":3:") && text.contains("tonnes"), "{text}");
+}
