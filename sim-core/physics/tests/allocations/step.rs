@@ -217,3 +217,93 @@ fn step_allocates_nothing_with_every_malfunction_injected_and_cleared_under_watc
     assert!(data.hydraulics.oil.returned > 0.0);
     assert_eq!(allocations, 0, "step allocated {allocations} times");
 }
+
+#[test]
+fn the_live_score_and_the_session_malfunctions_allocate_nothing() {
+    use sim_ipc::{MalfunctionKind, Message};
+    use sim_session::command::CommandGate;
+    use sim_session::fault::{FaultRequest, Faults};
+    use sim_session::scoring::{Rule, RuleKind, Scorer, StepView};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/excavator");
+    let model = Model::load(path).expect("excavator loads");
+    let mut data = Data::new(&model);
+    let mut gate = CommandGate::new(u64::MAX);
+    let mut faults = Faults::default();
+    let rule = |kind| Rule {
+        name: "r".into(),
+        kind,
+        penalty: 1.0,
+    };
+    let rules = vec![
+        rule(RuleKind::Collision {
+            counter: "pole".into(),
+        }),
+        rule(RuleKind::FaultReaction { limit: 0.5 }),
+        rule(RuleKind::CycleTime { limit: 10.0 }),
+        rule(RuleKind::LeverJerk {
+            max: 100.0,
+            window: 0.05,
+        }),
+        rule(RuleKind::Spill),
+    ];
+    let counters = model.contact.counters.clone();
+    let mut scorer = Scorer::new(100.0, rules, model.timestep, |n| {
+        counters.iter().position(|c| c == n)
+    });
+    let requests = [
+        FaultRequest {
+            kind: MalfunctionKind::ChannelFrozen,
+            target: 1,
+            value: 0.0,
+        },
+        FaultRequest {
+            kind: MalfunctionKind::SensorFrozen,
+            target: 0,
+            value: 0.0,
+        },
+        FaultRequest {
+            kind: MalfunctionKind::SpoolStuck,
+            target: 2,
+            value: 0.0,
+        },
+    ];
+    let mut msg = sim_ipc::CommandMsg::new();
+    let mut st = sim_ipc::StateMsg::new();
+    let ((), allocations) = watched(|| {
+        for i in 0..5000u64 {
+            let t = i as f64 * model.timestep;
+            if i % 1000 == 500 {
+                let r = &requests[(i / 1000) as usize % requests.len()];
+                faults
+                    .apply(&model, &mut data, &mut gate, r, false)
+                    .expect("inject");
+                scorer.fault_injected(i);
+            }
+            if i == 4800 {
+                faults.clear_all(&mut data, &mut gate);
+            }
+            msg.seq = i + 1;
+            msg.channels[1] = (0.7 * t).sin();
+            msg.channels[2] = (0.9 * t).cos();
+            msg.throttle = 0.8;
+            gate.take(&msg, i);
+            let (cmd, _) = gate.effective(i);
+            step(&model, &mut data, &cmd);
+            let levers = sim_session::command::command_of(&msg);
+            scorer.update(&StepView {
+                step: i + 1,
+                levers: &levers,
+                counts: &data.contact.counts,
+                delivered_kg: 0.0,
+                spilled_kg: 0.0,
+                fuel_l: data.hydraulics.engine.fuel_used_l,
+            });
+            faults.publish(&mut st, &data, &gate);
+            std::hint::black_box(scorer.score());
+        }
+    });
+    assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+    assert_eq!((faults.events, st.malfunctions), (6, 0));
+    assert!(scorer.score() < 100.0, "the slow reactions cost points");
+    assert_eq!(allocations, 0, "scoring and malfunctions allocated {allocations} times");
+}
