@@ -5,10 +5,10 @@
      the closed-loop trenching operator; it puts the levers to neutral 2.5 s after the
      burst and holds them until the hose is replaced. -->
 <scenario name="excavator trenching and loading, hose burst" model="../models/excavator"
-          time_limit="90">
+          time_limit="120">
   <variant slot="bucket" name="medium"/>
   <trainee kind="operator" reaction="2.5"/>
-  <objective kind="deliver" tonnes="3"/>
+  <objective kind="deliver" tonnes="1.5"/>
   <event at="20" clear="40" fault="hose_burst" target="boom_a" value="2.07e-7"/>
   <scoring initial="100">
     <rule name="pole hit" kind="collision" counter="pole" penalty="20"/>

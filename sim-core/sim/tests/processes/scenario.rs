@@ -123,3 +123,40 @@ fn scenario_files_with_mistakes_are_refused_at_their_line_and_element() {
     let text = output_text(&out);
     assert!(text.contains(":3:") && text.contains("tonnes"), "{text}");
 }
+
+#[test]
+fn a_start_pose_names_one_coordinate_joints_of_the_model() {
+    let model = model_path();
+    let with = |joints: &str| {
+        scenario_text(&model).replacen(
+            "  <trainee",
+            &format!("  <start>{joints}</start>\n  <trainee"),
+            1,
+        )
+    };
+    let path = write("start_ok.xml", &with(r#"<joint name="slew" q="0.3"/>"#));
+    let s = load(&path).expect("loads");
+    let p = prepare(&s).expect("prepares");
+    let slew = p.model.bodies[1..]
+        .iter()
+        .find(|b| b.joint.name == "slew")
+        .expect("slew joint")
+        .joint
+        .q_adr;
+    assert_eq!(p.start, vec![(slew, 0.3)]);
+    for (i, (joints, want)) in [
+        (r#"<joint name="wrist" q="0"/>"#, "unknown joint 'wrist'"),
+        (r#"<joint name="cabin_mount" q="0"/>"#, "one-coordinate joints"),
+        (r#"<joint name="slew"/>"#, "'q'"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let path = write(&format!("start_bad_{i}.xml"), &with(joints));
+        let err = match load(&path).map_err(ScenarioError::File).and_then(|s| prepare(&s)) {
+            Ok(_) => panic!("{joints} accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(err.contains(":2:") && err.contains("in <joint>") && err.contains(want), "{err}");
+    }
+}

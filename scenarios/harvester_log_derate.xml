@@ -1,0 +1,15 @@
+<!-- A harvester crane exercise (docs/instructor.md): the harvester of models/harvester
+     lifts its log with the crane cycle of the scripted operator; 8 s in, the engine is
+     derated to 50 % of its full-load torque (a clogged fuel filter, say), restored at 20 s.
+     The trainee puts the levers to neutral 1.5 s after the derate and resumes when it is
+     cleared. There is no mass to deliver: the exercise runs to its time limit. -->
+<scenario name="harvester crane work, engine derate" model="../models/harvester"
+          time_limit="30">
+  <trainee kind="operator" reaction="1.5"/>
+  <event at="8" clear="20" fault="engine_derate" value="0.5"/>
+  <scoring initial="100">
+    <rule name="head on the ground" kind="collision" counter="head-ground" penalty="10"/>
+    <rule name="time to neutral after a fault" kind="fault_reaction" limit="1.0" penalty="4"/>
+    <rule name="jerky levers" kind="lever_jerk" max="2000" window="0.05" penalty="1"/>
+  </scoring>
+</scenario>
