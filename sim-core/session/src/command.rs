@@ -303,7 +303,11 @@ mod tests {
         g.take(&m, 10);
         let (c, s) = g.effective(20);
         assert_eq!(s, SafetyState::Ok);
-        assert_eq!(&c.channels[..3], &[0.6, 0.0, 0.3], "frozen at 0.6, lost, healthy");
+        assert_eq!(
+            &c.channels[..3],
+            &[0.6, 0.0, 0.3],
+            "frozen at 0.6, lost, healthy"
+        );
         // The watchdog still wins.
         assert_eq!(g.effective(500).0, Command::default());
         g.take(&msg(3, -0.9), 600);

@@ -34,10 +34,9 @@ impl FaultRequest {
         Some(match self.kind {
             MalfunctionKind::HoseBurst => Malfunction::HoseBurst { net: t, cv: v },
             MalfunctionKind::SpoolStuck => Malfunction::SpoolStuck { valve: t },
-            MalfunctionKind::PumpDisplacement => Malfunction::PumpDisplacement {
-                pump: t,
-                factor: v,
-            },
+            MalfunctionKind::PumpDisplacement => {
+                Malfunction::PumpDisplacement { pump: t, factor: v }
+            }
             MalfunctionKind::EngineDerate => Malfunction::EngineDerate { factor: v },
             MalfunctionKind::EngineStall => Malfunction::EngineStall,
             MalfunctionKind::ReliefSetting => Malfunction::ReliefSetting { link: t, factor: v },
@@ -138,7 +137,10 @@ impl Faults {
             MalfunctionKind::HoseBurst,
             f.burst_cv.iter().any(|&c| c > 0.0),
         );
-        set(MalfunctionKind::SpoolStuck, f.spool_stuck.iter().any(|&s| s));
+        set(
+            MalfunctionKind::SpoolStuck,
+            f.spool_stuck.iter().any(|&s| s),
+        );
         set(
             MalfunctionKind::PumpDisplacement,
             f.pump_factor.iter().any(|&x| x != 1.0),
@@ -244,9 +246,7 @@ pub fn describe(model: &Model, req: &FaultRequest) -> String {
             if t < c.cylinders.len() {
                 Some(c.cylinders[t].name.clone())
             } else {
-                c.motors
-                    .get(t - c.cylinders.len())
-                    .map(|m| m.name.clone())
+                c.motors.get(t - c.cylinders.len()).map(|m| m.name.clone())
             }
         }
         MalfunctionKind::EngineDerate | MalfunctionKind::EngineStall => None,

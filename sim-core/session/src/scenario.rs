@@ -12,7 +12,7 @@ use crate::operator::Operator;
 use crate::scoring::{Rule, RuleKind, Scorer, StepView};
 use crate::trench::trench_command;
 use crate::{LoadModelError, load_model};
-use sim_ipc::{CommandMsg, Message, MalfunctionKind};
+use sim_ipc::{CommandMsg, MalfunctionKind, Message};
 use sim_physics::load::xml::{Document, Element};
 use sim_physics::load::{ErrorKind, LoadError, Location};
 use sim_physics::model::Model;
@@ -106,7 +106,14 @@ impl From<LoadError> for ScenarioError {
 }
 
 const ROOT_ATTRS: &[&str] = &["name", "model", "time_limit"];
-const CHILDREN: &[&str] = &["variant", "start", "trainee", "objective", "event", "scoring"];
+const CHILDREN: &[&str] = &[
+    "variant",
+    "start",
+    "trainee",
+    "objective",
+    "event",
+    "scoring",
+];
 const RULE_KINDS: &[&str] = &[
     "collision",
     "fault_reaction",
@@ -269,7 +276,8 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
                     let q = r
                         .number(j, "q", |_| true, "a joint position")?
                         .ok_or_else(|| r.err(j, ErrorKind::MissingAttribute("q")))?;
-                    s.start.push((r.required(j, "name")?.to_owned(), q, r.at(j)));
+                    s.start
+                        .push((r.required(j, "name")?.to_owned(), q, r.at(j)));
                 }
             }
             "trainee" => {
@@ -292,8 +300,7 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
                         ));
                     }
                 };
-                s.trainee.reaction =
-                    r.number(el, "reaction", non_negative, "a time ≥ 0, s")?;
+                s.trainee.reaction = r.number(el, "reaction", non_negative, "a time ≥ 0, s")?;
             }
             "objective" => {
                 r.check_attrs(el, &["kind", "tonnes"])?;
@@ -335,7 +342,10 @@ pub fn load(path: &Path) -> Result<Scenario, LoadError> {
                         ErrorKind::UnknownName {
                             what: "malfunction",
                             name: fault.to_owned(),
-                            known: MalfunctionKind::ALL.iter().map(|k| k.name().into()).collect(),
+                            known: MalfunctionKind::ALL
+                                .iter()
+                                .map(|k| k.name().into())
+                                .collect(),
                         },
                     )
                 })?;
@@ -481,7 +491,13 @@ pub fn prepare(s: &Scenario) -> Result<Prepared, ScenarioError> {
         let mut gate = CommandGate::new(u64::MAX);
         Faults::default()
             .apply(&model, &mut data, &mut gate, &req, false)
-            .map_err(|err| error_at(s, &e.pos, ErrorKind::Invalid(format!("{}: {err}", e.kind.name()))))?;
+            .map_err(|err| {
+                error_at(
+                    s,
+                    &e.pos,
+                    ErrorKind::Invalid(format!("{}: {err}", e.kind.name())),
+                )
+            })?;
         events.push((
             steps(e.at),
             e.clear.map_or(u64::MAX, steps),
@@ -798,7 +814,11 @@ impl Session {
                 (None, _) => "none (run to the time limit)".into(),
             }
         );
-        let _ = writeln!(o, "| session time | {:.3} s ({} steps) |", self.time, self.steps);
+        let _ = writeln!(
+            o,
+            "| session time | {:.3} s ({} steps) |",
+            self.time, self.steps
+        );
         let _ = writeln!(o, "| delivered | {:.1} kg |", self.delivered_kg);
         let _ = writeln!(o, "| spilled | {:.1} kg |", self.spilled_kg);
         let _ = writeln!(o, "| fuel | {:.3} L |", self.fuel_l);
@@ -808,7 +828,12 @@ impl Session {
             .map(|(c, k)| format!("{c} {k}"))
             .collect();
         let _ = writeln!(o, "| collisions | {} |", coll.join(", "));
-        let _ = writeln!(o, "| **score** | **{:.2}** of {} |\n", sc.score(), sc.initial);
+        let _ = writeln!(
+            o,
+            "| **score** | **{:.2}** of {} |\n",
+            sc.score(),
+            sc.initial
+        );
         let _ = writeln!(o, "## Rules\n");
         let _ = writeln!(o, "| rule | kind | measured | events | penalty |");
         let _ = writeln!(o, "| --- | --- | --- | ---: | ---: |");
@@ -827,7 +852,10 @@ impl Session {
             };
             let (events, steps) = sc.counts(i);
             let measured = match r.kind {
-                RuleKind::LeverJerk { .. } => format!("{:.3} s above the limit", steps as f64 * (self.time / self.steps.max(1) as f64)),
+                RuleKind::LeverJerk { .. } => format!(
+                    "{:.3} s above the limit",
+                    steps as f64 * (self.time / self.steps.max(1) as f64)
+                ),
                 RuleKind::Spill => format!("{:.1} kg", self.spilled_kg),
                 _ if m.is_empty() => "-".into(),
                 _ => format!("{}{unit}", m.join(", ")),

@@ -220,7 +220,9 @@ impl Scorer {
                         }
                     }
                 }
-                RuleKind::Productivity { .. } | RuleKind::FuelPerTonne { .. } | RuleKind::TimeLimit => {}
+                RuleKind::Productivity { .. }
+                | RuleKind::FuelPerTonne { .. }
+                | RuleKind::TimeLimit => {}
             }
         }
         if dump_start {
@@ -268,11 +270,7 @@ impl Scorer {
                         s.units = v.fuel_l;
                     }
                 }
-                RuleKind::TimeLimit => {
-                    if !objective_met {
-                        s.events = 1;
-                    }
-                }
+                RuleKind::TimeLimit if !objective_met => s.events = 1,
                 _ => {}
             }
         }

@@ -178,12 +178,12 @@ impl Malfunctions {
                     .get_mut(valve)
                     .ok_or(MalfunctionError::NoSuchTarget)? = false;
             }
-            Malfunction::PumpDisplacement { pump, .. } => slot(self.pump_factor.get_mut(pump), 1.0)?,
+            Malfunction::PumpDisplacement { pump, .. } => {
+                slot(self.pump_factor.get_mut(pump), 1.0)?
+            }
             Malfunction::EngineDerate { .. } => self.engine_torque_factor = 1.0,
             Malfunction::EngineStall => self.engine_stalled = false,
-            Malfunction::ReliefSetting { link, .. } => {
-                slot(self.relief_factor.get_mut(link), 1.0)?
-            }
+            Malfunction::ReliefSetting { link, .. } => slot(self.relief_factor.get_mut(link), 1.0)?,
         }
         Ok(())
     }

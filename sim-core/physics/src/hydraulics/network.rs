@@ -236,10 +236,10 @@ fn assemble(c: &Circuit, s: &mut State, h: f64) {
     let faults = &mut s.faults;
     if faults.burst_tank != usize::MAX {
         let pt = p[faults.burst_tank];
-        for i in 0..nf {
+        for (i, &pi) in p[..nf].iter().enumerate() {
             let cv = faults.burst_cv[i];
             if cv > 0.0 {
-                let g = cv * chord(p[i] - pt, c.fluid.laminar_pressure);
+                let g = cv * chord(pi - pt, c.fluid.laminar_pressure);
                 faults.burst_g[i] = g;
                 sc.k[i * nf + i] += g;
                 sc.r[i] += g * pt;

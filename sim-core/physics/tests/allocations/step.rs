@@ -305,5 +305,8 @@ fn the_live_score_and_the_session_malfunctions_allocate_nothing() {
     assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
     assert_eq!((faults.events, st.malfunctions), (6, 0));
     assert!(scorer.score() < 100.0, "the slow reactions cost points");
-    assert_eq!(allocations, 0, "scoring and malfunctions allocated {allocations} times");
+    assert_eq!(
+        allocations, 0,
+        "scoring and malfunctions allocated {allocations} times"
+    );
 }

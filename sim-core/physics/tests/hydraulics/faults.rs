@@ -64,7 +64,10 @@ fn hose_burst_on_the_boom_piston_line_sinks_the_boom_by_the_orifice_flow() {
     let held = data.hydraulics.stroke[boom];
     run(&model, &mut data, 1.0, lever(0.0, 0.0), |_| {});
     let drift = data.hydraulics.stroke[boom] - held;
-    assert!(drift.abs() < 1e-4, "the healthy boom holds: drift {drift} m in 1 s");
+    assert!(
+        drift.abs() < 1e-4,
+        "the healthy boom holds: drift {drift} m in 1 s"
+    );
 
     // A 3 mm hole: Cv = Cd A √(2/ρ) = 0.61 · 7.07e-6 m² · √(2/870 kg/m³) = 2.07e-7.
     let cv = 0.61 * std::f64::consts::PI * 0.0015f64.powi(2) * (2.0f64 / 870.0).sqrt();
@@ -111,7 +114,9 @@ fn hose_burst_on_the_boom_piston_line_sinks_the_boom_by_the_orifice_flow() {
         (continuity - 1.0).abs() < 0.05,
         "the chambers' flow 2 A ẋ is {continuity} of the leak"
     );
-    assert!(data.hydraulics.oil.residual().abs() < 1e-3 * data.hydraulics.oil.returned.abs().max(1e-6));
+    assert!(
+        data.hydraulics.oil.residual().abs() < 1e-3 * data.hydraulics.oil.returned.abs().max(1e-6)
+    );
 
     // Cleared: no leak, and the boom holds again.
     data.hydraulics
@@ -124,7 +129,10 @@ fn hose_burst_on_the_boom_piston_line_sinks_the_boom_by_the_orifice_flow() {
         assert_eq!(d.hydraulics.faults.burst_flow[net], 0.0)
     });
     let drift = data.hydraulics.stroke[boom] - held;
-    assert!(drift.abs() < 2e-4, "cleared, the boom holds: drift {drift} m in 1 s");
+    assert!(
+        drift.abs() < 2e-4,
+        "cleared, the boom holds: drift {drift} m in 1 s"
+    );
 }
 
 #[test]
@@ -212,7 +220,10 @@ fn pump_losing_half_its_displacement_halves_the_boom_speed_it_can_feed() {
         data.hydraulics.pump_displacement[pump]
     );
     assert!((q / q_hand - 1.0).abs() < 0.01, "pump flow {q} vs {q_hand}");
-    assert!((v / v_hand - 1.0).abs() < 0.05, "boom speed {v} vs {v_hand}");
+    assert!(
+        (v / v_hand - 1.0).abs() < 0.05,
+        "boom speed {v} vs {v_hand}"
+    );
     data.hydraulics
         .faults
         .clear(Malfunction::PumpDisplacement { pump, factor: 0.0 })
@@ -220,7 +231,10 @@ fn pump_losing_half_its_displacement_halves_the_boom_speed_it_can_feed() {
     run(&model, &mut data, 0.5, lever(1.0, 0.0), |_| {});
     let v_healthy = data.hydraulics.stroke_rate[boom];
     println!("cleared: boom {:.1} mm/s", v_healthy * 1e3);
-    assert!(v_healthy > 1.3 * v, "cleared, the boom is faster: {v_healthy} vs {v}");
+    assert!(
+        v_healthy > 1.3 * v,
+        "cleared, the boom is faster: {v_healthy} vs {v}"
+    );
 }
 
 #[test]
@@ -332,7 +346,10 @@ fn engine_derate_caps_the_brake_torque_at_the_fraction_of_the_full_load_curve() 
         energy * 1e-3,
         bound * 1e-3,
     );
-    assert!(over <= 1e-9, "brake torque above the derated curve by {over} N·m");
+    assert!(
+        over <= 1e-9,
+        "brake torque above the derated curve by {over} N·m"
+    );
     assert!(p_healthy > 2.0 * p_cap, "healthy power {p_healthy} W");
     assert!(energy <= bound, "pump energy {energy} J above {bound} J");
     assert!(energy / 3.0 < p_cap, "mean pump power {} W", energy / 3.0);
@@ -342,7 +359,10 @@ fn engine_derate_caps_the_brake_torque_at_the_fraction_of_the_full_load_curve() 
         .expect("clear");
     run(&model, &mut data, 3.0, lever(0.0, 0.0), |_| {});
     let w = data.hydraulics.engine.speed;
-    assert!((w - e.params.reference_speed(0.9)).abs() < 5.0, "cleared: {w} rad/s");
+    assert!(
+        (w - e.params.reference_speed(0.9)).abs() < 5.0,
+        "cleared: {w} rad/s"
+    );
 }
 
 #[test]
@@ -383,9 +403,15 @@ fn engine_stall_runs_the_engine_down_without_fuel_and_it_restarts_when_cleared()
         .expect("clear");
     run(&model, &mut data, 3.0, lever(0.0, 0.0), |_| {});
     let w = data.hydraulics.engine.speed;
-    assert!((w - p.reference_speed(0.9)).abs() < 5.0, "restarted: {w} rad/s");
+    assert!(
+        (w - p.reference_speed(0.9)).abs() < 5.0,
+        "restarted: {w} rad/s"
+    );
     run(&model, &mut data, 0.5, lever(1.0, 0.0), |_| {});
-    assert!(data.hydraulics.engine.fuel_rate_kg_per_s > 0.0, "burns fuel again");
+    assert!(
+        data.hydraulics.engine.fuel_rate_kg_per_s > 0.0,
+        "burns fuel again"
+    );
 }
 
 #[test]
@@ -397,21 +423,45 @@ fn malfunctions_refuse_bad_targets_and_values_and_clear_on_reset() {
     let f = &mut data.hydraulics.faults;
     let tank = c.net("tank").expect("tank");
     assert_eq!(
-        f.inject(c, Malfunction::HoseBurst { net: tank, cv: 1e-7 }),
+        f.inject(
+            c,
+            Malfunction::HoseBurst {
+                net: tank,
+                cv: 1e-7
+            }
+        ),
         Err(MalfunctionError::NoSuchTarget),
         "a tank cannot burst"
     );
     assert_eq!(
-        f.inject(c, Malfunction::HoseBurst { net: 0, cv: f64::NAN }),
+        f.inject(
+            c,
+            Malfunction::HoseBurst {
+                net: 0,
+                cv: f64::NAN
+            }
+        ),
         Err(MalfunctionError::BadValue)
     );
     let not_relief = c.link("valve_boom.PA").expect("edge");
     assert_eq!(
-        f.inject(c, Malfunction::ReliefSetting { link: not_relief, factor: 0.5 }),
+        f.inject(
+            c,
+            Malfunction::ReliefSetting {
+                link: not_relief,
+                factor: 0.5
+            }
+        ),
         Err(MalfunctionError::NoSuchTarget)
     );
     assert_eq!(
-        f.inject(c, Malfunction::PumpDisplacement { pump: 0, factor: 1.5 }),
+        f.inject(
+            c,
+            Malfunction::PumpDisplacement {
+                pump: 0,
+                factor: 1.5
+            }
+        ),
         Err(MalfunctionError::BadValue)
     );
     assert_eq!(
@@ -420,8 +470,12 @@ fn malfunctions_refuse_bad_targets_and_values_and_clear_on_reset() {
     );
     assert!(!f.any());
     f.inject(c, Malfunction::EngineStall).expect("stall");
-    f.inject(c, Malfunction::SpoolStuck { valve: 1 }).expect("stuck");
+    f.inject(c, Malfunction::SpoolStuck { valve: 1 })
+        .expect("stuck");
     assert!(f.any());
     data.reset(&model);
-    assert!(!data.hydraulics.faults.any(), "reset clears the malfunctions");
+    assert!(
+        !data.hydraulics.faults.any(),
+        "reset clears the malfunctions"
+    );
 }

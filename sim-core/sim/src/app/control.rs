@@ -346,7 +346,11 @@ fn fault(shared: &Shared, req: &ControlRequest, clear: bool) -> ControlResponse 
     let model = current(shared).1;
     let kind = MalfunctionKind::from_u32(req.fault);
     let all = clear && req.fault == 0;
-    let Some(kind) = kind.or(if all { Some(MalfunctionKind::HoseBurst) } else { None }) else {
+    let Some(kind) = kind.or(if all {
+        Some(MalfunctionKind::HoseBurst)
+    } else {
+        None
+    }) else {
         return reject(
             shared,
             req,

@@ -54,7 +54,11 @@ pub enum CtlRequest {
         #[arg(value_name = "TARGET", default_value = "-")]
         target: String,
         /// Burst orifice Cv, m³/(s·√Pa), or the factor
-        #[arg(value_name = "VALUE", default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(
+            value_name = "VALUE",
+            default_value_t = 0.0,
+            allow_negative_numbers = true
+        )]
         value: f64,
     },
     /// Clear a malfunction (KIND TARGET), or every one (`all`)

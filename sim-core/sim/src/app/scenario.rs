@@ -12,7 +12,10 @@ use std::path::PathBuf;
 pub enum RunScenarioError {
     Scenario(ScenarioError),
     /// The report could not be written.
-    Report { path: PathBuf, error: std::io::Error },
+    Report {
+        path: PathBuf,
+        error: std::io::Error,
+    },
 }
 
 impl fmt::Display for RunScenarioError {

@@ -185,9 +185,7 @@ impl FaultMailbox {
                     .apply(&inst.model, &mut inst.data, gate, &req, clear)
                 {
                     Ok(()) => FAULT_APPLIED,
-                    Err(sim_physics::hydraulics::MalfunctionError::NoSuchTarget) => {
-                        FAULT_NO_TARGET
-                    }
+                    Err(sim_physics::hydraulics::MalfunctionError::NoSuchTarget) => FAULT_NO_TARGET,
                     Err(sim_physics::hydraulics::MalfunctionError::BadValue) => FAULT_BAD_VALUE,
                 }
             }

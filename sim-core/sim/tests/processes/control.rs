@@ -261,7 +261,11 @@ fn malfunctions_are_injected_seen_in_the_state_and_cleared_through_the_control_s
         |s| s.sim_time > s1.sim_time + 0.5,
     );
     let sunk = s1.cylinder_stroke[0] - s2.cylinder_stroke[0];
-    assert!(sunk > 5e-3, "boom sank {sunk} m in 0.5 s (before: {:?})", s0.cylinder_stroke[0]);
+    assert!(
+        sunk > 5e-3,
+        "boom sank {sunk} m in 0.5 s (before: {:?})",
+        s0.cylinder_stroke[0]
+    );
 
     // Unknown target and kind: Invalid, nothing changes.
     let bad = ControlRequest::fault_on(K::SpoolStuck, "valve_nowhere", 0.0, false).unwrap();
@@ -291,7 +295,10 @@ fn malfunctions_are_injected_seen_in_the_state_and_cleared_through_the_control_s
         || solver.assert_running(),
         |s| s.sim_time > f1.sim_time + 0.3,
     );
-    assert_eq!(f2.cylinder_stroke[0], f1.cylinder_stroke[0], "frozen reading");
+    assert_eq!(
+        f2.cylinder_stroke[0], f1.cylinder_stroke[0],
+        "frozen reading"
+    );
     assert!(
         f1.cylinder_stroke[1] - f2.cylinder_stroke[1] > 3e-3,
         "the right boom cylinder (not frozen) still sinks"
@@ -319,7 +326,10 @@ fn malfunctions_are_injected_seen_in_the_state_and_cleared_through_the_control_s
         || solver.assert_running(),
         |s| s.malfunctions == 0,
     );
-    assert_eq!(done.malfunction_events, 4, "burst, freeze, clear, clear all");
+    assert_eq!(
+        done.malfunction_events, 4,
+        "burst, freeze, clear, clear all"
+    );
 
     // A lost channel, then a reset clears it.
     let lost = ControlRequest::inject_fault(K::ChannelLost, 1, 0.0);

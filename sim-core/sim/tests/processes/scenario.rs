@@ -4,7 +4,7 @@
 //! soil it spilled), and scenario files with mistakes refused at their file:line:element.
 
 use crate::SIM;
-use sim_session::scenario::{ScenarioError, load, prepare, run as run_session};
+use sim_session::scenario::{load, prepare, run as run_session};
 use sim_testkit::process::*;
 use std::path::PathBuf;
 
@@ -31,6 +31,14 @@ fn write(name: &str, text: &str) -> PathBuf {
     let path = temp_file(name);
     std::fs::write(&path, text).expect("write the scenario");
     path
+}
+
+/// The error a scenario file is refused with, loading or preparing it.
+fn refusal(path: &std::path::Path) -> Option<String> {
+    match load(path) {
+        Err(e) => Some(e.to_string()),
+        Ok(s) => prepare(&s).err().map(|e| e.to_string()),
+    }
 }
 
 fn model_path() -> String {
@@ -67,9 +75,18 @@ fn a_scheduled_burst_and_a_slow_trainee_take_exactly_the_penalties_of_the_rules(
     assert_eq!(sc.penalty(0), pole as f64 * 20.0);
     assert_eq!(sc.penalty(2), session.spilled_kg * 0.05);
     let expected = 100.0 - (sc.penalty(0) + 6.0 + session.spilled_kg * 0.05 + 25.0);
-    assert!((sc.score() - expected.max(0.0)).abs() < 1e-9, "{} vs {expected}", sc.score());
-    assert!(report.contains("injected hose_burst on boom_a") && report.contains("cleared hose_burst"));
-    assert!(report.contains("| reaction | fault_reaction | 2.500 s | 1 | 6.000 |"), "{report}");
+    assert!(
+        (sc.score() - expected.max(0.0)).abs() < 1e-9,
+        "{} vs {expected}",
+        sc.score()
+    );
+    assert!(
+        report.contains("injected hose_burst on boom_a") && report.contains("cleared hose_burst")
+    );
+    assert!(
+        report.contains("| reaction | fault_reaction | 2.500 s | 1 | 6.000 |"),
+        "{report}"
+    );
 
     // The same session through the command line writes the same report.
     let out_path = temp_file("burst_drill.md");
@@ -84,9 +101,15 @@ fn a_scheduled_burst_and_a_slow_trainee_take_exactly_the_penalties_of_the_rules(
     );
     assert!(out.status.success(), "{}", output_text(&out));
     let text = output_text(&out);
-    assert!(text.contains(&format!("score {:.2} of 100", sc.score())), "{text}");
+    assert!(
+        text.contains(&format!("score {:.2} of 100", sc.score())),
+        "{text}"
+    );
     let written = std::fs::read_to_string(&out_path).expect("report written");
-    assert_eq!(written, report, "sim scenario is the library's session, bit for bit");
+    assert_eq!(
+        written, report,
+        "sim scenario is the library's session, bit for bit"
+    );
 }
 
 #[test]
@@ -95,8 +118,16 @@ fn scenario_files_with_mistakes_are_refused_at_their_line_and_element() {
     let good = scenario_text(&model);
     // (what is changed, the text the error must hold)
     let cases: [(&str, &str, &str); 6] = [
-        ("fault=\"hose_burst\"", "fault=\"hose_brust\"", ":4:3: in <event>: "),
-        ("target=\"boom_a\"", "target=\"boom_z\"", ":4:3: in <event>: "),
+        (
+            "fault=\"hose_burst\"",
+            "fault=\"hose_brust\"",
+            ":4:3: in <event>: ",
+        ),
+        (
+            "target=\"boom_a\"",
+            "target=\"boom_z\"",
+            ":4:3: in <event>: ",
+        ),
         ("counter=\"pole\"", "counter=\"lamp\"", ":6:5: in <rule>: "),
         ("limit=\"1.0\"", "limit=\"soon\"", ":7:"),
         ("kind=\"spill\"", "kind=\"spil\"", ":8:5: in <rule>: "),
@@ -104,20 +135,32 @@ fn scenario_files_with_mistakes_are_refused_at_their_line_and_element() {
     ];
     for (i, (from, to, want)) in cases.iter().enumerate() {
         assert!(good.contains(from));
-        let path = write(&format!("bad_scenario_{i}.xml"), &good.replacen(from, to, 1));
-        let err = match load(&path).map_err(ScenarioError::File).and_then(|s| prepare(&s)) {
-            Ok(_) => panic!("case {i} ({to}) was accepted"),
-            Err(e) => e.to_string(),
+        let path = write(
+            &format!("bad_scenario_{i}.xml"),
+            &good.replacen(from, to, 1),
+        );
+        let Some(err) = refusal(&path) else {
+            panic!("case {i} ({to}) was accepted")
         };
         println!("{err}");
-        assert!(err.contains(&*path.to_string_lossy()), "names the file: {err}");
+        assert!(
+            err.contains(&*path.to_string_lossy()),
+            "names the file: {err}"
+        );
         assert!(err.contains(want), "case {i}: {err}");
         let bad_word = to.split('"').nth(1).unwrap_or("");
-        let named = if *from == "reaction=\"2.5\"" { "mood" } else { bad_word };
+        let named = if *from == "reaction=\"2.5\"" {
+            "mood"
+        } else {
+            bad_word
+        };
         assert!(err.contains(named), "case {i} names '{named}': {err}");
     }
     // The command line says the same and exits non-zero.
-    let path = write("bad_scenario_cli.xml", &good.replacen("tonnes=\"5\"", "tonnes=\"-5\"", 1));
+    let path = write(
+        "bad_scenario_cli.xml",
+        &good.replacen("tonnes=\"5\"", "tonnes=\"-5\"", 1),
+    );
     let out = run(SIM, &["scenario", &path.to_string_lossy()]);
     assert!(!out.status.success());
     let text = output_text(&out);
@@ -146,17 +189,22 @@ fn a_start_pose_names_one_coordinate_joints_of_the_model() {
     assert_eq!(p.start, vec![(slew, 0.3)]);
     for (i, (joints, want)) in [
         (r#"<joint name="wrist" q="0"/>"#, "unknown joint 'wrist'"),
-        (r#"<joint name="cabin_mount" q="0"/>"#, "one-coordinate joints"),
+        (
+            r#"<joint name="cabin_mount" q="0"/>"#,
+            "one-coordinate joints",
+        ),
         (r#"<joint name="slew"/>"#, "'q'"),
     ]
     .iter()
     .enumerate()
     {
         let path = write(&format!("start_bad_{i}.xml"), &with(joints));
-        let err = match load(&path).map_err(ScenarioError::File).and_then(|s| prepare(&s)) {
-            Ok(_) => panic!("{joints} accepted"),
-            Err(e) => e.to_string(),
+        let Some(err) = refusal(&path) else {
+            panic!("{joints} accepted")
         };
-        assert!(err.contains(":2:") && err.contains("in <joint>") && err.contains(want), "{err}");
+        assert!(
+            err.contains(":2:") && err.contains("in <joint>") && err.contains(want),
+            "{err}"
+        );
     }
 }
