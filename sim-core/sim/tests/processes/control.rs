@@ -354,3 +354,52 @@ fn malfunctions_are_injected_seen_in_the_state_and_cleared_through_the_control_s
     );
     solver.terminate();
 }
+
+#[test]
+fn sim_ctl_injects_and_clears_malfunctions_by_name() {
+    let prefix = prefix("ctl_faults");
+    let client = Client::new(&prefix);
+    let mut solver = Proc::solver(SIM, &prefix, &[]);
+    client.wait_state(
+        "from the solver",
+        || solver.assert_running(),
+        |s| s.sim_time > 0.2,
+    );
+    let (code, text) = ctl(&prefix, &["fault", "hose_burst", "boom_a", "2.07e-7"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("injected hose_burst on boom_a"), "{text}");
+    let (code, text) = ctl(&prefix, &["fault", "engine_derate", "-", "0.5"]);
+    assert_eq!(code, Some(0), "{text}");
+    let both = (1 << 1) | (1 << 4);
+    client.wait_state(
+        "burst and derate in force",
+        || solver.assert_running(),
+        |s| s.malfunctions == both,
+    );
+    // A misspelt kind is a usage error; an unknown target the solver's refusal.
+    let (code, text) = ctl(&prefix, &["fault", "hose_brust", "boom_a"]);
+    assert_eq!(code, Some(2), "{text}");
+    assert!(text.contains("unknown malfunction 'hose_brust'"), "{text}");
+    let (code, text) = ctl(&prefix, &["fault", "spool_stuck", "valve_nowhere"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(
+        text.contains("Invalid") && text.contains("valve_nowhere"),
+        "{text}"
+    );
+    let (code, text) = ctl(&prefix, &["clear", "hose_burst", "boom_a"]);
+    assert_eq!(code, Some(0), "{text}");
+    client.wait_state(
+        "burst cleared",
+        || solver.assert_running(),
+        |s| s.malfunctions == 1 << 4,
+    );
+    let (code, text) = ctl(&prefix, &["clear", "all"]);
+    assert_eq!(code, Some(0), "{text}");
+    let s = client.wait_state(
+        "all cleared",
+        || solver.assert_running(),
+        |s| s.malfunctions == 0,
+    );
+    assert_eq!(s.malfunction_events, 4);
+    assert!(solver.terminate().success(), "{}", solver.stderr());
+}
