@@ -33,6 +33,7 @@ enum Job {
     ListJobs(std::path::PathBuf),
     Gather(sim::cli::GatherArgs),
     Ctl(sim::cli::CtlArgs),
+    Scenario(sim::cli::ScenarioArgs),
 }
 
 /// The job the command line asks for; a `--variant` the model does not declare, or a usage
@@ -133,6 +134,7 @@ fn job(cli: Cli) -> Job {
             }
         },
         Some(Command::Ctl(c)) => Job::Ctl(c),
+        Some(Command::Scenario(a)) => Job::Scenario(a),
         Some(Command::Meta(m)) => match run_meta(Cli::command(), &m) {
             Ok(()) => std::process::exit(0),
             Err(e) => {
@@ -230,6 +232,7 @@ fn main() -> ExitCode {
                     }),
                 );
             }
+            Job::Scenario(a) => sim::app::scenario::run(&a).map_err(Into::into),
             Job::Refine(c) => sim::study::refine::run(&c)
                 .map(|o| {
                     for line in sim::study::refine::report_lines(&c, &o) {
