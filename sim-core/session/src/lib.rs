@@ -4,8 +4,12 @@
 //!
 //! - [`command`]: the command gate (every received `CommandMsg` checked and counted, the
 //!   watchdog) => [`sim_physics::step::Command`]
+//! - [`fault`]: malfunctions (issue 21) routed to the circuit, the gate or the published
+//!   sensors, without allocating
 //! - [`state`]: filling the published `StateMsg` from `Data`, the seat tracker
 //! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
+//! - [`scenario`]: training scenarios (file format, validation, the offline session runner
+//!   and its report); [`scoring`]: the trainee's score, live, without allocation
 //! - [`timeline`]: command timelines (keyframe CSV, `docs/timeline.md`)
 //! - [`trench`]: the open-loop trenching lever timeline
 //! - [`iso6015`]: ISO 6015 bucket digging and arm crowd forces calculated from a model
@@ -17,9 +21,12 @@
 #![allow(clippy::result_large_err)]
 
 pub mod command;
+pub mod fault;
 pub mod iso6015;
 pub mod loading;
 pub mod operator;
+pub mod scenario;
+pub mod scoring;
 pub mod state;
 pub mod timeline;
 pub mod trench;

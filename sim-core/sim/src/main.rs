@@ -29,7 +29,11 @@ enum Job {
     Replay(sim::record::replay::ReplayConfig),
     Study(Box<sim::study::StudyConfig>),
     Refine(Box<sim::study::refine::RefineConfig>),
+    Plan(Box<sim::study::jobs::PlanRun>),
+    ListJobs(std::path::PathBuf),
+    Gather(sim::cli::GatherArgs),
     Ctl(sim::cli::CtlArgs),
+    Scenario(sim::cli::ScenarioArgs),
 }
 
 /// The job the command line asks for; a `--variant` the model does not declare, or a usage
@@ -102,6 +106,26 @@ fn job(cli: Cli) -> Job {
         }
         Some(Command::Study(s)) => match s.refine {
             Some(StudySub::Refine(r)) => Job::Refine(Box::new(r.into_config())),
+            Some(StudySub::Gather(g)) => Job::Gather(g),
+            None if s.study.plan.is_some() => {
+                let a = s.study;
+                let plan = a.plan.unwrap_or_default();
+                if a.list_jobs {
+                    return Job::ListJobs(plan);
+                }
+                use sim::study::jobs::{PlanRun, Select};
+                Job::Plan(Box::new(PlanRun {
+                    plan,
+                    out: a.out,
+                    select: match (a.shard, a.job) {
+                        (Some((k, n)), _) => Select::Shard(k, n),
+                        (None, Some(id)) => Select::Job(id),
+                        (None, None) => Select::All,
+                    },
+                    threads: a.threads.map(usize::from),
+                    quiet: a.quiet,
+                }))
+            }
             None => {
                 if let Err(e) = check_choices(&s.study.model(), &s.study.variant, &s.study.sweep) {
                     refuse(&e)
@@ -110,6 +134,7 @@ fn job(cli: Cli) -> Job {
             }
         },
         Some(Command::Ctl(c)) => Job::Ctl(c),
+        Some(Command::Scenario(a)) => Job::Scenario(a),
         Some(Command::Meta(m)) => match run_meta(Cli::command(), &m) {
             Ok(()) => std::process::exit(0),
             Err(e) => {
@@ -120,59 +145,102 @@ fn job(cli: Cli) -> Job {
     }
 }
 
+/// A plan run's exit: 0, [`sim::study::EXIT_MODEL_ERROR`] for an error of the model, plan or
+/// cycle (the same on every node: not worth a retry), 1 for anything else.
+fn plan_exit(r: Result<(), sim::study::StudyError>) -> ExitCode {
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sim: {e}");
+            if e.is_model_error() {
+                ExitCode::from(sim::study::EXIT_MODEL_ERROR)
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     cli.log.init(Cli::command());
     let job = job(cli);
     // Each job's own error type; printed by its `Display`.
-    let result: Result<(), Box<dyn std::error::Error>> = match job {
-        Job::Run(c) => launcher::run(&c).map_err(Into::into),
-        Job::Solver(c) => solver::run(&c)
-            .map(|s| {
-                if !c.quiet {
-                    for line in solver::summary_lines(&s) {
+    let result: Result<(), Box<dyn std::error::Error>> =
+        match job {
+            Job::Run(c) => launcher::run(&c).map_err(Into::into),
+            Job::Solver(c) => solver::run(&c)
+                .map(|s| {
+                    if !c.quiet {
+                        for line in solver::summary_lines(&s) {
+                            sim::outln!("{line}");
+                        }
+                    }
+                })
+                .map_err(Into::into),
+            Job::Script(c) => script::run(&c).map(|_| ()).map_err(Into::into),
+            Job::Offline(c) => offline::run(&c).map_err(Into::into),
+            Job::Record(c) => sim::record::recorder::run(&c)
+                .map(|s| {
+                    if !c.quiet {
+                        sim::outln!("{}", sim::record::recorder::summary_line(&c, &s));
+                    }
+                })
+                .map_err(Into::into),
+            Job::Replay(c) => match sim::record::replay::run(&c) {
+                Ok(r) => {
+                    for line in sim::record::replay::report_lines(&r) {
                         sim::outln!("{line}");
                     }
+                    if r.first_mismatch.is_some() {
+                        return ExitCode::FAILURE;
+                    }
+                    Ok(())
                 }
-            })
-            .map_err(Into::into),
-        Job::Script(c) => script::run(&c).map(|_| ()).map_err(Into::into),
-        Job::Offline(c) => offline::run(&c).map_err(Into::into),
-        Job::Record(c) => sim::record::recorder::run(&c)
-            .map(|s| {
-                if !c.quiet {
-                    sim::outln!("{}", sim::record::recorder::summary_line(&c, &s));
-                }
-            })
-            .map_err(Into::into),
-        Job::Replay(c) => match sim::record::replay::run(&c) {
-            Ok(r) => {
-                for line in sim::record::replay::report_lines(&r) {
+                Err(e) => Err(e.into()),
+            },
+            Job::Study(c) => sim::study::run(&c).map(|_| ()).map_err(Into::into),
+            Job::Ctl(c) => match sim::app::ctl::run(&c.prefix, c.timeout, &c.request) {
+                Ok(line) => {
                     sim::outln!("{line}");
+                    Ok(())
                 }
-                if r.first_mismatch.is_some() {
-                    return ExitCode::FAILURE;
-                }
-                Ok(())
+                Err(e) => Err(e.into()),
+            },
+            Job::Plan(c) => return plan_exit(sim::study::jobs::run(&c).map(|_| ())),
+            Job::ListJobs(p) => {
+                return plan_exit(sim::study::plan::Plan::load(&p).map_err(Into::into).map(
+                    |plan| {
+                        for j in plan.jobs() {
+                            sim::outln!("{}", sim::study::plan::job_json(&j));
+                        }
+                    },
+                ));
             }
-            Err(e) => Err(e.into()),
-        },
-        Job::Study(c) => sim::study::run(&c).map(|_| ()).map_err(Into::into),
-        Job::Ctl(c) => match sim::app::ctl::run(&c.prefix, c.timeout, &c.request) {
-            Ok(line) => {
-                sim::outln!("{line}");
-                Ok(())
+            Job::Gather(g) => {
+                return plan_exit(
+                    sim::study::jobs::gather(&g.plan, &g.out, &g.parts).map(|r| {
+                        if !g.quiet {
+                            sim::outln!(
+                                "sim study gather: {} jobs from {} folder(s); wrote {} ({})",
+                                r.runs.len(),
+                                g.parts.len(),
+                                g.out.display(),
+                                r.files.join(", ")
+                            );
+                        }
+                    }),
+                );
             }
-            Err(e) => Err(e.into()),
-        },
-        Job::Refine(c) => sim::study::refine::run(&c)
-            .map(|o| {
-                for line in sim::study::refine::report_lines(&c, &o) {
-                    sim::outln!("{line}");
-                }
-            })
-            .map_err(Into::into),
-    };
+            Job::Scenario(a) => sim::app::scenario::run(&a).map_err(Into::into),
+            Job::Refine(c) => sim::study::refine::run(&c)
+                .map(|o| {
+                    for line in sim::study::refine::report_lines(&c, &o) {
+                        sim::outln!("{line}");
+                    }
+                })
+                .map_err(Into::into),
+        };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -286,13 +286,13 @@ fn a_remote_cabin_runs_over_two_gateways_and_survives_a_link_drop() {
         while !gw_a.stderr().contains("layout version mismatch") {
             assert!(
                 Instant::now() < end,
-                "gateway A took a command of layout 2: {}",
+                "gateway A took a command of layout 99: {}",
                 gw_a.output()
             );
             std::thread::sleep(Duration::from_millis(20));
         }
         assert!(
-            gw_a.stderr().contains("layout_version 2"),
+            gw_a.stderr().contains("layout_version 99"),
             "{}",
             gw_a.stderr()
         );
