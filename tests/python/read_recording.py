@@ -59,22 +59,49 @@ def decoder(schema_text):
     return decode, size
 
 
-def complete_message_records(path):
-    """Message records (opcode 0x05) wholly inside the file, by plain record framing."""
-    with open(path, "rb") as f:
-        data = f.read()
-    at, n = 8, 0
-    while at + 9 <= len(data):
+def records(data, at, end):
+    """(opcode, body start, body length) of the records wholly inside data[at:end]."""
+    while at + 9 <= end:
         op = data[at]
         (length,) = struct.unpack_from("<Q", data, at + 1)
-        if at + 9 + length > len(data):
-            break
+        if at + 9 + length > end:
+            return
+        yield op, at + 9, length
+        if op == 0x02:  # footer
+            return
+        at += 9 + length
+
+
+def chunk_records(data, start):
+    """The records of the chunk whose body starts at `start`, decompressed."""
+    _, _, usize, _, clen = struct.unpack_from("<QQQIi", data, start)
+    compression = data[start + 32 : start + 32 + clen].decode()
+    (size,) = struct.unpack_from("<Q", data, start + 32 + clen)
+    body = data[start + 40 + clen : start + 40 + clen + size]
+    if compression == "zstd":
+        import zstandard  # a dependency of the `mcap` package
+
+        body = zstandard.ZstdDecompressor().decompress(body, max_output_size=usize)
+    elif compression:
+        raise ValueError(f"chunk compression {compression!r}")
+    return compression, body
+
+
+def complete_message_records(path):
+    """Message records (opcode 0x05) wholly inside the file, by plain record framing, and
+    inside the chunks (opcode 0x06) wholly inside it, decompressed; and the chunks'
+    compressions."""
+    with open(path, "rb") as f:
+        data = f.read()
+    n, compressions = 0, {}
+    for op, start, length in records(data, 8, len(data)):
         if op == 0x05:
             n += 1
-        if op == 0x02:  # footer
-            break
-        at += 9 + length
-    return n
+        elif op == 0x06:
+            compression, body = chunk_records(data, start)
+            compressions[compression] = compressions.get(compression, 0) + 1
+            n += sum(1 for op, _, _ in records(body, 0, len(body)) if op == 0x05)
+    return n, compressions
 
 
 def open_reader(f, stream, **kwargs):
@@ -162,7 +189,7 @@ def main():
                 out["metadata_error"] = f"{type(e).__name__}: {e}"
         out.update(ros2_check(path, decoders))
     out["messages"] = sum(c["count"] for c in out["channels"].values())
-    out["complete_message_records"] = complete_message_records(path)
+    out["complete_message_records"], out["chunk_compression"] = complete_message_records(path)
     if states:
         seqs = [s[0] for s in states]
         out["state_first_seq"] = seqs[0]

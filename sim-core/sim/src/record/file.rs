@@ -2,17 +2,20 @@
 //!
 //! (CommandMsg, StateMsg, metadata) => MCAP file => (CommandMsg, StateMsg, metadata).
 //!
-//! - Written without chunks: every message is its own record, appended to the file and
-//!   flushed by the recorder every poll, so a file cut anywhere (the recorder killed, the
-//!   disk full) still holds every message whose record ended before the cut, and
-//!   [`read`] returns exactly those and says that the file is truncated. No compression
-//!   either (no C library in the build); see docs/recording.md for the sizes.
-//! - A recording stopped normally ends with the summary (schemas, channels, statistics)
-//!   and the footer.
-//! - [`read`] streams the file record by record (uncompressed chunks of other writers are
-//!   read too, record by record) and refuses, with the reason, what it cannot read: not a
-//!   regular file, not MCAP, compressed or nested chunks, a record longer than the file or
-//!   than [`MAX_RECORD_BYTES`], a file over [`MAX_FILE_BYTES`], another message layout.
+//! - Written in zstd-compressed chunks of [`CHUNK_BYTES`] (decompressed), each followed by
+//!   its message indexes; the recorder closes the open chunk every
+//!   [`super::recorder::FLUSH_MS`] as well, so a file cut anywhere (the recorder killed,
+//!   the disk full) still holds every message of the chunks that ended before the cut, and
+//!   [`read`] returns exactly those and says that the file is truncated.
+//! - A recording stopped normally ends with the summary (schemas, channels, statistics,
+//!   chunk and metadata indexes, summary offsets) and the footer: what a seeking reader
+//!   (Foxglove) needs to jump to a time without reading the file whole.
+//! - [`read`] streams the file record by record (uncompressed chunks are read record by
+//!   record from the file, a zstd chunk is decompressed into memory, bounded by
+//!   [`MAX_CHUNK_BYTES`], and its records read from there) and refuses, with the reason,
+//!   what it cannot read: not a regular file, not MCAP, lz4 or nested chunks, a record
+//!   longer than the file or than [`MAX_RECORD_BYTES`], a file over [`MAX_FILE_BYTES`],
+//!   another message layout.
 //!   It frames the records itself rather than through the `mcap` crate's readers: the
 //!   crate's `parse_record` reserves a string's declared length (up to 4 GiB) before
 //!   checking it against the record, and reading a chunk's records with its
@@ -83,6 +86,10 @@ impl fmt::Display for RecordError {
 
 impl std::error::Error for RecordError {}
 
+/// Target decompressed size of a chunk: a chunk is closed (compressed, written, indexed)
+/// when it reaches this, or when [`Writer::flush`] is called.
+pub const CHUNK_BYTES: u64 = 1 << 20;
+
 /// An open recording.
 pub struct Writer {
     path: PathBuf,
@@ -115,8 +122,14 @@ impl Writer {
             error,
         })?;
         let opts = mcap::WriteOptions::new()
-            .use_chunks(false)
-            .compression(None)
+            .use_chunks(true)
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(CHUNK_BYTES))
+            // In the recorder's thread: no zstd worker threads next to the solver.
+            .compression_threads(0)
+            // Level 1: as small as the default 3 on these messages (mostly zero capacity),
+            // half its time and a smaller working set next to the solver.
+            .compression_level(1)
             .profile("")
             .library(concat!(
                 "sim-core ",
@@ -223,7 +236,8 @@ impl Writer {
         Ok(())
     }
 
-    /// Everything written so far reaches the file.
+    /// Closes the open chunk: everything written so far reaches the file (a chunk each
+    /// call, so call it every few hundred ms, not every message).
     pub fn flush(&mut self) -> Result<(), RecordError> {
         self.mcap.flush().map_err(|e| self.mcap_error(e))
     }
@@ -275,6 +289,9 @@ pub struct Recording {
     pub truncated: Option<String>,
     /// File size, bytes.
     pub bytes: u64,
+    /// Chunk records read, and of those compressed with zstd.
+    pub chunks: u64,
+    pub zstd_chunks: u64,
 }
 
 impl Recording {
@@ -317,6 +334,10 @@ pub const MAX_FILE_BYTES: u64 = 16 << 30;
 /// attachments, indexes, messages of other channels) are skipped whatever their size.
 pub const MAX_RECORD_BYTES: u64 = 16 << 20;
 
+/// Largest chunk [`read`] takes, compressed or decompressed (the recorder's are
+/// [`CHUNK_BYTES`] decompressed).
+pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
+
 /// Opcode and length in front of every record.
 const RECORD_HEAD: u64 = 9;
 /// A message record's header: channel id, sequence, log time, publish time.
@@ -354,15 +375,34 @@ enum Topic {
     Other,
 }
 
-/// The file being read: position and size known, every read bounded by the size taken
-/// when it was opened.
-struct Source {
-    r: BufReader<File>,
+/// What a [`Source`] reads from: the file, or a decompressed chunk in memory.
+trait Input: Read {
+    fn skip_bytes(&mut self, n: u64) -> std::io::Result<()>;
+}
+
+impl Input for BufReader<File> {
+    fn skip_bytes(&mut self, n: u64) -> std::io::Result<()> {
+        // n <= bytes <= MAX_FILE_BYTES, well inside i64.
+        self.seek_relative(n as i64)
+    }
+}
+
+impl Input for std::io::Cursor<&[u8]> {
+    fn skip_bytes(&mut self, n: u64) -> std::io::Result<()> {
+        self.set_position(self.position().saturating_add(n));
+        Ok(())
+    }
+}
+
+/// The file (or a decompressed chunk) being read: position and size known, every read
+/// bounded by the size taken when it was opened.
+struct Source<R: Input> {
+    r: R,
     at: u64,
     bytes: u64,
 }
 
-impl Source {
+impl<R: Input> Source<R> {
     fn remaining(&self) -> u64 {
         self.bytes.saturating_sub(self.at)
     }
@@ -375,8 +415,7 @@ impl Source {
     }
 
     fn skip(&mut self, n: u64) -> std::io::Result<()> {
-        // n <= bytes <= MAX_FILE_BYTES, well inside i64.
-        self.r.seek_relative(n as i64)?;
+        self.r.skip_bytes(n)?;
         self.at += n;
         Ok(())
     }
@@ -435,12 +474,24 @@ struct ReadState {
     channels: BTreeMap<u16, Topic>,
     rec: Recording,
     body: Vec<u8>,
+    /// A compressed chunk as read, and decompressed (reused from chunk to chunk).
+    compressed: Vec<u8>,
+    chunk: Vec<u8>,
+    /// Chunks read, and of those compressed with zstd.
+    chunks: u64,
+    zstd_chunks: u64,
 }
 
 impl ReadState {
     /// Loads a record body of `len` bytes (bounded) into `self.body`; `false` if the file
     /// ended first.
-    fn load(&mut self, src: &mut Source, len: u64, what: &str, at: u64) -> Result<bool, String> {
+    fn load<R: Input>(
+        &mut self,
+        src: &mut Source<R>,
+        len: u64,
+        what: &str,
+        at: u64,
+    ) -> Result<bool, String> {
         if len > MAX_RECORD_BYTES {
             return Err(format!(
                 "{what} record at byte {at} is {len} bytes, more than the {} MiB this reader \
@@ -457,7 +508,13 @@ impl ReadState {
 
     /// One record other than a chunk or the footer, its head read; `Ok(false)` when the
     /// file ends inside it.
-    fn record(&mut self, src: &mut Source, op: u8, len: u64, at: u64) -> Result<bool, String> {
+    fn record<R: Input>(
+        &mut self,
+        src: &mut Source<R>,
+        op: u8,
+        len: u64,
+        at: u64,
+    ) -> Result<bool, String> {
         use mcap::records::op;
         match op {
             op::CHANNEL => {
@@ -564,7 +621,7 @@ impl ReadState {
     /// A chunk record, its head read. Its records are read one by one from the file (the
     /// chunk is never loaded whole); a chunk inside it is an error (MCAP chunks do not
     /// nest). `Ok(false)` when the file ends inside it.
-    fn chunk(&mut self, src: &mut Source, len: u64, at: u64) -> Result<bool, String> {
+    fn chunk(&mut self, src: &mut Source<BufReader<File>>, len: u64, at: u64) -> Result<bool, String> {
         if len < CHUNK_HEAD + 8 {
             return Err(format!(
                 "chunk record at byte {at}: {len} bytes, shorter than a chunk header"
@@ -590,13 +647,6 @@ impl ReadState {
         {
             return Ok(false);
         }
-        if !name.is_empty() {
-            return Err(format!(
-                "a chunk compressed with '{}': this build reads uncompressed MCAP only \
-                 (`mcap convert --compression none` decompresses)",
-                String::from_utf8_lossy(&name)
-            ));
-        }
         let records = u64::from_le_bytes(size);
         let header = CHUNK_HEAD + name_len + 8;
         if records > len - header {
@@ -604,8 +654,114 @@ impl ReadState {
                 "chunk record at byte {at}: {records} bytes of records in a record of {len}"
             ));
         }
-        let records_end = src.at.saturating_add(records);
+        self.chunks += 1;
         let chunk_end = at.saturating_add(RECORD_HEAD).saturating_add(len);
+        match &name[..] {
+            b"" => {}
+            b"zstd" => {
+                let uncompressed = u64::from_le_bytes(head[16..24].try_into().unwrap_or([0; 8]));
+                let crc = u32::from_le_bytes(head[24..28].try_into().unwrap_or([0; 4]));
+                if !self.zstd_chunk(src, records, uncompressed, crc, at)? {
+                    return Ok(false);
+                }
+                self.zstd_chunks += 1;
+                if chunk_end > src.bytes {
+                    return Ok(false);
+                }
+                src.skip(chunk_end - src.at).map_err(|e| e.to_string())?;
+                return Ok(true);
+            }
+            other => {
+                return Err(format!(
+                    "a chunk compressed with '{}': this build reads uncompressed and zstd \
+                     chunks (`mcap convert --compression zstd` converts)",
+                    String::from_utf8_lossy(other)
+                ));
+            }
+        }
+        let records_end = src.at.saturating_add(records);
+        if !self.chunk_records(src, records_end, at)? {
+            return Ok(false);
+        }
+        // Padding after the records (none from the writers we know).
+        if chunk_end > src.bytes {
+            return Ok(false);
+        }
+        src.skip(chunk_end - src.at).map_err(|e| e.to_string())?;
+        Ok(true)
+    }
+
+    /// A zstd chunk's `compressed` bytes, the next in `src`: loaded (bounded), decompressed
+    /// into at most `uncompressed` bytes (bounded), checked against its CRC (0: none) and
+    /// read record by record. `Ok(false)` when the file ends inside it (a recorder killed
+    /// while the chunk was open: its messages are lost, those of the chunks before are not).
+    fn zstd_chunk(
+        &mut self,
+        src: &mut Source<BufReader<File>>,
+        compressed: u64,
+        uncompressed: u64,
+        crc: u32,
+        at: u64,
+    ) -> Result<bool, String> {
+        for (what, n) in [("compressed", compressed), ("uncompressed", uncompressed)] {
+            if n > MAX_CHUNK_BYTES {
+                return Err(format!(
+                    "chunk record at byte {at}: {n} bytes {what}, more than the {} MiB this \
+                     reader takes",
+                    MAX_CHUNK_BYTES >> 20
+                ));
+            }
+        }
+        if compressed > src.remaining() {
+            return Ok(false);
+        }
+        let mut packed = std::mem::take(&mut self.compressed);
+        packed.resize(compressed as usize, 0);
+        if !src.fill(&mut packed).map_err(|e| e.to_string())? {
+            return Ok(false);
+        }
+        let mut data = std::mem::take(&mut self.chunk);
+        data.clear();
+        data.reserve_exact(uncompressed as usize);
+        // Decompresses into the capacity only: a frame that holds more is an error.
+        let n = zstd::bulk::Decompressor::new()
+            .and_then(|mut d| d.decompress_to_buffer(&packed[..], &mut data))
+            .map_err(|e| format!("chunk record at byte {at}: zstd: {e}"))?;
+        self.compressed = packed;
+        if n as u64 != uncompressed {
+            return Err(format!(
+                "chunk record at byte {at}: decompressed to {n} bytes, its header says \
+                 {uncompressed}"
+            ));
+        }
+        if crc != 0 && crc32fast::hash(&data) != crc {
+            return Err(format!(
+                "chunk record at byte {at}: the decompressed records fail their CRC"
+            ));
+        }
+        let mut inner = Source {
+            r: std::io::Cursor::new(&data[..]),
+            at: 0,
+            bytes: uncompressed,
+        };
+        let complete = self.chunk_records(&mut inner, uncompressed, at);
+        self.chunk = data;
+        match complete? {
+            true => Ok(true),
+            false => Err(format!(
+                "chunk record at byte {at}: a record overruns the decompressed chunk"
+            )),
+        }
+    }
+
+    /// The records of a chunk, from `src` up to `records_end`, one by one. `at`: where the
+    /// chunk record is in the file (for the messages).
+    fn chunk_records<R: Input>(
+        &mut self,
+        src: &mut Source<R>,
+        records_end: u64,
+        at: u64,
+    ) -> Result<bool, String> {
         while src.at < records_end {
             let inner_at = src.at;
             if records_end - inner_at < RECORD_HEAD {
@@ -648,11 +804,6 @@ impl ReadState {
                 }
             }
         }
-        // Padding after the records (none from the writers we know).
-        if chunk_end > src.bytes {
-            return Ok(false);
-        }
-        src.skip(chunk_end - src.at).map_err(|e| e.to_string())?;
         Ok(true)
     }
 }
@@ -736,6 +887,10 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
             ..Recording::default()
         },
         body: Vec::new(),
+        compressed: Vec::new(),
+        chunk: Vec::new(),
+        chunks: 0,
+        zstd_chunks: 0,
     };
     loop {
         let at = src.at;
@@ -776,6 +931,8 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
             break;
         }
     }
+    st.rec.chunks = st.chunks;
+    st.rec.zstd_chunks = st.zstd_chunks;
     Ok(st.rec)
 }
 

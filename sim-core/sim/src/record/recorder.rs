@@ -1,10 +1,18 @@
 //! `sim record`: subscribes to `{prefix}/command` and `{prefix}/state` and writes every
 //! message it receives to an MCAP file ([`super::file::Writer`]).
 //!
+//! Two threads: the receiving one (pinned with `--core`, `SCHED_FIFO` with `--priority`)
+//! only drains the queues and hands each message to the writing one (unpinned,
+//! `SCHED_OTHER`), which encodes, compresses and writes; so a chunk being compressed never
+//! keeps the receiver from its queues. The handover is a lock-free queue allocated once
+//! (`crossbeam_queue::ArrayQueue` of [`HANDOVER`] messages by value): the receiver takes no
+//! lock and calls no allocator that the writer, preempted on a busy machine, could hold.
+//!
 //! Lifecycle: open the services and the file -> poll every `poll_us` (drain both queues,
-//! write, flush) -> on SIGINT/SIGTERM or after `--seconds`: one last drain, the end metadata,
-//! the summary and the footer. So a stopped recording holds everything received, and a
-//! killed one everything up to its last poll.
+//! hand over; close the open chunk every [`FLUSH_MS`]) -> on SIGINT/SIGTERM or after
+//! `--seconds`: one last drain, the end metadata, the summary and the footer. So a stopped
+//! recording holds everything received, and a killed one everything up to its last closed
+//! chunk (at most [`FLUSH_MS`] or one chunk of [`super::file::CHUNK_BYTES`] earlier).
 //!
 //! The state queue holds `STATE_QOS.subscriber_max_buffer_size` (16) states, 16 ms at
 //! 1 kHz: a recorder that is not scheduled for longer loses the oldest ones. It counts them
@@ -12,6 +20,10 @@
 //! below the solver's) keep it scheduled on a busy machine, see docs/recording.md.
 
 use super::file::{RecordError, Writer, format_variants};
+use sim_ipc::{CommandMsg, StateMsg};
+use crossbeam_queue::ArrayQueue;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use sim_ipc::iceoryx2::port::ReceiveError;
 use sim_ipc::rt::{self, RtConfig, monotonic_ns};
 use sim_ipc::signals::{self, SignalError};
@@ -20,6 +32,10 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::PathBuf;
 use std::time::Duration;
+
+/// The open chunk is closed (compressed and written) at least this often, ms: what a
+/// killed recorder can lose at most.
+pub const FLUSH_MS: u64 = 500;
 
 /// Why `sim record` could not record, or stopped.
 #[derive(Debug)]
@@ -147,6 +163,66 @@ fn realtime_offset_ns() -> i128 {
     real - monotonic_ns() as i128
 }
 
+/// What the receiving thread hands to the writing one.
+enum Item {
+    Command(CommandMsg, u64, u64),
+    State(StateMsg, u64, u64),
+    /// Close the open chunk.
+    Flush,
+}
+
+/// Messages in flight between the threads at most (~2 s of states, 14 MB allocated once):
+/// the receiver waits when the writer is that far behind.
+const HANDOVER: usize = 2048;
+
+/// The handover and the receiver's "no more" flag.
+struct Handover {
+    queue: ArrayQueue<Item>,
+    done: AtomicBool,
+}
+
+/// The writing thread: every item into `w` until the receiver is done and the queue empty.
+fn write_items(mut w: Writer, h: &Handover) -> Result<Writer, RecordError> {
+    loop {
+        // Read before the pops: an item pushed before `done` was set is popped after.
+        let done = h.done.load(Ordering::Acquire);
+        let mut any = false;
+        while let Some(item) = h.queue.pop() {
+            any = true;
+            match item {
+                Item::Command(m, log, publish) => w.command(&m, log, publish)?,
+                Item::State(m, log, publish) => w.state(&m, log, publish)?,
+                Item::Flush => w.flush()?,
+            }
+        }
+        if done && !any {
+            return Ok(w);
+        }
+        if !any {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
+impl Handover {
+    /// Hands `item` over, waiting while the queue is full; `false` when the writer has
+    /// stopped (on an error, returned by its join).
+    fn push(&self, mut item: Item, writer: &std::thread::JoinHandle<Result<Writer, RecordError>>) -> bool {
+        loop {
+            match self.queue.push(item) {
+                Ok(()) => return true,
+                Err(back) => {
+                    if writer.is_finished() {
+                        return false;
+                    }
+                    item = back;
+                    std::thread::sleep(Duration::from_micros(200));
+                }
+            }
+        }
+    }
+}
+
 /// Records until SIGINT/SIGTERM or the end of `seconds`.
 pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
     signals::install()?;
@@ -175,7 +251,30 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
         "recorder".to_owned(),
         concat!("sim record ", env!("CARGO_PKG_VERSION")).to_owned(),
     );
-    let mut w = Writer::create(&cfg.out, &cfg.prefix, &meta)?;
+    let w = Writer::create(&cfg.out, &cfg.prefix, &meta)?;
+    // Spawned before this thread is pinned and made SCHED_FIFO: the writer inherits
+    // neither.
+    let handover = Arc::new(Handover {
+        queue: ArrayQueue::new(HANDOVER),
+        done: AtomicBool::new(false),
+    });
+    let h = Arc::clone(&handover);
+    let writer = std::thread::Builder::new()
+        .name("sim_record_writer".to_owned())
+        .spawn(move || write_items(w, &h))
+        .map_err(|error| RecordError::Io {
+            path: cfg.out.clone(),
+            error,
+        })?;
+    let out = cfg.out.clone();
+    let join = move |writer: std::thread::JoinHandle<Result<Writer, RecordError>>| {
+        writer.join().unwrap_or_else(|_| {
+            Err(RecordError::Mcap {
+                path: out,
+                error: "the writing thread panicked".to_owned(),
+            })
+        })
+    };
 
     let report = rt::setup_current_thread(&RtConfig {
         core: cfg.core,
@@ -198,6 +297,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
     let mut last_state_seq: Option<u64> = None;
     let mut last_command_seq: Option<u64> = None;
     let start = monotonic_ns();
+    let mut flushed = start;
     let end = cfg
         .seconds
         .map_or(u64::MAX, |s| start.saturating_add((s * 1e9) as u64));
@@ -220,7 +320,16 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
                 last_command_seq = Some(m.seq);
             }
             let now = monotonic_ns();
-            w.command(&m, log_time(m.send_time_ns.max(1)), log_time(now))?;
+            let item = Item::Command(m, log_time(m.send_time_ns.max(1)), log_time(now));
+            if !handover.push(item, &writer) {
+                return Err(join(writer).err().map_or(
+                    RecorderError::File(RecordError::Mcap {
+                        path: cfg.out.clone(),
+                        error: "the writing thread stopped".to_owned(),
+                    }),
+                    RecorderError::File,
+                ));
+            }
             wrote = true;
         }
         while let Some(s) = states.receive().map_err(|error| RecorderError::Receive {
@@ -235,17 +344,31 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
                 sum.states_lost += m.seq - p - 1;
             }
             last_state_seq = Some(m.seq);
-            w.state(&m, log_time(m.stamp_ns.max(1)), log_time(monotonic_ns()))?;
+            let (stamp, now) = (m.stamp_ns.max(1), monotonic_ns());
+            if !handover.push(Item::State(m, log_time(stamp), log_time(now)), &writer) {
+                return Err(join(writer).err().map_or(
+                    RecorderError::File(RecordError::Mcap {
+                        path: cfg.out.clone(),
+                        error: "the writing thread stopped".to_owned(),
+                    }),
+                    RecorderError::File,
+                ));
+            }
             wrote = true;
         }
-        if wrote {
-            w.flush()?;
+        let now = monotonic_ns();
+        if wrote && now.saturating_sub(flushed) >= FLUSH_MS * 1_000_000 {
+            // A failed send: the writer stopped on an error, reported by the join below.
+            let _ = handover.push(Item::Flush, &writer);
+            flushed = now;
         }
         if stop {
             break;
         }
         std::thread::sleep(Duration::from_micros(cfg.poll_us));
     }
+    handover.done.store(true, Ordering::Release);
+    let w = join(writer)?;
     sum.commands = w.commands;
     sum.states = w.states;
     sum.stopped_by = match signals::received() {

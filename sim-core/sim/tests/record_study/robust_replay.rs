@@ -292,13 +292,13 @@ fn declared_lengths_beyond_the_record_or_the_file_allocate_nothing() {
             .is_some_and(|t| t.contains("cut inside a record"))
     );
 
-    // A compressed chunk: refused with the reason (this build has no decompressor).
+    // An lz4 chunk: refused with the reason (this build decompresses zstd only).
     let mut body = chunk_body(&[]);
-    body.splice(28..32, string(b"zstd"));
-    let p = file("zstd.mcap", &[record(0x06, &body)]);
+    body.splice(28..32, string(b"lz4"));
+    let p = file("lz4.mcap", &[record(0x06, &body)]);
     assert_refused(
         &[p.to_str().expect("path")],
-        "a chunk compressed with 'zstd'",
+        "a chunk compressed with 'lz4'",
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
