@@ -102,7 +102,26 @@ pub struct Writer {
     /// Messages written per channel.
     pub commands: u64,
     pub states: u64,
+    /// The Foxglove channels, once [`Writer::add_foxglove`] was called.
+    foxglove: Option<Foxglove>,
 }
+
+/// The Foxglove channels of a recording (see [`super::foxglove`]).
+struct Foxglove {
+    names: super::foxglove::Names,
+    tf: u16,
+    scene: u16,
+    signals: u16,
+    /// Body count of the last SceneUpdate written (`None`: none yet).
+    scene_bodies: Option<u32>,
+    sequence: u32,
+    json: String,
+}
+
+/// Topic suffixes of the Foxglove channels.
+pub const TF_TOPIC: &str = "tf";
+pub const SCENE_TOPIC: &str = "scene";
+pub const SIGNALS_TOPIC: &str = "signals";
 
 impl Writer {
     /// Creates `path` with the two channels for `prefix` and `metadata` (the recorder's
@@ -178,6 +197,90 @@ impl Writer {
             buf: Vec::with_capacity(size_of::<StateMsg>() + 4),
             commands: 0,
             states: 0,
+            foxglove: None,
+        })
+    }
+
+    /// Adds the Foxglove channels (`{prefix}/tf`, `{prefix}/scene`, `{prefix}/signals`,
+    /// JSON with JSON Schema) for the model `names` come from: every state written after
+    /// this is written to them too.
+    pub fn add_foxglove(
+        &mut self,
+        prefix: &str,
+        names: super::foxglove::Names,
+    ) -> Result<(), RecordError> {
+        use super::foxglove as fx;
+        let base = prefix.trim_end_matches('/');
+        let mut add = |schema: &str, text: String, topic: &str| -> Result<u16, mcap::McapError> {
+            let sid = self
+                .mcap
+                .add_schema(schema, "jsonschema", text.as_bytes())?;
+            self.mcap
+                .add_channel(sid, &format!("{base}/{topic}"), "json", &BTreeMap::new())
+        };
+        let r = (|| {
+            Ok::<_, mcap::McapError>((
+                add(
+                    fx::FRAME_TRANSFORMS,
+                    fx::frame_transforms_schema(),
+                    TF_TOPIC,
+                )?,
+                add(fx::SCENE_UPDATE, fx::scene_update_schema(), SCENE_TOPIC)?,
+                add(fx::SIGNALS, names.signals_schema(), SIGNALS_TOPIC)?,
+            ))
+        })();
+        let (tf, scene, signals) = r.map_err(|e| self.mcap_error(e))?;
+        self.foxglove = Some(Foxglove {
+            names,
+            tf,
+            scene,
+            signals,
+            scene_bodies: None,
+            sequence: 0,
+            json: String::new(),
+        });
+        Ok(())
+    }
+
+    /// The Foxglove messages of a state (none without [`Writer::add_foxglove`]).
+    fn foxglove_state(
+        &mut self,
+        msg: &StateMsg,
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), RecordError> {
+        let Some(fx) = self.foxglove.as_mut() else {
+            return Ok(());
+        };
+        fx.sequence = fx.sequence.wrapping_add(1);
+        let header = |channel_id| MessageHeader {
+            channel_id,
+            sequence: fx.sequence,
+            log_time,
+            publish_time,
+        };
+        let mut out = Vec::new();
+        if fx.scene_bodies != Some(msg.body_count) {
+            fx.scene_bodies = Some(msg.body_count);
+            let scene = fx.names.scene_update(log_time);
+            out.push((header(fx.scene), scene));
+        }
+        fx.names.frame_transforms(msg, log_time, &mut fx.json);
+        let r = self
+            .mcap
+            .write_to_known_channel(&header(fx.tf), fx.json.as_bytes());
+        let r = r.and_then(|()| {
+            fx.names.signals(msg, &mut fx.json);
+            self.mcap
+                .write_to_known_channel(&header(fx.signals), fx.json.as_bytes())
+        });
+        let r = r.and_then(|()| {
+            out.iter()
+                .try_for_each(|(h, m)| self.mcap.write_to_known_channel(h, m.as_bytes()))
+        });
+        r.map_err(|e| RecordError::Mcap {
+            path: self.path.clone(),
+            error: e.to_string(),
         })
     }
 
@@ -232,6 +335,7 @@ impl Writer {
         self.state_sequence = self.state_sequence.wrapping_add(1);
         let (c, s) = (self.state_channel, self.state_sequence);
         self.write(c, s, msg, log_time, publish_time)?;
+        self.foxglove_state(msg, log_time, publish_time)?;
         self.states += 1;
         Ok(())
     }
@@ -621,7 +725,12 @@ impl ReadState {
     /// A chunk record, its head read. Its records are read one by one from the file (the
     /// chunk is never loaded whole); a chunk inside it is an error (MCAP chunks do not
     /// nest). `Ok(false)` when the file ends inside it.
-    fn chunk(&mut self, src: &mut Source<BufReader<File>>, len: u64, at: u64) -> Result<bool, String> {
+    fn chunk(
+        &mut self,
+        src: &mut Source<BufReader<File>>,
+        len: u64,
+        at: u64,
+    ) -> Result<bool, String> {
         if len < CHUNK_HEAD + 8 {
             return Err(format!(
                 "chunk record at byte {at}: {len} bytes, shorter than a chunk header"

@@ -6,6 +6,9 @@
 //! - [`file`]: MCAP files with one channel per service (`{prefix}/command`,
 //!   `{prefix}/state`), written unchunked so that a cut file reads back up to its last
 //!   complete message, and read back streaming;
+//! - [`foxglove`]: Foxglove's `FrameTransforms` and `SceneUpdate` and the named signals,
+//!   JSON channels written next to the services so that Foxglove's 3D and Plot panels
+//!   draw a recording as it is;
 //! - [`recorder`]: the `sim record` process (subscribes to command and state, writes,
 //!   finishes the file on SIGINT/SIGTERM);
 //! - [`replay`]: `sim replay`, the recorded commands through `step` offline, every state
@@ -14,6 +17,7 @@
 //! File format and schemas: `docs/recording.md`.
 
 pub mod file;
+pub mod foxglove;
 pub mod recorder;
 pub mod replay;
 pub mod schema;

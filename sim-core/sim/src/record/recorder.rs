@@ -20,17 +20,17 @@
 //! below the solver's) keep it scheduled on a busy machine, see docs/recording.md.
 
 use super::file::{RecordError, Writer, format_variants};
-use sim_ipc::{CommandMsg, StateMsg};
 use crossbeam_queue::ArrayQueue;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use sim_ipc::iceoryx2::port::ReceiveError;
 use sim_ipc::rt::{self, RtConfig, monotonic_ns};
 use sim_ipc::signals::{self, SignalError};
 use sim_ipc::{self as ipc, IpcError, Message};
+use sim_ipc::{CommandMsg, StateMsg};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// The open chunk is closed (compressed and written) at least this often, ms: what a
@@ -207,7 +207,11 @@ fn write_items(mut w: Writer, h: &Handover) -> Result<Writer, RecordError> {
 impl Handover {
     /// Hands `item` over, waiting while the queue is full; `false` when the writer has
     /// stopped (on an error, returned by its join).
-    fn push(&self, mut item: Item, writer: &std::thread::JoinHandle<Result<Writer, RecordError>>) -> bool {
+    fn push(
+        &self,
+        mut item: Item,
+        writer: &std::thread::JoinHandle<Result<Writer, RecordError>>,
+    ) -> bool {
         loop {
             match self.queue.push(item) {
                 Ok(()) => return true,
@@ -251,7 +255,15 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
         "recorder".to_owned(),
         concat!("sim record ", env!("CARGO_PKG_VERSION")).to_owned(),
     );
-    let w = Writer::create(&cfg.out, &cfg.prefix, &meta)?;
+    let mut w = Writer::create(&cfg.out, &cfg.prefix, &meta)?;
+    // The Foxglove channels need the model's names and shapes: without the model (it does
+    // not load) the services are recorded all the same.
+    match sim_session::load_model(&model, &cfg.variants) {
+        Ok(m) => w.add_foxglove(&cfg.prefix, super::foxglove::Names::new(&m))?,
+        Err(e) => tracing::warn!(
+            "sim record: no Foxglove channels (tf, scene, signals): the model does not load: {e}"
+        ),
+    }
     // Spawned before this thread is pinned and made SCHED_FIFO: the writer inherits
     // neither.
     let handover = Arc::new(Handover {
