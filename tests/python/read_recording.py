@@ -118,7 +118,7 @@ def open_reader(f, stream, **kwargs):
     return NonSeekingReader(f, **kwargs), False, None
 
 
-def ros2_check(path, decoders):
+def ros2_check(path, decoders, topics):
     """The messages decoded by a ROS 2 .msg + CDR decoder (what Foxglove does), compared
     field by field with the plain struct decoding; skipped without `mcap-ros2-support`."""
     try:
@@ -130,7 +130,8 @@ def ros2_check(path, decoders):
         reader, _, _ = open_reader(f, False, decoder_factories=[DecoderFactory()])
         try:
             for schema, channel, message, decoded in reader.iter_decoded_messages(
-                log_time_order=False
+                topics=[t for t in topics if t.endswith(("/command", "/state"))],
+                log_time_order=False,
             ):
                 plain = decoders[schema.id][0](message.data)
                 for name, value in plain.items():
@@ -172,6 +173,17 @@ def main():
                     },
                 )
                 c["count"] += 1
+                if schema.encoding == "jsonschema":
+                    # Foxglove's JSON channels: the last of each kept, decoded.
+                    if schema.id not in decoders:
+                        json.loads(schema.data)  # the schema is JSON
+                        decoders[schema.id] = (json.loads, 0)
+                    msg = json.loads(message.data)
+                    last = out.setdefault("json_last", {})
+                    if schema.name == "foxglove.SceneUpdate" and schema.name not in last:
+                        out["scene_first"] = msg
+                    last[schema.name] = {"log_time": message.log_time, "message": msg}
+                    continue
                 if schema.id not in decoders:
                     decoders[schema.id] = decoder(schema.data.decode())
                 msg = decoders[schema.id][0](message.data)
@@ -187,7 +199,20 @@ def main():
                     out["metadata"][meta.name] = dict(meta.metadata)
             except Exception as e:  # a cut file: the metadata before the cut are kept
                 out["metadata_error"] = f"{type(e).__name__}: {e}"
-        out.update(ros2_check(path, decoders))
+        out.update(ros2_check(path, decoders, list(out["channels"])))
+        with open(path, "rb") as f:
+            try:
+                summary = make_reader(f).get_summary()
+                out["summary"] = {
+                    "chunk_indexes": len(summary.chunk_indexes),
+                    "chunk_compressions": sorted({c.compression for c in summary.chunk_indexes}),
+                    "message_index_offsets": sum(
+                        len(c.message_index_offsets) for c in summary.chunk_indexes
+                    ),
+                    "statistics_messages": summary.statistics.message_count,
+                }
+            except Exception as e:
+                out["summary_error"] = f"{type(e).__name__}: {e}"
     out["messages"] = sum(c["count"] for c in out["channels"].values())
     out["complete_message_records"], out["chunk_compression"] = complete_message_records(path)
     if states:

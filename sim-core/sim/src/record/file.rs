@@ -758,6 +758,12 @@ impl ReadState {
         }
         let records = u64::from_le_bytes(size);
         let header = CHUNK_HEAD + name_len + 8;
+        // A compressed chunk is read whole: one that ends past the file is cut (a recorder
+        // killed while the chunk was open leaves its placeholder header, all lengths
+        // 2^64 - 1).
+        if !name.is_empty() && at.saturating_add(RECORD_HEAD).saturating_add(len) > src.bytes {
+            return Ok(false);
+        }
         if records > len - header {
             return Err(format!(
                 "chunk record at byte {at}: {records} bytes of records in a record of {len}"

@@ -105,6 +105,114 @@ fn assert_reproduced(rep: &replay::ReplayReport, what: &str) {
     );
 }
 
+/// The Foxglove channels as the Python `mcap` package reads them (`read_recording.py`'s
+/// JSON): schema names and encodings, the file chunk-compressed (zstd) and indexed, and
+/// the values against the recorded states: the last `foxglove.FrameTransforms` message's
+/// bucket transform is the state's bucket pose of the same log time, its named joint and
+/// cylinder fields the state's coordinate and stroke; the first `foxglove.SceneUpdate`
+/// has an entity per body with shapes, locked to the body's frame, and the bed.
+fn check_foxglove(json: &str, prefix: &str, r: &record::Recording) {
+    use sim::record::foxglove::path_name;
+    let v: serde_json::Value = serde_json::from_str(json).expect("read_recording.py JSON");
+    let n = r.states.len() as u64;
+    for (topic, schema, count) in [
+        ("tf", "foxglove.FrameTransforms", Some(n)),
+        ("scene", "foxglove.SceneUpdate", None),
+        ("signals", "sim_core.Signals", Some(n)),
+    ] {
+        let c = &v["channels"][format!("{prefix}/{topic}")];
+        assert_eq!(c["schema"], schema, "{topic}: {c}");
+        assert_eq!(c["schema_encoding"], "jsonschema", "{topic}");
+        assert_eq!(c["message_encoding"], "json", "{topic}");
+        match count {
+            Some(k) => assert_eq!(c["count"], k, "{topic}"),
+            None => assert!(c["count"].as_u64().is_some_and(|k| k >= 1), "{topic}: {c}"),
+        }
+    }
+    // Compressed chunks, and the summary Foxglove seeks with.
+    assert!(
+        r.chunks > 0 && r.zstd_chunks == r.chunks,
+        "{} {}",
+        r.chunks,
+        r.zstd_chunks
+    );
+    let sum = &v["summary"];
+    assert_eq!(
+        sum["chunk_compressions"],
+        serde_json::json!(["zstd"]),
+        "{json}"
+    );
+    assert_eq!(sum["chunk_indexes"], r.chunks, "{sum}");
+    assert!(
+        sum["message_index_offsets"]
+            .as_u64()
+            .is_some_and(|k| k >= r.chunks)
+    );
+    assert_eq!(sum["statistics_messages"], v["messages"]);
+
+    let model = replay::recording_model(r, None, None).expect("model");
+    let bucket = model.body_index("bucket").expect("a bucket body");
+    let tf = &v["json_last"]["foxglove.FrameTransforms"];
+    let t = tf["log_time"].as_u64().expect("log time");
+    let (_, st) = r
+        .states
+        .iter()
+        .find(|(lt, _)| *lt == t)
+        .expect("the state of the last transforms");
+    let transforms = tf["message"]["transforms"].as_array().expect("transforms");
+    assert_eq!(transforms.len(), model.bodies.len() - 1);
+    let b = transforms
+        .iter()
+        .find(|x| x["child_frame_id"] == "bucket")
+        .expect("the bucket's transform");
+    assert_eq!(b["parent_frame_id"], "world");
+    let f = |x: &serde_json::Value| x.as_f64().expect("a number");
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let (got, want) = (f(&b["translation"][axis]), st.body_position[bucket][k]);
+        assert!((got - want).abs() <= 1e-9, "bucket {axis}: {got} vs {want}");
+    }
+    for (k, axis) in ["w", "x", "y", "z"].iter().enumerate() {
+        let (got, want) = (f(&b["rotation"][axis]), st.body_quaternion[bucket][k]);
+        assert!(
+            (got - want).abs() <= 1e-9,
+            "bucket rotation {axis}: {got} vs {want}"
+        );
+    }
+    let sig = &v["json_last"]["sim_core.Signals"]["message"];
+    let (_, ss) = r
+        .states
+        .iter()
+        .find(|(_, s)| serde_json::json!(s.seq) == sig["seq"])
+        .expect("the state of the last signals");
+    let joint = &model.bodies[bucket].joint;
+    let got = f(&sig["joint_position"][path_name(&joint.name)]);
+    assert!(
+        (got - ss.q[joint.q_adr]).abs() <= 1e-9,
+        "{} {got}",
+        joint.name
+    );
+    let cyl = &model.hydraulics.cylinders[0].name;
+    let got = f(&sig["cylinder_stroke"][path_name(cyl)]);
+    assert!((got - ss.cylinder_stroke[0]).abs() <= 1e-9, "{cyl} {got}");
+    println!(
+        "foxglove: bucket at {:?}, {} = {got}",
+        st.body_position[bucket], cyl
+    );
+
+    let scene = v["scene_first"]["entities"].as_array().expect("entities");
+    let e = scene
+        .iter()
+        .find(|e| e["id"] == "bucket")
+        .expect("the bucket's entity");
+    assert_eq!(e["frame_id"], "bucket");
+    assert_eq!(e["frame_locked"], true);
+    let shapes: usize = ["cubes", "spheres", "cylinders", "lines"]
+        .iter()
+        .map(|k| e[k].as_array().map_or(0, Vec::len))
+        .sum();
+    assert!(shapes >= 1, "{e}");
+}
+
 #[test]
 fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     let prefix = prefix("record");
@@ -223,6 +331,7 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
         assert_eq!(json_int(&json, "state_last_seq"), last.seq);
         assert_eq!(json_int(&json, "state_last_q0_bits"), last.q[0].to_bits());
         assert!(json.contains("\"sim_recording\": {"), "{json}");
+        check_foxglove(&json, &prefix, &r);
         // Decoded as ROS 2 messages (what Foxglove does), every field equal.
         if json.contains("\"ros2_decoder\": \"mcap_ros2\"") {
             assert_eq!(
@@ -274,15 +383,19 @@ fn a_live_session_is_recorded_read_by_python_and_replayed_bit_for_bit() {
     assert!(states_equal(&cr.states, &r.states[..n]));
     if let Some(json) = python_read(&cut, true) {
         println!("python, cut file: {json}");
+        // Every message of the complete chunks, on every channel (the Foxglove ones
+        // carry one message per state each, the scene one more).
+        let v: serde_json::Value = serde_json::from_str(&json).expect("JSON");
         assert_eq!(
-            json_int(&json, "messages"),
-            (cr.states.len() + cr.commands.len()) as u64,
+            v["channels"][format!("{prefix}/state")]["count"],
+            cr.states.len() as u64,
             "{json}"
         );
         assert_eq!(
-            json_int(&json, "complete_message_records"),
-            (cr.states.len() + cr.commands.len()) as u64
+            v["channels"][format!("{prefix}/command")]["count"],
+            cr.commands.len() as u64
         );
+        assert_eq!(v["messages"], v["complete_message_records"], "{json}");
     }
     let o = sim(&["replay", &cut.to_string_lossy()]);
     assert!(o.status.success(), "{}", text(&o));
