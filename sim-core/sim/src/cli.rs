@@ -56,8 +56,11 @@ pub enum Command {
     /// Record {prefix}/command and {prefix}/state to an MCAP file
     ///
     /// One channel per service, each message its repr(C) bytes as CDR with a ROS 2 .msg
-    /// schema (docs/recording.md). SIGINT/SIGTERM finish the file with everything received;
-    /// a killed recorder leaves a file that reads back up to its last complete message.
+    /// schema, and Foxglove's channels next to them ({prefix}/tf, {prefix}/scene,
+    /// {prefix}/signals: bodies, shapes and named signals for the 3D and Plot panels), in
+    /// zstd chunks with an index (docs/recording.md). SIGINT/SIGTERM finish the file with
+    /// everything received; a killed recorder leaves a file that reads back up to its last
+    /// complete chunk (at most 0.5 s earlier).
     /// Start it before the input so that `sim replay` can reproduce the session.
     Record(RecordArgs),
     /// Replay a recording's commands offline, compare every state (exit 1 if one differs)

@@ -163,7 +163,9 @@ fn realtime_offset_ns() -> i128 {
     real - monotonic_ns() as i128
 }
 
-/// What the receiving thread hands to the writing one.
+/// What the receiving thread hands to the writing one. By value, states too: the queue's
+/// slots are allocated once, so handing over allocates nothing.
+#[allow(clippy::large_enum_variant)]
 enum Item {
     Command(CommandMsg, u64, u64),
     State(StateMsg, u64, u64),
