@@ -116,6 +116,8 @@ struct Foxglove {
     scene_bodies: Option<u32>,
     sequence: u32,
     json: String,
+    /// Log time of the last state (0: none yet).
+    last_log_time: u64,
 }
 
 /// Topic suffixes of the Foxglove channels.
@@ -238,6 +240,7 @@ impl Writer {
             scene_bodies: None,
             sequence: 0,
             json: String::new(),
+            last_log_time: 0,
         });
         Ok(())
     }
@@ -253,6 +256,7 @@ impl Writer {
             return Ok(());
         };
         fx.sequence = fx.sequence.wrapping_add(1);
+        fx.last_log_time = log_time;
         let header = |channel_id| MessageHeader {
             channel_id,
             sequence: fx.sequence,
@@ -308,6 +312,28 @@ impl Writer {
         };
         self.mcap
             .write_to_known_channel(&header, &self.buf)
+            .map_err(|e| self.mcap_error(e))
+    }
+
+    /// Writes a SceneUpdate of the soil bed `bed` at the last state's log time (nothing
+    /// before the first state or without the Foxglove channels).
+    pub fn bed(&mut self, bed: &super::foxglove::Bed<'_>) -> Result<(), RecordError> {
+        let Some(fx) = self.foxglove.as_mut() else {
+            return Ok(());
+        };
+        if fx.last_log_time == 0 {
+            return Ok(());
+        }
+        fx.sequence = fx.sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: fx.scene,
+            sequence: fx.sequence,
+            log_time: fx.last_log_time,
+            publish_time: fx.last_log_time,
+        };
+        let m = super::foxglove::bed_update(bed, fx.last_log_time);
+        self.mcap
+            .write_to_known_channel(&header, m.as_bytes())
             .map_err(|e| self.mcap_error(e))
     }
 
@@ -396,6 +422,8 @@ pub struct Recording {
     /// Chunk records read, and of those compressed with zstd.
     pub chunks: u64,
     pub zstd_chunks: u64,
+    /// Messages of the other channels (the Foxglove ones), counted by topic, not kept.
+    pub other_messages: BTreeMap<String, u64>,
 }
 
 impl Recording {
@@ -576,6 +604,8 @@ impl<'a> Fields<'a> {
 
 struct ReadState {
     channels: BTreeMap<u16, Topic>,
+    /// Topics of the other channels.
+    other_topics: BTreeMap<u16, String>,
     rec: Recording,
     body: Vec<u8>,
     /// A compressed chunk as read, and decompressed (reused from chunk to chunk).
@@ -635,6 +665,7 @@ impl ReadState {
                 } else if topic.ends_with("/state") {
                     Topic::State
                 } else {
+                    self.other_topics.insert(id, topic.clone());
                     Topic::Other
                 };
                 self.channels.insert(id, t);
@@ -661,6 +692,14 @@ impl ReadState {
                             return Ok(false);
                         }
                         src.skip(data).map_err(|e| e.to_string())?;
+                        if let Some(t) = self.other_topics.get(&channel) {
+                            match self.rec.other_messages.get_mut(t) {
+                                Some(n) => *n += 1,
+                                None => {
+                                    self.rec.other_messages.insert(t.clone(), 1);
+                                }
+                            }
+                        }
                         return Ok(true);
                     }
                     None => {
@@ -996,6 +1035,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
     }
     let mut st = ReadState {
         channels: BTreeMap::new(),
+        other_topics: BTreeMap::new(),
         rec: Recording {
             path: path.to_owned(),
             bytes,

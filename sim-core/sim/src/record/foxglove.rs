@@ -11,7 +11,8 @@
 //!   cylinder and two spheres; a body with mesh shapes only is a line from its origin to
 //!   each child joint), each entity locked to its body's frame; the soil bed (or the
 //!   ground) as a triangle list in `world`. Written with the first state, and again when
-//!   the state's body count changes (another model loaded);
+//!   the state's body count changes (another model loaded); the bed alone again as the
+//!   terrain service publishes it ([`bed_update`], the recorder's writing thread);
 //! - `{prefix}/signals`, `sim_core.Signals`: joint positions and velocities by joint name,
 //!   cylinder strokes, velocities and forces by cylinder name, pressures by volume name,
 //!   engine speed, fuel, payload and delivered mass, for the Plot panel.
@@ -250,8 +251,19 @@ impl Primitives {
     }
 }
 
+/// A height grid: samples `nx` × `ny`, spacing, world x, y of sample (0, 0), heights
+/// `j nx + i`.
+pub struct Bed<'a> {
+    pub nx: usize,
+    pub ny: usize,
+    pub dx: f64,
+    pub dy: f64,
+    pub origin: [f64; 2],
+    pub heights: &'a [f64],
+}
+
 /// The bed as a triangle list in `world`, decimated to [`MAX_BED_SAMPLES`] per side.
-fn bed_triangles(g: &sim_physics::terrain::heightfield::HeightGrid) -> String {
+fn bed_triangles(g: &Bed<'_>) -> String {
     let step_i = g.nx.div_ceil(MAX_BED_SAMPLES).max(1);
     let step_j = g.ny.div_ceil(MAX_BED_SAMPLES).max(1);
     let is: Vec<usize> = (0..g.nx).step_by(step_i).collect();
@@ -295,6 +307,28 @@ fn bed_triangles(g: &sim_physics::terrain::heightfield::HeightGrid) -> String {
     }
     s.push_str("]}");
     s
+}
+
+/// The `soil_bed` entity (timestamp `{T}`).
+fn bed_entity(g: &Bed<'_>) -> String {
+    let p = Primitives {
+        triangles: vec![bed_triangles(g)],
+        ..Primitives::default()
+    };
+    let mut e = String::new();
+    p.entity(&mut e, BED_ENTITY, WORLD_FRAME);
+    e
+}
+
+/// Id of the soil bed's entity.
+pub const BED_ENTITY: &str = "soil_bed";
+
+/// A SceneUpdate of the soil bed alone at `ns` since the epoch (it replaces the entity of
+/// the same id: the bed as the terrain service publishes it, the trench dug so far).
+pub fn bed_update(g: &Bed<'_>, ns: u64) -> String {
+    let mut t = String::new();
+    time(&mut t, ns);
+    format!("{{\"deletions\":[],\"entities\":[{}]}}", bed_entity(g)).replace("{T}", &t)
 }
 
 impl Names {
@@ -367,13 +401,14 @@ impl Names {
             .map(|s| &s.bed)
             .or(model.contact.ground.as_ref());
         if let Some(g) = bed {
-            let p = Primitives {
-                triangles: vec![bed_triangles(g)],
-                ..Primitives::default()
-            };
-            let mut e = String::new();
-            p.entity(&mut e, "soil_bed", WORLD_FRAME);
-            entities.push(e);
+            entities.push(bed_entity(&Bed {
+                nx: g.nx,
+                ny: g.ny,
+                dx: g.dx,
+                dy: g.dy,
+                origin: g.origin,
+                heights: &g.heights,
+            }));
         }
         let scene = format!("{{\"deletions\":[],\"entities\":[{}]}}", entities.join(","));
         Names {

@@ -183,9 +183,79 @@ struct Handover {
     done: AtomicBool,
 }
 
-/// The writing thread: every item into `w` until the receiver is done and the queue empty.
-fn write_items(mut w: Writer, h: &Handover) -> Result<Writer, RecordError> {
+/// How often the writing thread reads the terrain service, ms; a changed bed (the trench)
+/// is written as a SceneUpdate of the bed at most this often.
+pub const BED_EVERY_MS: u64 = 1000;
+
+/// The terrain service as the writing thread follows it (its own node: the receiver's
+/// ports stay in the receiving thread).
+struct Terrain {
+    _node: sim_ipc::iceoryx2::node::Node<sim_ipc::Ipc>,
+    _service: sim_ipc::PubSub<sim_ipc::TerrainMsg>,
+    subscriber:
+        sim_ipc::iceoryx2::port::subscriber::Subscriber<sim_ipc::Ipc, sim_ipc::TerrainMsg, ()>,
+    view: sim_ipc::terrain::TerrainView,
+    written: u64,
+    at: u64,
+}
+
+impl Terrain {
+    fn open(prefix: &str) -> Result<Terrain, IpcError> {
+        let node = ipc::node("sim_recorder_terrain")?;
+        let service = ipc::open_terrain(&node, prefix)?;
+        let subscriber = ipc::subscriber(&service, None)?;
+        Ok(Terrain {
+            _node: node,
+            _service: service,
+            subscriber,
+            view: sim_ipc::terrain::TerrainView::new(),
+            written: 0,
+            at: 0,
+        })
+    }
+
+    /// The messages waiting; every [`BED_EVERY_MS`], the bed into `w` when it is complete
+    /// and changed since it was last written.
+    fn poll(&mut self, w: &mut Writer) -> Result<(), RecordError> {
+        if let Err(e) = sim_ipc::terrain::receive_into(&self.subscriber, &mut self.view) {
+            tracing::warn!("sim record: terrain: {e}");
+        }
+        let now = monotonic_ns();
+        if now.saturating_sub(self.at) < BED_EVERY_MS * 1_000_000 {
+            return Ok(());
+        }
+        self.at = now;
+        let v = &self.view;
+        if let Some(g) = v.grid
+            && v.complete_once
+            && v.revision != self.written
+            && v.heights.len() == g.cells()
+        {
+            w.bed(&super::foxglove::Bed {
+                nx: g.nx,
+                ny: g.ny,
+                dx: g.dx,
+                dy: g.dy,
+                origin: g.origin,
+                heights: &v.heights,
+            })?;
+            self.written = v.revision;
+        }
+        Ok(())
+    }
+}
+
+/// The writing thread: every item into `w` until the receiver is done and the queue empty;
+/// the terrain's bed now and then.
+fn write_items(
+    mut w: Writer,
+    h: &Handover,
+    mut terrain: Option<Terrain>,
+) -> Result<Writer, RecordError> {
     loop {
+        if let Some(t) = terrain.as_mut() {
+            t.poll(&mut w)?;
+        }
         // Read before the pops: an item pushed before `done` was set is popped after.
         let done = h.done.load(Ordering::Acquire);
         let mut any = false;
@@ -273,9 +343,20 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
         done: AtomicBool::new(false),
     });
     let h = Arc::clone(&handover);
+    let prefix = cfg.prefix.clone();
     let writer = std::thread::Builder::new()
         .name("sim_record_writer".to_owned())
-        .spawn(move || write_items(w, &h))
+        .spawn(move || {
+            // The trench in Foxglove's 3D panel: the bed as the solver publishes it.
+            let terrain = match Terrain::open(&prefix) {
+                Ok(t) => Some(t),
+                Err(e) => {
+                    tracing::warn!("sim record: no terrain updates in the scene: {e}");
+                    None
+                }
+            };
+            write_items(w, &h, terrain)
+        })
         .map_err(|error| RecordError::Io {
             path: cfg.out.clone(),
             error,

@@ -469,6 +469,18 @@ fn a_live_session_on_the_soil_site_replays_bit_for_bit() {
         last.delivered_mass > 0.0,
         "nothing delivered in one trenching cycle"
     );
+    // The Foxglove channels: a transform and a signals message per state, and the scene
+    // at the start and again with the bed as the terrain service publishes it (once it is
+    // complete, then whenever it changed, at most once a second).
+    let count = |t: &str| r.other_messages.get(&format!("{prefix}/{t}")).copied();
+    assert_eq!(count("tf"), Some(r.states.len() as u64));
+    assert_eq!(count("signals"), Some(r.states.len() as u64));
+    let scenes = count("scene").unwrap_or(0);
+    println!("site: {scenes} scene updates");
+    assert!(
+        scenes >= 2,
+        "{scenes} scene updates: no bed update while digging"
+    );
     let model = replay::recording_model(&r, None, None).expect("model");
     let rep = replay::replay(&r, &model).expect("replay");
     assert_reproduced(&rep, "site recording");
