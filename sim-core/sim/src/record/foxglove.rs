@@ -17,8 +17,8 @@
 //!   cylinder strokes, velocities and forces by cylinder name, pressures by volume name,
 //!   engine speed, fuel, payload and delivered mass, for the Plot panel.
 //!
-//! Numbers are written with Rust's shortest round-trip formatting, so a JSON reader gets
-//! the recorded `f64` back exactly; NaN and infinities are written as `null`.
+//! Numbers are written with Rust's shortest round-trip formatting, so a correctly rounding
+//! JSON reader (Python's, a browser's `JSON.parse`) gets the recorded `f64` back exactly; NaN and infinities are written as `null`.
 //! Layout and panels: docs/recording.md.
 
 use sim_ipc::StateMsg;
@@ -631,6 +631,82 @@ pub fn scene_update_schema() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Both machines: the scene is JSON, every body with a shape has an entity locked to
+    /// its frame, the bed is drawn, the signals name every joint coordinate and cylinder,
+    /// and a state's transforms and signals are JSON with the state's numbers.
+    #[test]
+    fn the_machines_scene_and_signals_are_json_by_the_models_names() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        for machine in ["models/excavator", "models/harvester"] {
+            let model = sim_session::load_model(&root.join(machine), &[]).unwrap();
+            let n = Names::new(&model);
+            let scene: serde_json::Value =
+                serde_json::from_str(&n.scene_update(1_500_000_000)).unwrap();
+            let entities = scene["entities"].as_array().unwrap();
+            for (i, b) in model.bodies.iter().enumerate().skip(1) {
+                let shaped = !b.visuals.is_empty() || !b.collisions.is_empty();
+                let e = entities.iter().find(|e| e["id"] == b.name.as_str());
+                assert_eq!(
+                    e.is_some(),
+                    shaped || model.bodies.iter().any(|c| c.parent == i)
+                );
+                if let Some(e) = e {
+                    assert_eq!(e["frame_id"], b.name.as_str());
+                    assert_eq!(e["timestamp"]["sec"], 1);
+                    assert_eq!(e["timestamp"]["nsec"], 500_000_000);
+                }
+            }
+            let has_bed = model.contact.soil.is_some() || model.contact.ground.is_some();
+            assert_eq!(
+                entities.iter().any(|e| e["id"] == BED_ENTITY),
+                has_bed,
+                "{machine}"
+            );
+            assert_eq!(
+                n.joints.len(),
+                model.nq,
+                "{machine}: one name per coordinate"
+            );
+            assert_eq!(n.cylinders.len(), model.hydraulics.actuators());
+            let mut st = <sim_ipc::StateMsg as sim_ipc::Message>::new();
+            let data = sim_physics::sim::Data::new(&model);
+            st.body_count = model.bodies.len() as u32;
+            for i in 0..model.bodies.len() {
+                let p = data.body_pos[i];
+                st.body_position[i] = [p.x, p.y, p.z];
+                st.body_quaternion[i] = [1.0, 0.0, 0.0, 0.0];
+            }
+            st.nq = model.nq as u32;
+            st.q[..model.nq].copy_from_slice(data.q());
+            let mut out = String::new();
+            n.frame_transforms(&st, 7, &mut out);
+            let tf: serde_json::Value = serde_json::from_str(&out).unwrap();
+            let last = model.bodies.len() - 1;
+            let t = &tf["transforms"][last - 1];
+            assert_eq!(t["child_frame_id"], model.bodies[last].name.as_str());
+            let z = t["translation"]["z"].as_f64().unwrap();
+            let want = st.body_position[last][2];
+            assert!((z - want).abs() <= 2.0 * f64::EPSILON * want.abs());
+            n.signals(&st, &mut out);
+            let sig: serde_json::Value = serde_json::from_str(&out).unwrap();
+            // serde_json's default parser may round the last bit differently (Python's and
+            // a browser's JSON.parse are exact): equal within 2 ulp here.
+            for (name, q, _) in &n.joints {
+                let got = sig["joint_position"][name].as_f64().unwrap();
+                let want = st.q[*q];
+                assert!(
+                    (got - want).abs() <= 2.0 * f64::EPSILON * want.abs(),
+                    "{name}"
+                );
+            }
+            let schema: serde_json::Value = serde_json::from_str(&n.signals_schema()).unwrap();
+            assert!(schema["properties"]["joint_position"]["properties"].is_object());
+            for text in [frame_transforms_schema(), scene_update_schema()] {
+                serde_json::from_str::<serde_json::Value>(&text).unwrap();
+            }
+        }
+    }
 
     #[test]
     fn names_are_message_path_steps_and_numbers_round_trip() {
