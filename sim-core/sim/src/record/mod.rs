@@ -4,13 +4,14 @@
 //! - [`schema`]: how a message is stored (its `#[repr(C)]` bytes as CDR, described by a
 //!   ROS 2 `.msg` schema checked field by field against the Rust types);
 //! - [`file`]: MCAP files with one channel per service (`{prefix}/command`,
-//!   `{prefix}/state`), written unchunked so that a cut file reads back up to its last
-//!   complete message, and read back streaming;
+//!   `{prefix}/state`) and the Foxglove channels, in zstd chunks with an index, so that a
+//!   cut file reads back up to its last complete chunk, and read back streaming;
 //! - [`foxglove`]: Foxglove's `FrameTransforms` and `SceneUpdate` and the named signals,
 //!   JSON channels written next to the services so that Foxglove's 3D and Plot panels
 //!   draw a recording as it is;
-//! - [`recorder`]: the `sim record` process (subscribes to command and state, writes,
-//!   finishes the file on SIGINT/SIGTERM);
+//! - [`recorder`]: the `sim record` process (a receiving thread subscribed to command and
+//!   state, a writing thread that also follows the terrain; finishes the file on
+//!   SIGINT/SIGTERM);
 //! - [`replay`]: `sim replay`, the recorded commands through `step` offline, every state
 //!   compared bit for bit, and the per-step command timeline a design study can run.
 //!
