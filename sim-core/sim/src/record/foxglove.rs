@@ -478,7 +478,9 @@ impl Names {
             }
             out.push('}');
         };
-        let (nq, nv) = (st.nq as usize, st.nv as usize);
+        // Bounded by the arrays too: the recorder's model may not be the solver's.
+        let nq = (st.nq as usize).min(st.q.len());
+        let nv = (st.nv as usize).min(st.v.len());
         group(
             out,
             "joint_position",
@@ -497,7 +499,9 @@ impl Names {
                 .filter(|j| j.2 < nv)
                 .map(|j| (j.0.as_str(), st.v[j.2])),
         );
-        let nc = (st.cylinder_count as usize).min(self.cylinders.len());
+        let nc = (st.cylinder_count as usize)
+            .min(self.cylinders.len())
+            .min(st.cylinder_stroke.len());
         let cyl = |a: &[f64; sim_ipc::MAX_CYLINDERS]| {
             self.cylinders[..nc]
                 .iter()
