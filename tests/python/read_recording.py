@@ -59,22 +59,49 @@ def decoder(schema_text):
     return decode, size
 
 
-def complete_message_records(path):
-    """Message records (opcode 0x05) wholly inside the file, by plain record framing."""
-    with open(path, "rb") as f:
-        data = f.read()
-    at, n = 8, 0
-    while at + 9 <= len(data):
+def records(data, at, end):
+    """(opcode, body start, body length) of the records wholly inside data[at:end]."""
+    while at + 9 <= end:
         op = data[at]
         (length,) = struct.unpack_from("<Q", data, at + 1)
-        if at + 9 + length > len(data):
-            break
+        if at + 9 + length > end:
+            return
+        yield op, at + 9, length
+        if op == 0x02:  # footer
+            return
+        at += 9 + length
+
+
+def chunk_records(data, start):
+    """The records of the chunk whose body starts at `start`, decompressed."""
+    _, _, usize, _, clen = struct.unpack_from("<QQQIi", data, start)
+    compression = data[start + 32 : start + 32 + clen].decode()
+    (size,) = struct.unpack_from("<Q", data, start + 32 + clen)
+    body = data[start + 40 + clen : start + 40 + clen + size]
+    if compression == "zstd":
+        import zstandard  # a dependency of the `mcap` package
+
+        body = zstandard.ZstdDecompressor().decompress(body, max_output_size=usize)
+    elif compression:
+        raise ValueError(f"chunk compression {compression!r}")
+    return compression, body
+
+
+def complete_message_records(path):
+    """Message records (opcode 0x05) wholly inside the file, by plain record framing, and
+    inside the chunks (opcode 0x06) wholly inside it, decompressed; and the chunks'
+    compressions."""
+    with open(path, "rb") as f:
+        data = f.read()
+    n, compressions = 0, {}
+    for op, start, length in records(data, 8, len(data)):
         if op == 0x05:
             n += 1
-        if op == 0x02:  # footer
-            break
-        at += 9 + length
-    return n
+        elif op == 0x06:
+            compression, body = chunk_records(data, start)
+            compressions[compression] = compressions.get(compression, 0) + 1
+            n += sum(1 for op, _, _ in records(body, 0, len(body)) if op == 0x05)
+    return n, compressions
 
 
 def open_reader(f, stream, **kwargs):
@@ -91,7 +118,7 @@ def open_reader(f, stream, **kwargs):
     return NonSeekingReader(f, **kwargs), False, None
 
 
-def ros2_check(path, decoders):
+def ros2_check(path, decoders, topics):
     """The messages decoded by a ROS 2 .msg + CDR decoder (what Foxglove does), compared
     field by field with the plain struct decoding; skipped without `mcap-ros2-support`."""
     try:
@@ -103,7 +130,8 @@ def ros2_check(path, decoders):
         reader, _, _ = open_reader(f, False, decoder_factories=[DecoderFactory()])
         try:
             for schema, channel, message, decoded in reader.iter_decoded_messages(
-                log_time_order=False
+                topics=[t for t in topics if t.endswith(("/command", "/state"))],
+                log_time_order=False,
             ):
                 plain = decoders[schema.id][0](message.data)
                 for name, value in plain.items():
@@ -145,6 +173,17 @@ def main():
                     },
                 )
                 c["count"] += 1
+                if schema.encoding == "jsonschema":
+                    # Foxglove's JSON channels: the last of each kept, decoded.
+                    if schema.id not in decoders:
+                        json.loads(schema.data)  # the schema is JSON
+                        decoders[schema.id] = (json.loads, 0)
+                    msg = json.loads(message.data)
+                    last = out.setdefault("json_last", {})
+                    if schema.name == "foxglove.SceneUpdate" and schema.name not in last:
+                        out["scene_first"] = msg
+                    last[schema.name] = {"log_time": message.log_time, "message": msg}
+                    continue
                 if schema.id not in decoders:
                     decoders[schema.id] = decoder(schema.data.decode())
                 msg = decoders[schema.id][0](message.data)
@@ -160,9 +199,22 @@ def main():
                     out["metadata"][meta.name] = dict(meta.metadata)
             except Exception as e:  # a cut file: the metadata before the cut are kept
                 out["metadata_error"] = f"{type(e).__name__}: {e}"
-        out.update(ros2_check(path, decoders))
+        out.update(ros2_check(path, decoders, list(out["channels"])))
+        with open(path, "rb") as f:
+            try:
+                summary = make_reader(f).get_summary()
+                out["summary"] = {
+                    "chunk_indexes": len(summary.chunk_indexes),
+                    "chunk_compressions": sorted({c.compression for c in summary.chunk_indexes}),
+                    "message_index_offsets": sum(
+                        len(c.message_index_offsets) for c in summary.chunk_indexes
+                    ),
+                    "statistics_messages": summary.statistics.message_count,
+                }
+            except Exception as e:
+                out["summary_error"] = f"{type(e).__name__}: {e}"
     out["messages"] = sum(c["count"] for c in out["channels"].values())
-    out["complete_message_records"] = complete_message_records(path)
+    out["complete_message_records"], out["chunk_compression"] = complete_message_records(path)
     if states:
         seqs = [s[0] for s in states]
         out["state_first_seq"] = seqs[0]
