@@ -275,9 +275,9 @@ mod tests {
         let a = Attachment::new(42, 7);
         assert_eq!(Attachment::decode(&a.encode()), Ok(a));
         let mut b = a.encode();
-        b[4] = 2;
+        b[4] = 99;
         let e = Attachment::decode(&b).unwrap_err();
-        assert!(e.to_string().contains("layout version 2"), "{e}");
+        assert!(e.to_string().contains("layout version 99"), "{e}");
         assert!(matches!(
             Attachment::decode(&[0; 3]),
             Err(WireError::Attachment { len: 3 })
@@ -290,12 +290,12 @@ mod tests {
         s.seq = 9;
         s.q[3] = 1.5;
         let b = bytes_of(&s).to_vec();
-        assert_eq!(b.len(), 6976);
+        assert_eq!(b.len(), 6984);
         assert_eq!(message_from::<StateMsg>(&b), Ok(s));
         let mut v2 = b.clone();
-        v2[0] = 2;
+        v2[0] = 99;
         let e = message_from::<StateMsg>(&v2).unwrap_err();
-        assert!(e.to_string().contains("layout_version 2"), "{e}");
+        assert!(e.to_string().contains("layout_version 99"), "{e}");
         assert!(
             message_from::<CommandMsg>(&b).is_err(),
             "a state is no command"

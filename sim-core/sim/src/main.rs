@@ -232,7 +232,9 @@ fn main() -> ExitCode {
                     }),
                 );
             }
-            Job::Scenario(a) => sim::app::scenario::run(&a).map_err(Into::into),
+            Job::Scenario(a) => {
+                sim::app::scenario::run(&a.file, a.report.as_deref()).map_err(Into::into)
+            }
             Job::Refine(c) => sim::study::refine::run(&c)
                 .map(|o| {
                     for line in sim::study::refine::report_lines(&c, &o) {

@@ -2,10 +2,9 @@
 //! validated ([`sim_session::scenario`]), run with its scripted trainee faster than real
 //! time, the score printed and the Markdown session report written.
 
-use crate::cli::ScenarioArgs;
 use sim_session::scenario::{ScenarioError, load, prepare, run as run_session};
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Why `sim scenario` failed.
 #[derive(Debug)]
@@ -37,8 +36,9 @@ impl From<ScenarioError> for RunScenarioError {
     }
 }
 
-pub fn run(a: &ScenarioArgs) -> Result<(), RunScenarioError> {
-    let s = load(&a.file).map_err(ScenarioError::File)?;
+/// Runs the scenario `file`; writes the session report to `report` if given.
+pub fn run(file: &Path, report: Option<&Path>) -> Result<(), RunScenarioError> {
+    let s = load(file).map_err(ScenarioError::File)?;
     let p = prepare(&s)?;
     let session = run_session(&s, &p)?;
     let sc = &session.scorer;
@@ -54,10 +54,10 @@ pub fn run(a: &ScenarioArgs) -> Result<(), RunScenarioError> {
     for (i, r) in sc.rules.iter().enumerate() {
         crate::outln!("  {:24} {:16} -{:.3}", r.name, r.kind.name(), sc.penalty(i));
     }
-    if let Some(path) = &a.report {
+    if let Some(path) = report {
         std::fs::write(path, session.report_markdown()).map_err(|error| {
             RunScenarioError::Report {
-                path: path.clone(),
+                path: path.to_path_buf(),
                 error,
             }
         })?;
