@@ -514,9 +514,16 @@ fn sweep(
 }
 
 /// Where soil goes that leaves the bucket or is pushed by the edge: the hopper, the bed
-/// around `(x, y)`, or off the site. Updates the ledger.
+/// over the `(2 radius + 1)²` samples around `(x, y)`, or off the site. Updates the ledger.
 #[inline]
-fn put_down(model: &SoilModel, data: &mut SoilData, at: &Vector3<f64>, mass: f64, to_hopper: bool) {
+fn put_down(
+    model: &SoilModel,
+    data: &mut SoilData,
+    at: &Vector3<f64>,
+    mass: f64,
+    to_hopper: bool,
+    radius: usize,
+) {
     if mass <= 0.0 {
         return;
     }
@@ -535,25 +542,7 @@ fn put_down(model: &SoilModel, data: &mut SoilData, at: &Vector3<f64>, mass: f64
         &model.bed_params,
         at.x,
         at.y,
-        1,
-        mass,
-    );
-}
-
-/// Spills `mass` on the bed over the 5 × 5 samples around `at` (or off the site).
-fn put_down_wide(model: &SoilModel, data: &mut SoilData, at: &Vector3<f64>, mass: f64) {
-    if mass <= 0.0 {
-        return;
-    }
-    data.spilled_mass += mass;
-    data.respread_mass += deposit(
-        &mut data.bed,
-        &mut data.loose,
-        &mut data.slump,
-        &model.bed_params,
-        at.x,
-        at.y,
-        2,
+        radius,
         mass,
     );
 }
@@ -739,9 +728,9 @@ pub fn step(
             // back into the cut behind the edge (it does not pile up ahead, where the edge
             // would cut it again every step and tower it).
             let behind = m - ahead * model.shell.floor_length;
-            put_down_wide(model, data, &behind, removed - taken);
+            put_down(model, data, &behind, removed - taken, false, 2);
         } else {
-            put_down(model, data, &probe, removed - taken, false);
+            put_down(model, data, &probe, removed - taken, false, 1);
         }
     }
 
@@ -760,7 +749,7 @@ pub fn step(
                 poured += data.payload_mass;
                 data.payload_mass = 0.0;
             }
-            put_down(model, data, &m, poured, true);
+            put_down(model, data, &m, poured, true, 1);
         }
     }
 
