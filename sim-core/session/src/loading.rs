@@ -61,3 +61,17 @@ pub fn load_model(path: &Path, choices: &[(String, String)]) -> Result<Model, Lo
     check_capacity(&model)?;
     Ok(model)
 }
+
+/// A model's name with its chosen variants: `excavator (bucket=medium)`.
+pub fn model_label(model: &Model) -> String {
+    let v: Vec<String> = model
+        .slots
+        .iter()
+        .map(|s| format!("{}={}", s.name, s.chosen))
+        .collect();
+    if v.is_empty() {
+        model.name.clone()
+    } else {
+        format!("{} ({})", model.name, v.join(", "))
+    }
+}

@@ -755,18 +755,7 @@ pub fn run(s: &Scenario, p: &Prepared) -> Result<Session, ScenarioError> {
         .zip(&data.contact.counts)
         .map(|(c, &k)| (c.clone(), k))
         .collect();
-    let label = {
-        let v: Vec<String> = model
-            .slots
-            .iter()
-            .map(|s| format!("{}={}", s.name, s.chosen))
-            .collect();
-        if v.is_empty() {
-            model.name.clone()
-        } else {
-            format!("{} ({})", model.name, v.join(", "))
-        }
-    };
+    let label = crate::loading::model_label(model);
     Ok(Session {
         scenario: s.name.clone(),
         model: label,

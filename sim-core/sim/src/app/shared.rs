@@ -74,18 +74,7 @@ pub fn bed_grid(bed: &HeightGrid) -> Grid {
 }
 
 /// `excavator (bucket=medium)`.
-pub fn model_label(model: &Model) -> String {
-    let v: Vec<String> = model
-        .slots
-        .iter()
-        .map(|s| format!("{}={}", s.name, s.chosen))
-        .collect();
-    if v.is_empty() {
-        model.name.clone()
-    } else {
-        format!("{} ({})", model.name, v.join(", "))
-    }
-}
+pub use sim_session::loading::model_label;
 
 /// What the model loader was last asked for (the control thread's view).
 #[derive(Debug, Clone)]
