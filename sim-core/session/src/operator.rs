@@ -21,9 +21,65 @@
 //!
 //! `q` is `Data::q()` offline, or the state's `q` over iceoryx2 (`sim script` subscribes to
 //! it). A joint's channel turns it the positive way at +1 (the models' convention).
+//!
+//! Besides the joints the operator sees the bucket's lip against the ground ([`LipSense`]:
+//! from `Data` offline, from the state's body poses over iceoryx2), and feels a stall: it
+//! lowers the bucket to a depth, not to a boom angle ([`Waypoint::depth`]), and raises the
+//! boom when the cut stalls the arm or the bucket ([`Face::stall_boom`]).
 
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use sim_physics::model::Model;
-use sim_physics::step::{Command, MAX_CHANNELS};
+use sim_physics::step::{Command, Data, MAX_CHANNELS};
+use sim_physics::terrain::heightfield::HeightGrid;
+
+/// Where the operator sees the bucket's lip: the midpoint of the soil bucket's cutting edge,
+/// against the site's original ground (the model's bed before any digging).
+#[derive(Debug, Clone)]
+pub struct LipSense {
+    body: usize,
+    edge_mid: Vector3<f64>,
+    ground: HeightGrid,
+}
+
+impl LipSense {
+    /// The sense of `model`'s soil bucket, or `None` without soil.
+    pub fn new(model: &Model) -> Option<LipSense> {
+        let soil = model.contact.soil.as_ref()?;
+        Some(LipSense {
+            body: soil.bucket.body,
+            edge_mid: 0.5 * (soil.bucket.edge_a + soil.bucket.edge_b),
+            ground: soil.bed.clone(),
+        })
+    }
+
+    /// The lip's depth below the original ground, m, for the bucket body at `pos`, `rot`
+    /// (world); `None` outside the bed.
+    pub fn depth_at(&self, pos: &Vector3<f64>, rot: &Matrix3<f64>) -> Option<f64> {
+        let lip = pos + rot * self.edge_mid;
+        (self.ground.contains(lip.x, lip.y) && lip.iter().all(|v| v.is_finite()))
+            .then(|| self.ground.height_at(lip.x, lip.y) - lip.z)
+    }
+
+    /// The depth in `data`'s state.
+    pub fn depth(&self, data: &Data) -> Option<f64> {
+        let (pos, rot) = (data.body_pos.get(self.body)?, data.body_rot.get(self.body)?);
+        self.depth_at(pos, rot)
+    }
+
+    /// The depth from a state message's body pose: position (m) and unit quaternion
+    /// `(w, x, y, z)`.
+    pub fn depth_from_pose(&self, positions: &[[f64; 3]], quaternions: &[[f64; 4]]) -> Option<f64> {
+        let (p, q) = (positions.get(self.body)?, quaternions.get(self.body)?);
+        let q = Quaternion::new(q[0], q[1], q[2], q[3]);
+        if !(q.norm() > 0.5) {
+            return None;
+        }
+        let rot = UnitQuaternion::from_quaternion(q)
+            .to_rotation_matrix()
+            .into_inner();
+        self.depth_at(&Vector3::new(p[0], p[1], p[2]), &rot)
+    }
+}
 
 /// Joint names of the excavator's channels 0-3.
 pub const JOINTS: [&str; 4] = ["slew", "boom_pin", "arm_pin", "bucket_pin"];
@@ -56,6 +112,13 @@ pub struct Waypoint {
     /// excavator's slew) to the pass's lane and its second's (the boom) down by the pass's
     /// layer, so each pass cuts fresh soil.
     pub face: bool,
+    /// How deep the bucket's lip goes, m below the site's original ground (plus the pass's
+    /// layer, [`Face::layer_depth`]): once the operator sees it there (a sensed depth,
+    /// [`Operator::sense_lip_depth`]), the boom holds where it is and counts as there. An
+    /// operator lowers the bucket into the soil watching the lip, not a boom angle: without
+    /// this a boom aimed 0.05 rad low plunges the lip 0.4 m deeper (the sand hardly resists
+    /// a lip going in edge first) and the drag meets a cut three times the planned depth.
+    pub depth: Option<f64>,
 }
 
 const fn wp(
@@ -70,6 +133,7 @@ const fn wp(
         dwell,
         timeout,
         face: false,
+        depth: None,
     }
 }
 
@@ -95,15 +159,35 @@ pub struct Face {
     pub lanes: Vec<f64>,
     pub layer_boom: f64,
     pub layers: u32,
+    /// The lip depth added per layer, m ([`Waypoint::depth`]).
+    pub layer_depth: f64,
+    /// The stall reflex: when the face poses' levers push and nothing moves (every joint
+    /// still short of its target stands, [`STALL_SPEED`], for [`STALL_TIME`] with its lever
+    /// past half stroke), the operator raises the boom (the second joint) by this much, rad,
+    /// for the rest of the pass, up to [`STALL_LIFT_MAX`]: the bucket is too deep, so it
+    /// takes a thinner cut. 0 turns it off.
+    pub stall_boom: f64,
 }
+
+/// A steered joint slower than this stands, rad/s (or m/s).
+pub const STALL_SPEED: f64 = 0.03;
+/// How long the face's levers push with nothing moving before the boom is raised, s.
+pub const STALL_TIME: f64 = 0.3;
+/// The most the stall reflex raises the boom in one pass, rad.
+pub const STALL_LIFT_MAX: f64 = 0.15;
 
 impl Face {
     /// (slew offset, boom offset) of pass `n`.
     pub fn offsets(&self, n: u32) -> (f64, f64) {
         let k = self.lanes.len().max(1) as u32;
         let lane = self.lanes.get((n % k) as usize).copied().unwrap_or(0.0);
-        let layer = (n / k).min(self.layers.saturating_sub(1));
-        (lane, self.layer_boom * f64::from(layer))
+        (lane, self.layer_boom * f64::from(self.layer(n)))
+    }
+
+    /// The layer pass `n` cuts, from 0.
+    pub fn layer(&self, n: u32) -> u32 {
+        let k = self.lanes.len().max(1) as u32;
+        (n / k).min(self.layers.saturating_sub(1))
     }
 }
 
@@ -115,6 +199,23 @@ pub const TRENCH_LANES: [f64; 3] = [0.0, 0.14, -0.14];
 /// The boom lowered per layer: ~0.27 m at the lip, 8 m from the boom foot, about the cut's
 /// depth.
 pub const TRENCH_LAYER_BOOM: f64 = -0.034;
+
+/// How deep the lip goes into the first layer, m: the planned cut of the trenching poses
+/// (0.3 m) with the bucket's lip ahead of its bottom.
+pub const TRENCH_CUT_DEPTH: f64 = 0.3;
+
+/// The lip depth per layer, m: [`TRENCH_LAYER_BOOM`] at the lip (0.034 rad × 8 m).
+pub const TRENCH_LAYER_DEPTH: f64 = 0.27;
+
+/// How far the operator misjudges the lip's depth per radian of boom target scatter, m/rad:
+/// the scatter's 0.03 rad gives 0.06 m, about a tooth's length, the error of an operator who
+/// watches the lip enter the soil (an assumption of this model, not a measured figure).
+pub const DEPTH_SCATTER_M_PER_RAD: f64 = 2.0;
+
+/// The boom raised per stall at the face: ~0.24 m at the lip, 8 m from the boom foot, a
+/// thinner cut by most of one layer. Operators are taught the same: when the bucket stalls
+/// in the cut, raise the boom a little rather than push harder.
+pub const TRENCH_STALL_BOOM: f64 = 0.03;
 
 /// The trenching cycle of `models/excavator` (the excavator paper's Fig. 9b movement), a
 /// backhoe's dig: swing back to the pass's lane; reach out with the arm and the bucket open,
@@ -141,12 +242,15 @@ pub const TRENCH: [Waypoint; 12] = [
         0.1,
         3.0,
     ),
-    dig(
-        "penetrate",
-        &[None, Some(0.205), Some(-1.1), Some(0.3)],
-        0.4,
-        2.5,
-    ),
+    Waypoint {
+        depth: Some(TRENCH_CUT_DEPTH),
+        ..dig(
+            "penetrate",
+            &[None, Some(0.205), Some(-1.1), Some(0.3)],
+            0.4,
+            2.5,
+        )
+    },
     dig(
         "drag",
         &[None, Some(0.29), Some(-1.36), Some(0.1)],
@@ -162,7 +266,7 @@ pub const TRENCH: [Waypoint; 12] = [
         4.5,
     ),
     dig("fill", &[None, None, None, Some(-1.3)], 0.0, 3.0),
-    wp("close", &[None, None, None, Some(-1.7)], 0.0, 2.0),
+    dig("close", &[None, None, None, Some(-1.7)], 0.0, 2.0),
     wp("lift", &[None, Some(0.62), None, None], 0.0, 2.5),
     // Swing with the arm out towards the hopper's middle (8.1 m from the slew axis, at a
     // bearing of atan2(6.0, 5.4) = 0.84 rad; the slew coasts a few hundredths past its
@@ -341,6 +445,8 @@ impl Cycle {
                 lanes: TRENCH_LANES.to_vec(),
                 layer_boom: TRENCH_LAYER_BOOM,
                 layers: 5,
+                layer_depth: TRENCH_LAYER_DEPTH,
+                stall_boom: TRENCH_STALL_BOOM,
             },
         }
     }
@@ -355,6 +461,8 @@ impl Cycle {
                 lanes: Vec::new(),
                 layer_boom: 0.0,
                 layers: 1,
+                layer_depth: 0.0,
+                stall_boom: 0.0,
             },
         }
     }
@@ -390,6 +498,18 @@ pub struct Operator {
     /// the hook of the operator-variability model ([`crate::variability`]); zero by default.
     pub scatter: [f64; MAX_JOINTS],
     started: bool,
+    /// The stall reflex's boom lift this pass, rad, and since when the face has stood.
+    stall_lift: f64,
+    lift_entered: f64,
+    stood_since: Option<f64>,
+    /// Times the stall reflex raised the boom.
+    pub stalls: u32,
+    /// The lip's depth below the original ground as last sensed, m (None: not sensed).
+    lip_depth: Option<f64>,
+    /// The boom angle held once the lip reached the phase's depth.
+    bitten: Option<f64>,
+    /// How it sees the lip (a model with soil).
+    lip: Option<LipSense>,
 }
 
 /// Why an [`Operator`] cannot follow a cycle on a model.
@@ -523,6 +643,13 @@ impl Operator {
             throttle: 0.8,
             scatter: [0.0; MAX_JOINTS],
             started: false,
+            stall_lift: 0.0,
+            lift_entered: 0.0,
+            stood_since: None,
+            stalls: 0,
+            lip_depth: None,
+            bitten: None,
+            lip: LipSense::new(model),
         })
     }
 
@@ -544,9 +671,33 @@ impl Operator {
     fn enter(&mut self, q: &[f64], t: f64) {
         self.entered = t;
         self.reached = None;
+        self.stood_since = None;
+        self.bitten = None;
+        self.lift_entered = self.stall_lift;
         for (h, &i) in self.hold.iter_mut().zip(&self.q_index) {
             *h = q.get(i).copied().unwrap_or(0.0);
         }
+    }
+
+    /// What the operator sees of the bucket: its lip `depth` m below the site's original
+    /// ground (negative above it), or `None`. Taken by the next [`Operator::command`].
+    pub fn sense_lip_depth(&mut self, depth: Option<f64>) {
+        self.lip_depth = depth.filter(|d| d.is_finite());
+    }
+
+    /// Sees the lip in `data` (offline).
+    pub fn sense(&mut self, data: &Data) {
+        let d = self.lip.as_ref().and_then(|l| l.depth(data));
+        self.sense_lip_depth(d);
+    }
+
+    /// Sees the lip in a state message's body poses (positions, quaternions `(w, x, y, z)`).
+    pub fn sense_pose(&mut self, positions: &[[f64; 3]], quaternions: &[[f64; 4]]) {
+        let d = self
+            .lip
+            .as_ref()
+            .and_then(|l| l.depth_from_pose(positions, quaternions));
+        self.sense_lip_depth(d);
     }
 
     /// The levers for joint coordinates `q` at time `t` (s, non-decreasing).
@@ -579,14 +730,34 @@ impl Operator {
         }
         self.last = Some((t, now));
         let mut there = true;
+        // Whether every joint still short of its target stands with its lever pushed.
+        let (mut pushing, mut moving) = (false, false);
         let (lane, layer) = self.cycle.face.offsets(self.cycles);
+        let lift = if wp.face { self.stall_lift } else { 0.0 };
+        // Lowered to the phase's depth: the boom holds there.
+        if let (Some(d), Some(seen), None) = (wp.depth, self.lip_depth, self.bitten) {
+            let layer = f64::from(self.cycle.face.layer(self.cycles));
+            let aim =
+                d + self.cycle.face.layer_depth * layer + DEPTH_SCATTER_M_PER_RAD * self.scatter[1];
+            if seen >= aim {
+                self.bitten = Some(now[1]);
+            }
+        }
         for (k, l) in self.cycle.levers.iter().enumerate() {
             let qk = now[k];
-            let (target, listed) = match wp.target[k] {
-                Some(x) if wp.face && k == 0 => (x + lane + self.scatter[k], true),
-                Some(x) if wp.face && k == 1 => (x + layer + self.scatter[k], true),
-                Some(x) => (x + self.scatter[k], true),
-                None => (self.hold[k], false),
+            let (target, listed) = match (wp.target[k], self.bitten) {
+                (Some(_), Some(b)) if k == 1 => (b, false),
+                (t, _) => match t {
+                    Some(x) if wp.face && k == 0 => (x + lane + self.scatter[k], true),
+                    Some(x) if wp.face && k == 1 => (x + layer + lift + self.scatter[k], true),
+                    Some(x) => (x + self.scatter[k], true),
+                    // A held boom keeps the lift gained since the phase began (its hold has
+                    // the earlier lift in it).
+                    None if k == 1 && wp.face => {
+                        (self.hold[k] + self.stall_lift - self.lift_entered, false)
+                    }
+                    None => (self.hold[k], false),
+                },
             };
             let e = target - qk;
             if listed && e.abs() > l.tolerance {
@@ -594,6 +765,21 @@ impl Operator {
             }
             let u = (l.gain * e - l.damping * self.speed[k]).clamp(-1.0, 1.0);
             c.channels[l.channel] = if u.is_finite() { u } else { 0.0 };
+            if listed && e.abs() > l.tolerance && k != 1 {
+                pushing |= u.abs() > 0.5;
+                moving |= self.speed[k].abs() >= STALL_SPEED;
+            }
+        }
+        let reflex = self.cycle.face.stall_boom;
+        if wp.face && reflex > 0.0 && pushing && !moving {
+            let since = *self.stood_since.get_or_insert(t);
+            if t - since >= STALL_TIME && self.stall_lift < STALL_LIFT_MAX {
+                self.stall_lift = (self.stall_lift + reflex).min(STALL_LIFT_MAX);
+                self.stalls += 1;
+                self.stood_since = None;
+            }
+        } else {
+            self.stood_since = None;
         }
         if there && self.reached.is_none() {
             self.reached = Some(t);
@@ -608,6 +794,7 @@ impl Operator {
             if self.phase == self.cycle.waypoints.len() {
                 self.phase = 0;
                 self.cycles += 1;
+                self.stall_lift = 0.0;
             }
             self.enter(q, t);
         }
@@ -687,5 +874,107 @@ mod tests {
         op.command(&q, 10.0);
         assert_eq!(op.phase().name, "drag");
         assert_eq!(op.timeouts, 1);
+    }
+
+    /// Commands at a standing `q` for 10 ms from `t` (the operator's speed estimate decays);
+    /// the last command and the time after.
+    fn settle(op: &mut Operator, q: &[f64], t: f64) -> (Command, f64) {
+        let mut c = Command::default();
+        for i in 1..=10 {
+            c = op.command(q, t + 0.001 * f64::from(i));
+        }
+        (c, t + 0.01)
+    }
+
+    /// Drives `op` into the trench's "penetrate" phase at `q` (reach and lower there).
+    fn to_penetrate(m: &Model) -> (Operator, Vec<f64>) {
+        let mut op = Operator::trench(m).unwrap();
+        let mut q = m.q0.clone();
+        op.command(&q, 0.0);
+        op.command(&q, 0.001);
+        for (k, x) in [(2, -1.07), (3, 0.2)] {
+            q[op.q_index[k]] = x;
+        }
+        op.command(&q, 0.5);
+        op.command(&q, 0.85);
+        q[op.q_index[1]] = 0.32;
+        op.command(&q, 0.9);
+        op.command(&q, 1.05);
+        assert_eq!(op.phase().name, "penetrate");
+        (op, q)
+    }
+
+    #[test]
+    fn the_bucket_is_lowered_until_the_lip_is_at_its_depth_then_the_boom_holds() {
+        let m = Model::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/excavator"
+        ))
+        .unwrap();
+        let (mut op, mut q) = to_penetrate(&m);
+        for (k, x) in [(2, -1.1), (3, 0.3)] {
+            q[op.q_index[k]] = x;
+        }
+        // The boom at 0.30, short of its 0.205: lowered while the lip is 0.1 m in.
+        q[op.q_index[1]] = 0.30;
+        op.sense_lip_depth(Some(0.1));
+        let (c, t) = settle(&mut op, &q, 1.1);
+        assert!(c.channels[1] < -0.4, "{:?}", c.channels);
+        // The lip at the planned 0.3 m: the boom holds where it is, and the phase is there.
+        op.sense_lip_depth(Some(TRENCH_CUT_DEPTH + 0.01));
+        let (c, t) = settle(&mut op, &q, t);
+        assert!(c.channels[1].abs() < 1e-6, "{:?}", c.channels);
+        op.sense_lip_depth(Some(0.0));
+        op.command(&q, t + 0.2);
+        op.command(&q, t + 0.41);
+        assert_eq!(op.phase().name, "drag", "after the 0.4 s dwell");
+        assert_eq!(op.timeouts, 0);
+        // Without a sensed depth the boom angle decides, as before.
+        let (mut op, mut q) = to_penetrate(&m);
+        q[op.q_index[1]] = 0.30;
+        op.sense_lip_depth(Some(TRENCH_CUT_DEPTH + 0.01));
+        op.sense_lip_depth(None);
+        let (c, _) = settle(&mut op, &q, 1.1);
+        assert!(c.channels[1] < -0.4, "{:?}", c.channels);
+    }
+
+    #[test]
+    fn a_cut_that_stalls_the_arm_raises_the_boom() {
+        let m = Model::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/excavator"
+        ))
+        .unwrap();
+        let (mut op, mut q) = to_penetrate(&m);
+        for (k, x) in [(1, 0.205), (2, -1.1), (3, 0.3)] {
+            q[op.q_index[k]] = x;
+        }
+        op.command(&q, 1.1);
+        op.command(&q, 1.6);
+        assert_eq!(op.phase().name, "drag");
+        // The drag's arm (-1.1 -> -1.36) pushed, nothing moves: after 0.3 s the boom rises
+        // by the reflex's step on top of the drag's boom target.
+        q[op.q_index[1]] = 0.29;
+        let (c, mut t) = settle(&mut op, &q, 1.7);
+        let before = c.channels[1];
+        while t < 2.05 {
+            t += 0.01;
+            op.command(&q, t);
+        }
+        assert_eq!(op.stalls, 1);
+        let (c, t) = settle(&mut op, &q, t);
+        let after = c.channels[1];
+        let gain = TRENCH_LEVERS[1].gain;
+        assert!(
+            (after - before - gain * TRENCH_STALL_BOOM).abs() < 1e-3,
+            "{before} -> {after}"
+        );
+        // Moving again: no further lift.
+        let stalls = op.stalls;
+        for i in 0..40 {
+            q[op.q_index[2]] -= 0.002;
+            op.command(&q, t + 0.01 * f64::from(i + 1));
+        }
+        assert_eq!(op.stalls, stalls);
     }
 }

@@ -614,7 +614,10 @@ struct Trainee {
 impl Trainee {
     fn command(&mut self, n: u64, data: &Data) -> Command {
         let mut c = match (&mut self.operator, self.spec.kind) {
-            (Some(op), _) => op.command(data.q(), data.time),
+            (Some(op), _) => {
+                op.sense(data);
+                op.command(data.q(), data.time)
+            }
             (None, _) => trench_command(data.time),
         };
         if self.faulted && n >= self.neutral_from {

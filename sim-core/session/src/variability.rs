@@ -115,6 +115,16 @@ impl VariedOperator {
         }
     }
 
+    /// What the operator sees of the bucket's lip ([`Operator::sense_lip_depth`]).
+    pub fn sense_lip_depth(&mut self, depth: Option<f64>) {
+        self.operator.sense_lip_depth(depth);
+    }
+
+    /// Sees the lip in `data` ([`Operator::sense`]).
+    pub fn sense(&mut self, data: &sim_physics::step::Data) {
+        self.operator.sense(data);
+    }
+
     /// The levers for joint coordinates `q` at time `t`.
     pub fn command(&mut self, q: &[f64], t: f64) -> Command {
         let mut c = self.operator.command(q, t);

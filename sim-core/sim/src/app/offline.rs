@@ -234,6 +234,7 @@ pub fn run(cfg: &OfflineConfig) -> Result<(), OfflineError> {
     for _ in 0..steps {
         let cmd = match &mut operator {
             Some(op) => {
+                op.sense(&data);
                 let cmd = op.command(data.q(), data.time);
                 if cfg.write_cycle.is_some() && op.cycles == 0 {
                     cycle.push((data.time, cmd));

@@ -206,6 +206,10 @@ pub fn run(cfg: &ScriptConfig) -> Result<u64, ScriptError> {
                 let nq = (st.nq as usize).min(MAX_COORDS);
                 q[..nq].copy_from_slice(&st.q[..nq]);
                 state_time = Some(st.sim_time);
+                if let Some(op) = &mut operator {
+                    let nb = (st.body_count as usize).min(st.body_position.len());
+                    op.sense_pose(&st.body_position[..nb], &st.body_quaternion[..nb]);
+                }
             }
         }
         let cycles_done = match (&operator, cfg.cycles) {

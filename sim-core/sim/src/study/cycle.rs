@@ -291,8 +291,14 @@ impl Driver<'_> {
     pub fn command(&mut self, index: u64, data: &sim_physics::step::Data) -> Command {
         match self {
             Driver::Cycle(c) => c.command(index, data.time),
-            Driver::Operator(op) => op.command(data.q(), data.time),
-            Driver::Varied(op) => op.command(data.q(), data.time),
+            Driver::Operator(op) => {
+                op.sense(data);
+                op.command(data.q(), data.time)
+            }
+            Driver::Varied(op) => {
+                op.sense(data);
+                op.command(data.q(), data.time)
+            }
         }
     }
 }

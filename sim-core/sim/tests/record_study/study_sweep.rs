@@ -613,3 +613,53 @@ fn seeded_operators_are_reproducible_spread_the_clearances_and_forces_order_by_b
         );
     }
 }
+
+/// A seeded operator whose boom aim is 0.05 rad low (small arm cylinder, large bucket,
+/// seed 4) used to plunge the lip 0.9 m into the sand in its second pass (the sand hardly
+/// resists a lip going in edge first), bury the full bucket 1.2 m deep, stall lift and swing
+/// and dump once in 120 s. It now lowers to a depth it sees ([`sim_session::operator::LipSense`])
+/// and raises the boom when the cut stalls: the lip stays within the planned cut (0.3 m in,
+/// the crowd's path down to ~0.6 m) and every cycle dumps.
+#[test]
+fn a_seeded_operator_lowers_the_bucket_to_a_depth_and_does_not_bury_it() {
+    use sim_physics::step::{Data, step};
+    use sim_session::operator::{LipSense, Operator};
+    use sim_session::variability::{Variability, VariedOperator};
+    let model = sim_physics::load::Loader::new(root().join("models/excavator"))
+        .variant("bucket", "large")
+        .variant("arm_cylinder", "small")
+        .load()
+        .expect("loads");
+    let sense = LipSense::new(&model).expect("a soil bucket");
+    let op = Operator::for_model(&model).expect("operator");
+    let mut op = VariedOperator::new(op, Variability::default(), 4);
+    let mut data = Data::new(&model);
+    let (mut deepest, mut dumps, mut last) = (f64::NEG_INFINITY, 0u32, 0.0f64);
+    // A dump: the delivered mass rising after 2 s without a rise.
+    let mut last_rise = f64::NEG_INFINITY;
+    for _ in 0..(60.0 / model.timestep) as u64 {
+        op.sense(&data);
+        let c = op.command(data.q(), data.time);
+        step(&model, &mut data, &c);
+        assert!(data.fault.is_none(), "{:?}", data.fault_message(&model));
+        deepest = deepest.max(sense.depth(&data).unwrap_or(f64::NEG_INFINITY));
+        let delivered = data.contact.soil.as_ref().map_or(0.0, |s| s.delivered_mass);
+        if delivered > last {
+            if data.time - last_rise > 2.0 {
+                dumps += 1;
+            }
+            last_rise = data.time;
+            last = delivered;
+        }
+    }
+    println!(
+        "60 s: {} cycles, {dumps} dumps, {last:.0} kg delivered, deepest lip {deepest:.2} m, \
+         boom raised {} times at a stall",
+        op.operator.cycles, op.operator.stalls
+    );
+    assert!(dumps >= 2, "{dumps} dumps in 60 s");
+    assert!(
+        deepest < 0.8,
+        "the lip went {deepest:.2} m below the ground"
+    );
+}
