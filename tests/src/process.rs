@@ -77,11 +77,19 @@ pub fn output_text(o: &Output) -> String {
 /// it; if this run did not (`cargo test -p viewer`), it is built once, with the same cargo,
 /// target folder and profile.
 pub fn sim_beside(exe: impl AsRef<Path>) -> PathBuf {
-    static BUILT: Mutex<bool> = Mutex::new(false);
+    binary_beside(exe, "sim", "sim")
+}
+
+/// The binary `bin` of the workspace package `package` beside `exe`, built once (with the
+/// same cargo and target folder) if it is not there: [`sim_beside`] for any binary (the
+/// `instructor` for `sim`'s process tests). A folder named `debug` is cargo test's
+/// profile (`test`), so a build for a test reuses the test build's dependencies.
+pub fn binary_beside(exe: impl AsRef<Path>, package: &str, bin: &str) -> PathBuf {
+    static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let dir = exe.as_ref().parent().expect("binary folder").to_path_buf();
-    let sim = dir.join("sim");
+    let path = dir.join(bin);
     let mut built = BUILT.lock().unwrap_or_else(|p| p.into_inner());
-    if !sim.is_file() && !*built {
+    if !path.is_file() && !built.iter().any(|b| b == bin) {
         let mut args = vec![
             "build".to_owned(),
             "--manifest-path".to_owned(),
@@ -89,29 +97,30 @@ pub fn sim_beside(exe: impl AsRef<Path>) -> PathBuf {
             "--target-dir".to_owned(),
             dir.parent().expect("target dir").display().to_string(),
             "-p".to_owned(),
-            "sim".to_owned(),
+            package.to_owned(),
             "--bin".to_owned(),
-            "sim".to_owned(),
+            bin.to_owned(),
         ];
         match dir.file_name().and_then(|n| n.to_str()) {
             Some("release") => args.push("--release".to_owned()),
-            Some("debug") | None => {}
+            Some("debug") | None if bin == "sim" => {}
+            Some("debug") | None => args.extend(["--profile".to_owned(), "test".to_owned()]),
             Some(other) => args.extend(["--profile".to_owned(), other.to_owned()]),
         }
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| env!("CARGO").into());
         let status = Command::new(cargo)
             .args(&args)
             .status()
-            .expect("run cargo to build sim");
-        assert!(status.success(), "building sim failed: {status}");
-        *built = true;
+            .unwrap_or_else(|e| panic!("run cargo to build {bin}: {e}"));
+        assert!(status.success(), "building {bin} failed: {status}");
+        built.push(bin.to_owned());
     }
     assert!(
-        sim.is_file(),
-        "no sim binary at {}: `cargo build -p sim --bin sim` (or `cargo test --workspace`)",
-        sim.display()
+        path.is_file(),
+        "no {bin} binary at {}: `cargo build -p {package} --bin {bin}` (or `cargo test --workspace`)",
+        path.display()
     );
-    sim
+    path
 }
 
 /// A child process with its output captured in files; killed when dropped.
