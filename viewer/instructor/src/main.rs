@@ -78,7 +78,10 @@ fn main() -> ExitCode {
         );
     }
     // The line the tests and the docs' command wait for.
-    println!("instructor: console at http://{addr}/ (solver prefix '{}')", cli.prefix);
+    println!(
+        "instructor: console at http://{addr}/ (solver prefix '{}')",
+        cli.prefix
+    );
     http::serve(listener, shared.clone(), tx);
     let _ = station.join();
     ExitCode::SUCCESS

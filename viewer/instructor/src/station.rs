@@ -13,8 +13,7 @@
 
 use serde_json::{Value, json};
 use sim_ipc::{
-    self as ipc, ControlKind, ControlRequest, ControlStatus, MalfunctionKind, StateMsg,
-    decode_str,
+    self as ipc, ControlKind, ControlRequest, ControlStatus, MalfunctionKind, StateMsg, decode_str,
 };
 use sim_physics::data::MAX_CHANNELS;
 use sim_physics::model::Model;
@@ -32,6 +31,9 @@ use std::time::{Duration, Instant};
 pub fn parted_hose_cv() -> f64 {
     0.61 * std::f64::consts::FRAC_PI_4 * 0.0254f64.powi(2) * (2.0f64 / 870.0).sqrt()
 }
+
+/// Event-log lines in a snapshot.
+const LOG_SHOWN: usize = 200;
 
 /// Commands kept to match states with (a second of commands at 250 Hz).
 const RECENT: usize = 256;
@@ -195,8 +197,12 @@ struct Live {
     scorer: Scorer,
     /// Step count of the session's start in the solver's count.
     base: Option<u64>,
+    /// States stamped before this (`CLOCK_MONOTONIC`, ns) predate the session's reset.
+    since_ns: u64,
     /// Session steps scored.
     steps: u64,
+    /// Steps whose state the subscriber did not see (scored with the next one's values).
+    missed: u64,
     /// Scheduled events: injected, cleared.
     done: Vec<(bool, bool)>,
     log: Vec<LogLine>,
@@ -239,6 +245,7 @@ impl Live {
         });
         self.base = None;
         self.steps = 0;
+        self.missed = 0;
         self.done = vec![(false, false); self.prepared.events.len()];
         self.log.clear();
         self.score_trace = vec![(0.0, self.scorer.score())];
@@ -255,8 +262,9 @@ impl Live {
         Session {
             scenario: self.scenario.name.clone(),
             model: sim_session::loading::model_label(&self.prepared.model),
-            trainee: "live trainee at the controls (scored on the live state; spill not scored live)"
-                .into(),
+            trainee:
+                "live trainee at the controls (scored on the live state; spill not scored live)"
+                    .into(),
             time: self.time(),
             steps: self.steps,
             objective: self.scenario.deliver_kg,
@@ -348,7 +356,12 @@ fn pistons(model: &Model) -> Vec<Piston> {
     let c = &model.hydraulics;
     let mut v: Vec<Piston> = Vec::new();
     for cyl in &c.cylinders {
-        let what = cyl.name.split("_cyl").next().unwrap_or(&cyl.name).to_owned();
+        let what = cyl
+            .name
+            .split("_cyl")
+            .next()
+            .unwrap_or(&cyl.name)
+            .to_owned();
         let port = format!("{}.A", cyl.name);
         let Some(net) = c.net(&port) else {
             continue;
@@ -445,7 +458,10 @@ impl Station {
     fn load(&mut self, file: &str) {
         let files = scenario_files(&self.config.scenarios);
         if !files.iter().any(|f| f == file) {
-            self.note(format!("no scenario '{file}' (offered: {})", files.join(", ")));
+            self.note(format!(
+                "no scenario '{file}' (offered: {})",
+                files.join(", ")
+            ));
             return;
         }
         let path = self.config.scenarios.join(file);
@@ -468,7 +484,10 @@ impl Station {
             }
         };
         if let Err(e) = self.request(&req) {
-            self.note(format!("the solver did not load {}: {e}", model_path.display()));
+            self.note(format!(
+                "the solver did not load {}: {e}",
+                model_path.display()
+            ));
             return;
         }
         if !scenario.variants.is_empty() {
@@ -502,7 +521,9 @@ impl Station {
             scenario,
             prepared,
             base: None,
+            since_ns: 0,
             steps: 0,
+            missed: 0,
             done: Vec::new(),
             log: Vec::new(),
             score_trace: Vec::new(),
@@ -540,6 +561,9 @@ impl Station {
             return;
         };
         live.fresh_scorer();
+        // The reset is applied when its answer comes: the states queued before are the
+        // old session's.
+        live.since_ns = ipc::monotonic_ns();
         live.log(format!("scenario '{}' started", live.scenario.name));
         self.phase = Phase::Running;
     }
@@ -605,13 +629,14 @@ impl Station {
         let Some(live) = self.live.as_mut() else {
             return;
         };
-        if !running {
+        if !running || st.stamp_ns < live.since_ns {
             return;
         }
         let h = live.h();
-        let base = *live
-            .base
-            .get_or_insert_with(|| st.step_count.saturating_sub((st.sim_time / h).round() as u64));
+        let base = *live.base.get_or_insert_with(|| {
+            st.step_count
+                .saturating_sub((st.sim_time / h).round() as u64)
+        });
         let n = st.step_count.saturating_sub(base);
         if n <= live.steps {
             return;
@@ -660,6 +685,7 @@ impl Station {
                 live.score_trace.push((k as f64 * h, live.scorer.score()));
             }
         }
+        live.missed += n - live.steps - 1;
         live.steps = n;
         Self::log_penalties(live);
         let t = live.time();
@@ -668,7 +694,10 @@ impl Station {
             && st.delivered_mass >= goal
         {
             live.met_at = Some(t);
-            live.log(format!("objective met: {:.0} kg delivered", st.delivered_mass));
+            live.log(format!(
+                "objective met: {:.0} kg delivered",
+                st.delivered_mass
+            ));
             finish = Some(true);
         } else if t >= live.scenario.time_limit {
             live.log("time limit reached, objective not met");
@@ -742,9 +771,9 @@ impl Station {
             }
         }
         for (i, clear, req, what) in due {
-            let mut r = ControlRequest::inject_fault(req.kind, req.target as u32, req.value);
+            let mut r = ControlRequest::inject_fault(req.kind, req.target, req.value);
             if clear {
-                r = ControlRequest::clear_fault(Some(req.kind), req.target as u32);
+                r = ControlRequest::clear_fault(Some(req.kind), req.target);
             }
             let verb = if clear { "cleared" } else { "injected" };
             let answer = self.request(&r);
@@ -785,14 +814,18 @@ impl Station {
             "safety": st.map(|s| s.safety_state),
             "malfunctions": malf,
         });
+        // The last LOG_SHOWN lines (a long session's collisions would make every snapshot
+        // grow); `log_total` counts them all.
         let log_of = |l: &[LogLine]| -> Vec<Value> {
-            l.iter()
+            l[l.len().saturating_sub(LOG_SHOWN)..]
+                .iter()
                 .map(|l| json!({"t": l.time, "text": l.text}))
                 .collect()
         };
         match &self.live {
             None => {
                 o["log"] = json!(log_of(&self.log));
+                o["log_total"] = json!(self.log.len());
             }
             Some(live) => {
                 let sc = &live.scorer;
@@ -823,9 +856,12 @@ impl Station {
                     .collect();
                 let mut log = log_of(&self.log);
                 log.extend(log_of(&live.log));
+                let log = log[log.len().saturating_sub(LOG_SHOWN)..].to_vec();
+                o["log_total"] = json!(self.log.len() + live.log.len());
                 o["scenario"] = json!({"file": live.file, "name": live.scenario.name,
                     "time_limit": live.scenario.time_limit,
-                    "objective_kg": live.scenario.deliver_kg, "session_time": live.time()});
+                    "objective_kg": live.scenario.deliver_kg, "session_time": live.time(),
+                    "missed_steps": live.missed});
                 o["score"] = json!(sc.score());
                 o["initial"] = json!(sc.initial);
                 o["rules"] = json!(rules);

@@ -15,7 +15,9 @@ function send(obj) {
 }
 
 function fmt(x, digits) {
-  return x === null || x === undefined ? "-" : Number(x).toFixed(digits);
+  if (x === null || x === undefined) return "-";
+  const v = Number(x).toFixed(digits);
+  return Number(v) === 0 ? (0).toFixed(digits) : v; // no "-0.00"
 }
 
 function setNum(id, value, text) {
@@ -121,7 +123,8 @@ function render() {
   // Event log.
   const log = $("log");
   const lines = s.log || [];
-  if (log.children.length !== lines.length) {
+  if (log.dataset.total !== String(s.log_total)) {
+    log.dataset.total = String(s.log_total);
     log.innerHTML = "";
     for (const l of lines) {
       const li = document.createElement("li");

@@ -38,7 +38,11 @@ fn chromium() -> Option<PathBuf> {
 fn http_get(addr: &str, path: &str) -> String {
     let mut s = TcpStream::connect(addr).unwrap_or_else(|e| panic!("connect {addr}: {e}"));
     s.set_read_timeout(Some(Duration::from_secs(30))).ok();
-    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").expect("send");
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )
+    .expect("send");
     let mut r = Vec::new();
     let mut buf = [0u8; 8192];
     loop {
@@ -98,9 +102,13 @@ impl Cdp {
     fn wait(&mut self, what: &str, expr: &str, mut tick: impl FnMut()) {
         let end = Instant::now() + PATIENCE;
         // False while the page is still loading (an element not there yet).
-        let guarded = format!("(() => {{ try {{ return ({expr}); }} catch (e) {{ return false; }} }})()");
+        let guarded =
+            format!("(() => {{ try {{ return ({expr}); }} catch (e) {{ return false; }} }})()");
         while self.eval(&guarded) != Value::Bool(true) {
-            assert!(Instant::now() < end, "the page never showed {what} ({expr})");
+            assert!(
+                Instant::now() < end,
+                "the page never showed {what} ({expr})"
+            );
             tick();
             std::thread::sleep(Duration::from_millis(50));
         }
@@ -237,7 +245,9 @@ fn the_console_in_chromium_runs_the_scenario_bursts_the_boom_hose_and_scores_the
         let list: Value = serde_json::from_str(&http_get(&port, "/json/list")).unwrap_or_default();
         let page = list.as_array().and_then(|a| {
             a.iter()
-                .find(|t| t["type"] == "page" && t["url"].as_str().is_some_and(|u| u.starts_with(&url)))
+                .find(|t| {
+                    t["type"] == "page" && t["url"].as_str().is_some_and(|u| u.starts_with(&url))
+                })
                 .and_then(|t| t["webSocketDebuggerUrl"].as_str().map(str::to_owned))
         });
         if let Some(p) = page {
@@ -294,7 +304,7 @@ fn the_console_in_chromium_runs_the_scenario_bursts_the_boom_hose_and_scores_the
     let s_fault = client.send_until("the burst in force", &lever, 0.5, &mut alive, |s| {
         s.malfunctions & burst != 0
     });
-    let s_neutral = client.send_until("2 s after the burst", &lever, 0.5, &mut alive, |s| {
+    client.send_until("2 s after the burst", &lever, 0.5, &mut alive, |s| {
         s.sim_time >= s_fault.sim_time + 2.0
     });
     // The time the solver took the neutral command (the first state naming its seq).
@@ -342,9 +352,17 @@ fn the_console_in_chromium_runs_the_scenario_bursts_the_boom_hose_and_scores_the
         serde_json::from_str(&http_get(&addr, "/api/snapshot")).expect("the snapshot's JSON");
     let r = s_taken.sim_time - s_fault.sim_time;
     let expected = 100.0 - (r - 1.0) * 4.0;
+    // A state the console's subscriber lost (its queue holds 16; a loaded machine stalls
+    // it) is scored with the next one's levers and malfunctions: each such step may move
+    // the reaction by one step, 4 points/s · 1 ms.
+    let missed = snapshot["scenario"]["missed_steps"]
+        .as_u64()
+        .expect("missed_steps");
+    let tolerance = 0.02 + 4.0 * 1e-3 * missed as f64;
     println!(
         "console: boom piston {:.2} MPa -> {:.3} MPa after the burst; reaction {r:.3} s; \
-         score on the page {score:.3}, expected {expected:.3}, report {:.2}",
+         score on the page {score:.3}, expected {expected:.3}, report {:.2}; {missed} states \
+         not seen by the console",
         held / 1e6,
         fallen / 1e6,
         report_score(&report)
@@ -360,8 +378,8 @@ fn the_console_in_chromium_runs_the_scenario_bursts_the_boom_hose_and_scores_the
         "{report}"
     );
     assert!(
-        (score - expected).abs() < 0.02,
-        "score {score}, expected {expected} for a {r} s reaction"
+        (score - expected).abs() <= tolerance,
+        "score {score}, expected {expected} for a {r} s reaction ({missed} states lost)"
     );
     assert!(score < 100.0, "the slow reaction cost points: {score}");
 
@@ -377,7 +395,11 @@ fn the_console_in_chromium_runs_the_scenario_bursts_the_boom_hose_and_scores_the
         png.len()
     );
     assert!(w >= 800 && h >= 600, "screenshot {w}x{h}");
-    assert!(png.len() > 20_000, "a console screenshot of {} bytes", png.len());
+    assert!(
+        png.len() > 20_000,
+        "a console screenshot of {} bytes",
+        png.len()
+    );
     assert!(colours > 50, "the screenshot has {colours} colours");
     if let Ok(dest) = std::env::var("CONSOLE_SCREENSHOT") {
         std::fs::copy(&file, workspace_root().join(dest)).expect("copy the screenshot");
