@@ -293,10 +293,20 @@ fn buttons(model: &Model, s: &Scenario) -> Vec<Button> {
     let c = &model.hydraulics;
     let mut b = Vec::new();
     for e in &s.events {
+        let target = if e.target == "-" {
+            ""
+        } else {
+            e.target.as_str()
+        };
+        let on = if target.is_empty() {
+            String::new()
+        } else {
+            format!(" {target}")
+        };
         b.push(Button {
-            label: format!("{} {} (scheduled at {} s)", e.kind.name(), e.target, e.at),
+            label: format!("{}{on} (scheduled at {} s)", e.kind.name(), e.at),
             kind: e.kind,
-            target: e.target.clone(),
+            target: target.to_owned(),
             value: e.value,
         });
     }
@@ -569,6 +579,8 @@ impl Station {
     }
 
     fn fault(&mut self, kind: MalfunctionKind, target: &str, value: f64, clear: bool) {
+        // `-` is no target (the engine's kinds), as for `sim ctl fault`.
+        let target = if target == "-" { "" } else { target };
         let req = match ControlRequest::fault_on(kind, target, value, clear) {
             Ok(r) => r,
             Err(e) => {
@@ -684,6 +696,9 @@ impl Station {
             if k.is_multiple_of((1.0 / h).round() as u64) {
                 live.score_trace.push((k as f64 * h, live.scorer.score()));
             }
+        }
+        if n - live.steps > 1 {
+            tracing::debug!("{} states not seen before step {n}", n - live.steps - 1);
         }
         live.missed += n - live.steps - 1;
         live.steps = n;

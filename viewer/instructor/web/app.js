@@ -94,7 +94,7 @@ function render() {
     tr.innerHTML = "<td></td><td></td><td class='num'></td>";
     tr.children[0].textContent = r.name + (r.live ? "" : " (not scored live)");
     tr.children[1].textContent = r.kind;
-    tr.children[2].textContent = "-" + fmt(r.penalty, 3);
+    tr.children[2].textContent = r.penalty > 0 ? "-" + fmt(r.penalty, 3) : "0";
     tr.children[2].dataset.value = String(r.penalty);
     rb.appendChild(tr);
   }

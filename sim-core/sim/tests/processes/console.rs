@@ -218,7 +218,7 @@ fn the_console_in_chromium_runs_the_scenario_bursts_the_boom_hose_and_scores_the
             "--remote-debugging-port=0",
             "--remote-allow-origins=*",
             &format!("--user-data-dir={}", profile.display()),
-            "--window-size=1400,1000",
+            "--window-size=1400,1250",
             &url,
         ],
         |cmd| {
