@@ -82,8 +82,11 @@ pub fn sim_beside(exe: impl AsRef<Path>) -> PathBuf {
 
 /// The binary `bin` of the workspace package `package` beside `exe`, built once (with the
 /// same cargo and target folder) if it is not there: [`sim_beside`] for any binary (the
-/// `instructor` for `sim`'s process tests). A folder named `debug` is cargo test's
-/// profile (`test`), so a build for a test reuses the test build's dependencies.
+/// `instructor` for `sim`'s process tests, whose package has no tests, so `cargo test`
+/// does not build it). Other than `sim` it is built the way `cargo test --workspace`
+/// builds: profile `test` (the `debug` folder), every workspace test and binary, so that
+/// every dependency has the features of that build and only `bin` is compiled after it
+/// (`-p PACKAGE` alone would resolve fewer features and rebuild the dependencies).
 pub fn binary_beside(exe: impl AsRef<Path>, package: &str, bin: &str) -> PathBuf {
     static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let dir = exe.as_ref().parent().expect("binary folder").to_path_buf();
@@ -96,11 +99,12 @@ pub fn binary_beside(exe: impl AsRef<Path>, package: &str, bin: &str) -> PathBuf
             workspace_root().join("Cargo.toml").display().to_string(),
             "--target-dir".to_owned(),
             dir.parent().expect("target dir").display().to_string(),
-            "-p".to_owned(),
-            package.to_owned(),
-            "--bin".to_owned(),
-            bin.to_owned(),
         ];
+        if bin == "sim" {
+            args.extend(["-p", package, "--bin", bin].map(str::to_owned));
+        } else {
+            args.extend(["--workspace", "--tests", "--bins"].map(str::to_owned));
+        }
         match dir.file_name().and_then(|n| n.to_str()) {
             Some("release") => args.push("--release".to_owned()),
             Some("debug") | None if bin == "sim" => {}
