@@ -141,6 +141,12 @@ pub struct Shot {
     pub terrain_bed: Option<(u64, u64, u64)>,
     /// Whether the frame has the terrain mesh.
     pub terrain_drawn: bool,
+    /// Where each plot and its legend went (points; the shot is drawn at 1 pixel a point).
+    pub plots: Vec<crate::ui::PlotLayout>,
+    /// The HUD's lines as drawn: (label, value).
+    pub hud: Vec<(String, String)>,
+    /// The run had ended (states stopped) when the frame was drawn: the last state's time.
+    pub run_ended: Option<f64>,
 }
 
 /// Waits for a state (at most `--wait` s; with `--select`, also for the solver's answer
@@ -261,6 +267,12 @@ pub fn screenshot(opts: Options, path: &Path) -> Result<Shot, ViewerError> {
         terrain: viewer.link.terrain_status().words(tv).0,
         terrain_bed,
         terrain_drawn,
+        plots: viewer.plot_layout.clone(),
+        run_ended: match viewer.link.connection() {
+            crate::link::Connection::Lost { .. } => shot_state.as_ref().map(|s| s.sim_time),
+            _ => None,
+        },
+        hud: viewer.hud_lines(),
     })
 }
 

@@ -49,6 +49,23 @@ fn main() -> ExitCode {
                 );
             }
             println!("{t}");
+            for p in &shot.plots {
+                let r = |r: three_d::egui::Rect| {
+                    format!("{:.0},{:.0},{:.0},{:.0}", r.min.x, r.min.y, r.max.x, r.max.y)
+                };
+                println!(
+                    "viewer: plot '{}' frame {} legend {} lines {}",
+                    p.title,
+                    r(p.plot),
+                    r(p.legend),
+                    p.names.join(" | ")
+                );
+            }
+            let hud: Vec<String> = shot.hud.iter().map(|(l, v)| format!("{l}: {v}")).collect();
+            println!("viewer: hud {}", hud.join(" | "));
+            if let Some(t) = shot.run_ended {
+                println!("viewer: run ended at t={t:.3} s; its last frame drawn");
+            }
         }),
         None => {
             if !opts.quiet {

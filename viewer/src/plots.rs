@@ -2,14 +2,103 @@
 //! and engine speed over the last [`WINDOW_S`] seconds of simulated time, one point per frame
 //! from the newest state (the plots scroll at the display's rate; a slow frame only thins
 //! them). A solver restart or reload (time going back) starts them over.
+//!
+//! Every line is named by the model ([`PlotNames::from_model`]): the forces by actuator, the
+//! pressures by the cylinder chamber (or motor port) whose net they are, the spool
+//! references by the valve (or servo) on the channel. Without a model, by index.
 
-use sim_ipc::{CommandMsg, StateMsg};
+use sim_ipc::{CommandMsg, MAX_VOLUMES, StateMsg};
+use sim_physics::model::Model;
 use std::collections::VecDeque;
 
 /// Simulated seconds shown.
 pub const WINDOW_S: f64 = 20.0;
-/// At most this many pressure series (the first volumes).
+/// At most this many pressure series.
 pub const MAX_PRESSURES: usize = 8;
+
+/// The model's names for the plotted signals.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlotNames {
+    /// Actuators in the state's order (cylinders, then motors).
+    pub actuators: Vec<String>,
+    /// (net index into `volume_pressure`, name): the chambers of the actuators.
+    pub pressures: Vec<(usize, String)>,
+    /// Command channels the model listens to, by channel index.
+    pub channels: Vec<String>,
+}
+
+impl PlotNames {
+    /// The names `model` gives: cylinders' and motors' names; their chambers' nets (`boom_cyl
+    /// piston`, `boom_cyl rod`, `slew_motor A`), the first [`MAX_PRESSURES`]; each channel
+    /// by the valve or servo on it (`valve_boom` as `boom`).
+    pub fn from_model(model: &Model) -> PlotNames {
+        let h = &model.hydraulics;
+        let actuators = h
+            .cylinders
+            .iter()
+            .map(|c| c.name.clone())
+            .chain(h.motors.iter().map(|m| m.name.clone()))
+            .collect();
+        let mut pressures: Vec<(usize, String)> = Vec::new();
+        let chambers = h
+            .cylinders
+            .iter()
+            .flat_map(|c| {
+                [
+                    (c.a, format!("{} piston", c.name)),
+                    (c.b, format!("{} rod", c.name)),
+                ]
+            })
+            .chain(h.motors.iter().flat_map(|m| {
+                [
+                    (m.a, format!("{} A", m.name)),
+                    (m.b, format!("{} B", m.name)),
+                ]
+            }));
+        for (net, name) in chambers {
+            if pressures.len() < MAX_PRESSURES
+                && net < h.free.min(MAX_VOLUMES)
+                && !pressures.iter().any(|(n, _)| *n == net)
+            {
+                pressures.push((net, name));
+            }
+        }
+        let n = model
+            .servos
+            .iter()
+            .map(|s| s.channel + 1)
+            .chain(h.valves.iter().map(|v| v.params.channel + 1))
+            .max()
+            .unwrap_or(0);
+        let channels = (0..n)
+            .map(|ch| {
+                let valves: Vec<&str> = h
+                    .valves
+                    .iter()
+                    .filter(|v| v.params.channel == ch)
+                    .map(|v| v.name.strip_prefix("valve_").unwrap_or(&v.name))
+                    .chain(
+                        model
+                            .servos
+                            .iter()
+                            .filter(|s| s.channel == ch)
+                            .map(|s| s.name.as_str()),
+                    )
+                    .collect();
+                if valves.is_empty() {
+                    format!("channel {ch}")
+                } else {
+                    valves.join("+")
+                }
+            })
+            .collect();
+        PlotNames {
+            actuators,
+            pressures,
+            channels,
+        }
+    }
+}
 
 /// One line of a plot.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -59,15 +148,13 @@ pub struct Plots {
     pub pressures: Plot,
     pub spools: Plot,
     pub engine: Plot,
-    /// Names of the cylinders (from the model), by state index.
-    pub cylinder_names: Vec<String>,
-    /// Command channels the model listens to.
-    pub channels: usize,
+    /// The model's names (empty without a model: the lines are named by index).
+    pub names: PlotNames,
     last_t: f64,
 }
 
 impl Plots {
-    pub fn new(cylinder_names: Vec<String>, channels: usize) -> Plots {
+    pub fn new(names: PlotNames) -> Plots {
         Plots {
             forces: Plot {
                 title: "cylinder forces",
@@ -89,8 +176,7 @@ impl Plots {
                 unit: "rpm",
                 series: vec![Series::named("engine".to_owned())],
             },
-            cylinder_names,
-            channels,
+            names,
             last_t: f64::NEG_INFINITY,
         }
     }
@@ -119,24 +205,35 @@ impl Plots {
         }
         self.last_t = t;
         let nc = (st.cylinder_count as usize).min(st.cylinder_force.len());
-        let names = &self.cylinder_names;
+        let names = &self.names;
         self.forces.ensure(nc, |i| {
             names
+                .actuators
                 .get(i)
                 .cloned()
-                .unwrap_or_else(|| format!("cylinder {i}"))
+                .unwrap_or_else(|| format!("actuator {i}"))
         });
         for (i, s) in self.forces.series.iter_mut().enumerate() {
             s.push(t, st.cylinder_force[i] * 1e-3);
         }
-        let nv = (st.volume_count as usize).min(MAX_PRESSURES);
-        self.pressures.ensure(nv, |i| format!("volume {i}"));
-        for (i, s) in self.pressures.series.iter_mut().enumerate() {
-            s.push(t, st.volume_pressure[i] * 1e-5);
+        let nv = (st.volume_count as usize).min(st.volume_pressure.len());
+        if names.pressures.is_empty() {
+            self.pressures
+                .ensure(nv.min(MAX_PRESSURES), |i| format!("net {i}"));
+            for (i, s) in self.pressures.series.iter_mut().enumerate() {
+                s.push(t, st.volume_pressure[i] * 1e-5);
+            }
+        } else {
+            let shown: Vec<&(usize, String)> =
+                names.pressures.iter().filter(|(n, _)| *n < nv).collect();
+            self.pressures.ensure(shown.len(), |i| shown[i].1.clone());
+            for (s, (net, _)) in self.pressures.series.iter_mut().zip(&shown) {
+                s.push(t, st.volume_pressure[*net] * 1e-5);
+            }
         }
         if let Some(c) = cmd {
-            let n = self.channels.min(c.channels.len());
-            self.spools.ensure(n, |i| format!("channel {i}"));
+            let n = names.channels.len().min(c.channels.len());
+            self.spools.ensure(n, |i| names.channels[i].clone());
             for (i, s) in self.spools.series.iter_mut().enumerate() {
                 s.push(t, c.channels[i]);
             }
@@ -152,7 +249,12 @@ mod tests {
 
     #[test]
     fn plots_scroll_over_the_window_and_restart_with_the_solver() {
-        let mut p = Plots::new(vec!["boom".to_owned()], 4);
+        let names = PlotNames {
+            actuators: vec!["boom".to_owned()],
+            pressures: Vec::new(),
+            channels: (0..4).map(|i| format!("channel {i}")).collect(),
+        };
+        let mut p = Plots::new(names);
         let mut st = StateMsg::new();
         st.cylinder_count = 2;
         st.volume_count = 20;
@@ -165,7 +267,7 @@ mod tests {
         }
         assert_eq!(p.forces.series.len(), 2);
         assert_eq!(p.forces.series[0].name, "boom");
-        assert_eq!(p.forces.series[1].name, "cylinder 1");
+        assert_eq!(p.forces.series[1].name, "actuator 1");
         assert_eq!(p.pressures.series.len(), MAX_PRESSURES);
         assert_eq!(p.spools.series.len(), 4);
         let f = &p.forces.series[0].points;
@@ -179,5 +281,38 @@ mod tests {
         st.sim_time = 0.0;
         p.push(&st, None);
         assert_eq!(p.forces.series[0].points.len(), 1);
+    }
+}
+
+#[cfg(test)]
+mod named {
+    use super::*;
+
+    /// The excavator's lines carry its names: no "volume 0", no "channel 0".
+    #[test]
+    fn the_excavators_lines_are_named_by_the_model() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let model = Model::load(root.join("models/excavator")).expect("model");
+        let n = PlotNames::from_model(&model);
+        assert_eq!(n.channels.len(), 4, "{:?}", n.channels);
+        assert_eq!(n.channels[1], "boom");
+        assert_eq!(n.channels[3], "bucket");
+        assert_eq!(n.pressures.len(), MAX_PRESSURES, "{:?}", n.pressures);
+        assert!(
+            n.pressures
+                .iter()
+                .all(|(_, s)| s.ends_with(" piston") || s.ends_with(" rod") || s.ends_with(" A") || s.ends_with(" B")),
+            "{:?}",
+            n.pressures
+        );
+        // Each named net is the chamber's own: the boom cylinder's piston side.
+        let boom = model
+            .hydraulics
+            .cylinders
+            .iter()
+            .find(|c| c.name.contains("boom"))
+            .expect("a boom cylinder");
+        assert!(n.pressures.contains(&(boom.a, format!("{} piston", boom.name))));
+        assert_eq!(n.actuators.len(), model.hydraulics.actuators());
     }
 }

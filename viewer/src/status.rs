@@ -43,38 +43,43 @@ impl RealTimeFactor {
     }
 }
 
-/// Digging cycle time: the simulated time between the starts of two dumps, a dump being
-/// `delivered_mass` rising after it stood still for `QUIET_S`.
-#[derive(Debug, Default, Clone)]
-pub struct CycleTimer {
-    last_delivered: f64,
-    last_rise_t: Option<f64>,
-    dump_start: Option<f64>,
-    /// The last complete cycle, s.
-    pub last_cycle_s: Option<f64>,
-    /// Dumps seen.
-    pub dumps: u32,
+pub use sim_session::cycle_clock::CycleClock;
+use sim_physics::model::Model;
+
+/// What the HUD shows besides the figures every machine has, chosen by the model: a
+/// machine that digs (a soil model) shows its payload, delivered mass and cycle time; a
+/// crane with a head (the harvester) its reach, slew and grip and the log's height.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Fields {
+    pub soil: bool,
+    /// (slewing body, head body): the horizontal distance between their origins.
+    pub reach: Option<(usize, usize)>,
+    /// `q` index of the slew joint.
+    pub slew_q: Option<usize>,
+    /// `q` index of a grip arm's joint.
+    pub grip_q: Option<usize>,
+    /// The log body.
+    pub log: Option<usize>,
 }
 
-const QUIET_S: f64 = 1.0;
-
-impl CycleTimer {
-    pub fn push(&mut self, sim_time: f64, delivered_mass: f64) {
-        if delivered_mass < self.last_delivered || sim_time < self.last_rise_t.unwrap_or(0.0) {
-            *self = CycleTimer::default();
+impl Fields {
+    pub fn from_model(model: &Model) -> Fields {
+        let q_of = |joint: &str| {
+            model
+                .joint_body(joint)
+                .map(|b| &model.bodies[b].joint)
+                .filter(|j| j.kind.nq() == 1)
+                .map(|j| j.q_adr)
+        };
+        let head = model.body_index("head");
+        let slewing = model.joint_body("slew");
+        Fields {
+            soil: model.contact.soil.is_some(),
+            reach: slewing.zip(head),
+            slew_q: head.and(q_of("slew")),
+            grip_q: head.and(q_of("grip_left")),
+            log: head.and(model.body_index("log")),
         }
-        if delivered_mass > self.last_delivered + 1e-6 {
-            let new_dump = self.last_rise_t.is_none_or(|t| sim_time - t > QUIET_S);
-            if new_dump {
-                if let Some(s) = self.dump_start {
-                    self.last_cycle_s = Some(sim_time - s);
-                }
-                self.dump_start = Some(sim_time);
-                self.dumps += 1;
-            }
-            self.last_rise_t = Some(sim_time);
-        }
-        self.last_delivered = delivered_mass;
     }
 }
 
@@ -105,13 +110,26 @@ fn line(label: &'static str, value: String) -> Line {
     }
 }
 
+/// The cycle time's words: the last complete cycle (dump to dump, the first from the
+/// part's start), and the one under way.
+pub fn cycle_words(c: &CycleClock) -> String {
+    match (c.last_cycle_s, c.current_s()) {
+        (Some(l), Some(n)) => format!("{l:.1} s (this one {n:.0} s)"),
+        (Some(l), None) => format!("{l:.1} s"),
+        (None, Some(n)) => format!("first under way, {n:.0} s"),
+        (None, None) => "-- (from the next dump)".to_owned(),
+    }
+}
+
 /// The HUD for a state, the newest diagnostics (if any), the real-time factor and the
-/// cycle time; `pair_names` names the counted contact pairs where the model does.
+/// cycle clock; `fields` says which machine figures mean something; `pair_names` names the
+/// counted contact pairs where the model does.
 pub fn hud_lines(
     st: &StateMsg,
     diag: Option<&DiagnosticsMsg>,
     rtf: Option<f64>,
-    cycle_s: Option<f64>,
+    cycle: &CycleClock,
+    fields: &Fields,
     pair_names: &[String],
 ) -> Vec<Line> {
     let mut v = vec![
@@ -120,19 +138,45 @@ pub fn hud_lines(
             "real-time factor",
             rtf.map_or_else(|| "--".to_owned(), |r| format!("{r:.2}")),
         ),
-        line(
-            "cycle time",
-            cycle_s.map_or_else(|| "--".to_owned(), |c| format!("{c:.1} s")),
-        ),
-        line("payload", format!("{:.0} kg", st.payload_mass)),
-        line("delivered", format!("{:.0} kg", st.delivered_mass)),
+    ];
+    if fields.soil {
+        v.push(line("cycle time", cycle_words(cycle)));
+        v.push(line("payload", format!("{:.0} kg", st.payload_mass)));
+        v.push(line(
+            "delivered",
+            format!("{:.0} kg in {} dumps", st.delivered_mass, cycle.dumps),
+        ));
+    }
+    let nb = (st.body_count as usize).min(st.body_position.len());
+    if let Some((a, b)) = fields.reach
+        && a < nb
+        && b < nb
+    {
+        let (p, q) = (st.body_position[a], st.body_position[b]);
+        let r = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+        v.push(line("crane reach", format!("{r:.2} m")));
+    }
+    let nq = (st.nq as usize).min(st.q.len());
+    if let Some(i) = fields.slew_q.filter(|&i| i < nq) {
+        v.push(line("slew", format!("{:.0} deg", st.q[i].to_degrees())));
+    }
+    if let Some(i) = fields.grip_q.filter(|&i| i < nq) {
+        v.push(line("grip arm", format!("{:.0} deg", st.q[i].to_degrees())));
+    }
+    if let Some(b) = fields.log.filter(|&b| b < nb) {
+        v.push(line(
+            "log height",
+            format!("{:.2} m", st.body_position[b][2]),
+        ));
+    }
+    v.extend([
         line("fuel rate", format!("{:.2} g/s", st.fuel_rate * 1e3)),
         line("fuel total", format!("{:.3} kg", st.fuel_total)),
         line(
             "engine",
             format!("{:.0} rpm", st.engine_speed * 60.0 / std::f64::consts::TAU),
         ),
-    ];
+    ]);
     let pairs = (st.pair_count as usize).min(st.pair_collisions.len());
     if pairs == 0 {
         v.push(line("collisions", "no counted pairs".to_owned()));
@@ -196,20 +240,15 @@ mod tests {
     }
 
     #[test]
-    fn cycle_time_is_the_time_between_dump_starts() {
-        let mut c = CycleTimer::default();
-        let mut mass = 0.0;
-        for i in 0..3000 {
-            let t = i as f64 * 0.01;
-            // Dumps of 0.5 s starting at 5, 15.5 and 26 s.
-            if [5.0, 15.5, 26.0].iter().any(|s| t >= *s && t < s + 0.5) {
-                mass += 10.0;
-            }
-            c.push(t, mass);
-        }
-        assert_eq!(c.dumps, 3);
-        let cycle = c.last_cycle_s.unwrap();
-        assert!((cycle - 10.5).abs() < 0.02, "{cycle}");
+    fn cycle_words_say_what_is_measured() {
+        let mut c = CycleClock::default();
+        assert_eq!(cycle_words(&c), "-- (from the next dump)");
+        c.push(0.0, 0, 0.0);
+        c.push(3.0, 3000, 0.0);
+        assert_eq!(cycle_words(&c), "first under way, 3 s");
+        c.push(24.0, 24_000, 10.0);
+        c.push(30.0, 30_000, 10.0);
+        assert_eq!(cycle_words(&c), "24.0 s (this one 6 s)");
     }
 
     #[test]
@@ -223,11 +262,16 @@ mod tests {
         st.pair_collisions[1] = 3;
         st.pair_in_contact[1] = 1;
         st.safety_state = SafetyState::WatchdogNeutral as u32;
-        let lines = hud_lines(&st, None, Some(0.998), None, &["bucket-hopper".to_owned()]);
+        let soil = Fields {
+            soil: true,
+            ..Fields::default()
+        };
+        let c = CycleClock::default();
+        let lines = hud_lines(&st, None, Some(0.998), &c, &soil, &["bucket-hopper".to_owned()]);
         let find = |l: &str| lines.iter().filter(|x| x.label == l).collect::<Vec<_>>();
         assert_eq!(find("sim time")[0].value, "12.35 s");
         assert_eq!(find("real-time factor")[0].value, "1.00");
-        assert_eq!(find("cycle time")[0].value, "--");
+        assert_eq!(find("cycle time")[0].value, "-- (from the next dump)");
         assert_eq!(find("payload")[0].value, "812 kg");
         assert_eq!(find("fuel rate")[0].value, "4.20 g/s");
         assert_eq!(find("engine")[0].value, "1800 rpm");
@@ -239,7 +283,10 @@ mod tests {
         let mut d = DiagnosticsMsg::new();
         d.overruns = 4;
         d.step_time.record(5_000);
-        let lines = hud_lines(&st, Some(&d), None, Some(10.5), &[]);
+        let mut c = CycleClock::default();
+        c.push(0.0, 0, 0.0);
+        c.push(10.5, 10_500, 5.0);
+        let lines = hud_lines(&st, Some(&d), None, &c, &soil, &[]);
         assert!(
             lines
                 .iter()
@@ -248,7 +295,35 @@ mod tests {
         assert!(
             lines
                 .iter()
-                .any(|l| l.label == "cycle time" && l.value == "10.5 s")
+                .any(|l| l.label == "cycle time" && l.value.starts_with("10.5 s"))
         );
+        // A machine without soil has no payload, delivered mass or cycle time.
+        let lines = hud_lines(&st, Some(&d), None, &c, &Fields::default(), &[]);
+        for l in ["payload", "delivered", "cycle time"] {
+            assert!(lines.iter().all(|x| x.label != l), "{l}");
+        }
+    }
+
+    /// The harvester's HUD: reach, slew, grip and log, no soil figures.
+    #[test]
+    fn the_harvesters_hud_shows_its_crane_and_log() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let model = Model::load(root.join("models/harvester")).expect("model");
+        let f = Fields::from_model(&model);
+        assert!(!f.soil);
+        let (col, head) = f.reach.expect("reach");
+        assert_eq!(model.bodies[col].joint.name, "slew");
+        assert_eq!(model.bodies[head].name, "head");
+        let mut st = StateMsg::new();
+        st.body_count = model.bodies.len() as u32;
+        st.nq = model.nq as u32;
+        st.body_position[head] = [3.0, 4.0, 2.0];
+        st.body_position[f.log.expect("log")] = [0.0, 0.0, 1.25];
+        let lines = hud_lines(&st, None, None, &CycleClock::default(), &f, &[]);
+        let find = |l: &str| lines.iter().find(|x| x.label == l).map(|x| x.value.clone());
+        assert_eq!(find("crane reach").as_deref(), Some("5.00 m"));
+        assert_eq!(find("log height").as_deref(), Some("1.25 m"));
+        assert!(find("slew").is_some() && find("grip arm").is_some());
+        assert_eq!(find("payload"), None);
     }
 }

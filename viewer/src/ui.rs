@@ -23,9 +23,13 @@ pub struct Actions {
     pub scene_rect: Option<egui::Rect>,
 }
 
+/// The fill of the "run ended" band over the top of the scene, and its height (points).
+pub const RUN_ENDED_FILL: Color32 = Color32::from_rgb(120, 24, 24);
+pub const RUN_ENDED_H: f32 = 28.0;
+
 /// Width of the left panel and height of the plots, points.
 const SIDE_W: f32 = 300.0;
-const PLOTS_H: f32 = 190.0;
+const PLOTS_H: f32 = 210.0;
 
 /// An egui rectangle (points, y down) as a GL viewport (pixels, y up) in a target of
 /// `height_px` pixels.
@@ -42,25 +46,105 @@ pub fn rect_to_viewport(r: egui::Rect, ppp: f32, height_px: u32) -> Viewport {
     }
 }
 
-fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) {
+/// Line colours, in series order (repeating past the last).
+pub const PALETTE: [Color32; 8] = [
+    Color32::from_rgb(31, 119, 180),
+    Color32::from_rgb(255, 127, 14),
+    Color32::from_rgb(44, 160, 44),
+    Color32::from_rgb(214, 39, 40),
+    Color32::from_rgb(148, 103, 189),
+    Color32::from_rgb(140, 86, 75),
+    Color32::from_rgb(227, 119, 194),
+    Color32::from_rgb(188, 189, 34),
+];
+
+/// Where a plot and its legend were drawn (points), for the screenshot's report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotLayout {
+    pub title: &'static str,
+    /// The plot's frame.
+    pub plot: egui::Rect,
+    /// The legend's, below the frame, never over it.
+    pub legend: egui::Rect,
+    pub names: Vec<String>,
+}
+
+/// A legend entry: a colour swatch and the line's name, small.
+fn legend_text(name: &str) -> String {
+    format!("\u{2014} {name}")
+}
+
+/// Legend rows for `names` in `width` points, and the row height: entries packed left to
+/// right as they fit.
+fn legend_rows(ui: &egui::Ui, names: &[String], width: f32) -> (usize, f32) {
+    let font = egui::TextStyle::Small.resolve(ui.style());
+    let gap = ui.spacing().item_spacing.x;
+    let (mut rows, mut x) = (0usize, f32::INFINITY);
+    let mut row_h: f32 = 0.0;
+    for n in names {
+        let g = ui.fonts(|f| f.layout_no_wrap(legend_text(n), font.clone(), Color32::WHITE));
+        let w = g.size().x;
+        row_h = row_h.max(g.size().y);
+        if x + gap + w > width {
+            rows += 1;
+            x = w;
+        } else {
+            x += gap + w;
+        }
+    }
+    (rows, row_h + ui.spacing().item_spacing.y)
+}
+
+/// A plot with its legend below it (outside the frame: issue 19 found the in-frame legend
+/// covering ~40 % of each plot), in `height` points.
+fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) -> Option<PlotLayout> {
     ui.label(RichText::new(format!("{} [{}]", p.title, p.unit)).strong());
     if p.series.is_empty() {
-        ui.label(RichText::new("not in this model's state").weak());
-        return;
+        let why = if p.title == "spool references" {
+            "no command seen yet"
+        } else {
+            "not in this model's state"
+        };
+        ui.label(RichText::new(why).weak());
+        return None;
     }
-    egui_plot::Plot::new(p.title)
-        .height(height)
-        .legend(egui_plot::Legend::default().position(egui_plot::Corner::LeftTop))
+    let names: Vec<String> = p.series.iter().map(|s| s.name.clone()).collect();
+    let (rows, row_h) = legend_rows(ui, &names, ui.available_width());
+    let legend_h = rows as f32 * row_h;
+    let resp = egui_plot::Plot::new(p.title)
+        .height((height - legend_h).max(40.0))
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
         .allow_boxed_zoom(false)
         .show(ui, |pui| {
-            for s in &p.series {
+            for (i, s) in p.series.iter().enumerate() {
                 let pts: egui_plot::PlotPoints = s.points.iter().copied().collect();
-                pui.line(egui_plot::Line::new(pts).name(&s.name));
+                pui.line(
+                    egui_plot::Line::new(pts)
+                        .name(&s.name)
+                        .color(PALETTE[i % PALETTE.len()]),
+                );
             }
         });
+    let legend = ui
+        .horizontal_wrapped(|ui| {
+            for (i, n) in names.iter().enumerate() {
+                ui.label(
+                    RichText::new(legend_text(n))
+                        .small()
+                        .color(PALETTE[i % PALETTE.len()]),
+                );
+            }
+        })
+        .response
+        .rect;
+    Some(PlotLayout {
+        title: p.title,
+        plot: resp.response.rect,
+        legend,
+        names,
+    })
 }
 
 /// Draws the panels of `v`; returns what the user asked for.
@@ -94,7 +178,8 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
                     st,
                     v.link.diag.as_ref(),
                     v.rtf.value(),
-                    v.cycle.last_cycle_s,
+                    &v.cycle,
+                    &v.fields,
                     &names,
                 );
                 egui::Grid::new("hud_grid")
@@ -190,32 +275,61 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
         .exact_height(PLOTS_H)
         .show(ctx, |ui| {
             let h = PLOTS_H - 40.0;
+            let mut layout = Vec::new();
             ui.columns(4, |cols| {
-                plot(&mut cols[0], &v.plots.forces, h);
-                plot(&mut cols[1], &v.plots.pressures, h);
-                plot(&mut cols[2], &v.plots.spools, h);
-                plot(&mut cols[3], &v.plots.engine, h);
+                let plots = [
+                    &v.plots.forces,
+                    &v.plots.pressures,
+                    &v.plots.spools,
+                    &v.plots.engine,
+                ];
+                for (col, p) in cols.iter_mut().zip(plots) {
+                    layout.extend(plot(col, p, h));
+                }
             });
+            v.plot_layout = layout;
         });
     let rect = ctx.available_rect();
     a.scene_rect = Some(rect);
-    if connection != Connection::Live {
-        egui::Area::new(egui::Id::new("waiting"))
-            .fixed_pos(rect.center() - egui::vec2(170.0, 40.0))
-            .show(ctx, |ui| {
-                egui::Frame::popup(ui.style()).show(ui, |ui| {
-                    ui.set_width(340.0);
-                    match connection {
-                        Connection::Lost { .. } => ui.heading("The solver stopped"),
-                        _ => ui.heading("Waiting for the solver"),
-                    };
-                    ui.label(format!(
-                        "no state on '{}/state'; the view follows as soon as `sim solver \
-                         --prefix {}` (or `cargo run --release`) publishes",
-                        v.link.prefix, v.link.prefix
-                    ));
+    match (connection, v.link.state.as_deref()) {
+        (Connection::Live, _) => {}
+        // The run ended: its last frame stays, marked by a band along the top of the scene.
+        (Connection::Lost { .. }, Some(st)) => {
+            let band = egui::Rect::from_min_size(
+                rect.left_top(),
+                egui::vec2(rect.width(), RUN_ENDED_H),
+            );
+            let p = ctx.layer_painter(egui::LayerId::new(
+                egui::Order::Foreground,
+                egui::Id::new("run_ended"),
+            ));
+            p.rect_filled(band, 0.0, RUN_ENDED_FILL);
+            p.text(
+                band.left_center() + egui::vec2(10.0, 0.0),
+                egui::Align2::LEFT_CENTER,
+                format!(
+                    "RUN ENDED at t = {:.1} s: the last frame stays until the window is closed",
+                    st.sim_time
+                ),
+                egui::FontId::proportional(15.0),
+                Color32::WHITE,
+            );
+        }
+        _ => {
+            egui::Area::new(egui::Id::new("waiting"))
+                .fixed_pos(rect.center() - egui::vec2(170.0, 40.0))
+                .show(ctx, |ui| {
+                    egui::Frame::popup(ui.style()).show(ui, |ui| {
+                        ui.set_width(340.0);
+                        ui.heading("Waiting for the solver");
+                        ui.label(format!(
+                            "no state on '{}/state'; the view follows as soon as `sim solver \
+                             --prefix {}` (or `cargo run --release`) publishes",
+                            v.link.prefix, v.link.prefix
+                        ));
+                    });
                 });
-            });
+        }
     }
     if let Some(st) = v.link.state.as_deref() {
         let n = (st.pair_count as usize).min(st.pair_in_contact.len());

@@ -7,9 +7,9 @@ use crate::ViewerError;
 use crate::cli::{CameraMode, Options};
 use crate::configurator::{self, Configurator};
 use crate::link::{Connection, ControlWorker, Link};
-use crate::plots::Plots;
+use crate::plots::{PlotNames, Plots};
 use crate::scene::SceneModel;
-use crate::status::{CycleTimer, RealTimeFactor};
+use crate::status::{CycleClock, Fields, RealTimeFactor};
 use sim_physics::load::{LoadError, Loader};
 use sim_physics::model::Model;
 use std::collections::VecDeque;
@@ -30,7 +30,9 @@ pub struct Viewer {
     pub configurator: Configurator,
     pub plots: Plots,
     pub rtf: RealTimeFactor,
-    pub cycle: CycleTimer,
+    pub cycle: CycleClock,
+    /// The machine figures the HUD shows (from the model).
+    pub fields: Fields,
     pub camera_mode: CameraMode,
     pub log: VecDeque<String>,
     /// `--select` choices not applied yet.
@@ -48,6 +50,8 @@ pub struct Viewer {
     pub outcomes: u32,
     /// Take no new samples (the off-screen frame draws the state it waited for).
     pub frozen: bool,
+    /// Where the last frame drew each plot and its legend.
+    pub plot_layout: Vec<crate::ui::PlotLayout>,
 }
 
 /// Loads the machine the viewer draws; the loader's error as sim-physics returns it (file,
@@ -71,9 +75,11 @@ impl Viewer {
             model: None,
             choices: opts.variants.clone(),
             configurator: Configurator::default(),
-            plots: Plots::new(Vec::new(), 0),
+            plots: Plots::new(PlotNames::default()),
             rtf: RealTimeFactor::default(),
-            cycle: CycleTimer::default(),
+            cycle: CycleClock::default(),
+            fields: Fields::default(),
+            plot_layout: Vec::new(),
             camera_mode: opts.camera,
             log: VecDeque::new(),
             pending_select: opts.select.clone(),
@@ -115,20 +121,8 @@ impl Viewer {
                 self.configurator = Configurator::from_model(&model);
                 self.configurator.busy = busy;
                 self.configurator.status = status;
-                let names = model
-                    .hydraulics
-                    .cylinders
-                    .iter()
-                    .map(|c| c.name.clone())
-                    .collect();
-                let channels = model
-                    .servos
-                    .iter()
-                    .map(|s| s.channel + 1)
-                    .chain(model.hydraulics.valves.iter().map(|v| v.params.channel + 1))
-                    .max()
-                    .unwrap_or(0);
-                self.plots = Plots::new(names, channels);
+                self.plots = Plots::new(PlotNames::from_model(&model));
+                self.fields = Fields::from_model(&model);
                 self.choices = choices.to_vec();
                 self.new_scene = Some(sm);
                 self.model = Some(model);
@@ -139,6 +133,24 @@ impl Viewer {
                 self.say(msg);
             }
         }
+    }
+
+    /// The HUD's (label, value) lines for the newest state, as the panel draws them.
+    pub fn hud_lines(&self) -> Vec<(String, String)> {
+        let Some(st) = self.link.state.as_deref() else {
+            return Vec::new();
+        };
+        crate::status::hud_lines(
+            st,
+            self.link.diag.as_ref(),
+            self.rtf.value(),
+            &self.cycle,
+            &self.fields,
+            &self.pair_names(),
+        )
+        .into_iter()
+        .map(|l| (l.label.to_owned(), l.value))
+        .collect()
     }
 
     /// Names of the counted contact pairs (the state's `pair_*` order).
@@ -185,7 +197,8 @@ impl Viewer {
             && let Some(st) = self.link.state.as_deref()
         {
             self.rtf.push(st.stamp_ns, st.sim_time);
-            self.cycle.push(st.sim_time, st.delivered_mass);
+            self.cycle
+                .push(st.sim_time, st.step_count, st.delivered_mass);
             self.plots.push(st, self.link.command.as_ref());
         }
         while let Some(o) = self.control.poll() {

@@ -7,6 +7,8 @@
 //! - [`fault`]: malfunctions (issue 21) routed to the circuit, the gate or the published
 //!   sensors, without allocating
 //! - [`state`]: filling the published `StateMsg` from `Data`, the seat tracker
+//! - [`cycle_clock`]: work cycles (dump to dump) and parts of a run (reload or reset)
+//!   seen from the published state
 //! - [`operator`]: the scripted operator (a work cycle as joint-space waypoints, closed loop)
 //! - [`scenario`]: training scenarios (file format, validation, the offline session runner
 //!   and its report); [`scoring`]: the trainee's score, live, without allocation
@@ -21,6 +23,7 @@
 #![allow(clippy::result_large_err)]
 
 pub mod command;
+pub mod cycle_clock;
 pub mod fault;
 pub mod iso6015;
 pub mod loading;

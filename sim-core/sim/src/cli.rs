@@ -157,6 +157,10 @@ pub struct RunArgs {
     /// Do not start the viewer
     #[arg(long)]
     pub no_viewer: bool,
+    /// Stop the viewer with the run [default when stdout is not a terminal; on a terminal
+    /// the viewer keeps the last frame until its window is closed]
+    #[arg(long)]
+    pub close_viewer: bool,
 }
 
 impl RunArgs {
@@ -177,6 +181,8 @@ impl RunArgs {
             watchdog_ms: self.watchdog_ms,
             cycles: (!self.forever).then_some(self.cycles),
             viewer: !self.no_viewer,
+            // SAFETY: plain query on stdout.
+            keep_viewer: !self.close_viewer && unsafe { libc::isatty(1) == 1 },
         }
     }
 }

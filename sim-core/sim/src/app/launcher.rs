@@ -10,6 +10,12 @@
 //! (`cargo build --release -p viewer`) before it starts the solver. Without a display
 //! (`DISPLAY` and `WAYLAND_DISPLAY` unset) or with `--no-viewer` it starts none and says so.
 //!
+//! A reload (the configurator's Apply, `sim ctl variant|load|reset`) begins a new part of
+//! the run: the scripted operator starts its cycle over on the reloaded machine
+//! ([`super::script::FollowingOperator`]), the launcher notes the part's end (its simulated
+//! time, dumps, delivered mass and fuel, read from the state as
+//! [`sim_session::cycle_clock`] does) and the summary covers every part.
+//!
 //! The launcher is an ordinary client of the services: everything it shows, any other
 //! process can read the same way. On a terminal the status line is redrawn in place; into a
 //! pipe it is printed once a second.
@@ -124,6 +130,9 @@ pub struct LaunchConfig {
     pub cycles: Option<u32>,
     /// Start the viewer when a display is available.
     pub viewer: bool,
+    /// At the end of the run, leave the viewer with its last frame until its window is
+    /// closed (or Ctrl-C), instead of stopping it with the rest.
+    pub keep_viewer: bool,
 }
 
 impl Default for LaunchConfig {
@@ -141,6 +150,7 @@ impl Default for LaunchConfig {
             watchdog_ms: 250,
             cycles: Some(1),
             viewer: true,
+            keep_viewer: false,
         }
     }
 }
@@ -410,7 +420,62 @@ pub fn status_line(st: &StateMsg, d: &DiagnosticsMsg, rtf: Option<f64>, show: Sh
     )
 }
 
-fn summary(st: &StateMsg, d: &DiagnosticsMsg, wall_s: f64, why: &str, show: Shown) -> Vec<String> {
+/// The end of a part of the run (a reload or reset ended it), as the last state showed it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PartEnd {
+    pub sim_time: f64,
+    pub dumps: u32,
+    pub delivered_mass: f64,
+    pub fuel_total: f64,
+}
+
+/// The parts of the run as the states show them.
+#[derive(Debug, Default, Clone)]
+pub struct Parts {
+    pub clock: sim_session::cycle_clock::CycleClock,
+    /// The parts a reload or reset ended.
+    pub ended: Vec<PartEnd>,
+    last: Option<PartEnd>,
+}
+
+impl Parts {
+    /// Takes a state; `true` when it begins a new part.
+    pub fn push(&mut self, st: &StateMsg) -> bool {
+        let new = self
+            .clock
+            .push(st.sim_time, st.step_count, st.delivered_mass);
+        if new && let Some(e) = self.last {
+            self.ended.push(e);
+        }
+        self.last = Some(PartEnd {
+            sim_time: st.sim_time,
+            dumps: self.clock.dumps,
+            delivered_mass: st.delivered_mass,
+            fuel_total: st.fuel_total,
+        });
+        new
+    }
+
+    /// Every part, the one under way last.
+    pub fn all(&self) -> Vec<PartEnd> {
+        self.ended.iter().copied().chain(self.last).collect()
+    }
+}
+
+fn summary(
+    st: &StateMsg,
+    d: &DiagnosticsMsg,
+    wall_s: f64,
+    why: &str,
+    show: Shown,
+    parts: &Parts,
+) -> Vec<String> {
+    let all = parts.all();
+    let sim_time: f64 = if all.is_empty() {
+        st.sim_time
+    } else {
+        all.iter().map(|p| p.sim_time).sum()
+    };
     let s = d.step_time.summary();
     let l = d.lateness.summary();
     let us = |ns: u64| ns as f64 / 1e3;
@@ -426,14 +491,14 @@ fn summary(st: &StateMsg, d: &DiagnosticsMsg, wall_s: f64, why: &str, show: Show
     if d.rt_flags & RT_FLAG_MEMORY_LOCKED != 0 {
         rt.push("memory locked".to_owned());
     }
-    vec![
+    let mut lines = vec![
         format!("sim: {why}"),
         format!(
             "  simulated {:.2} s in {:.2} s wall ({:.2}x real time), {} steps, safety {}",
-            st.sim_time,
+            sim_time,
             wall_s,
             if wall_s > 0.0 {
-                st.sim_time / wall_s
+                sim_time / wall_s
             } else {
                 0.0
             },
@@ -469,15 +534,56 @@ fn summary(st: &StateMsg, d: &DiagnosticsMsg, wall_s: f64, why: &str, show: Show
             rt.join(", "),
             d.solver_allocations
         ),
-        if show.soil {
-            format!(
-                "  payload {:.0} kg, delivered {:.0} kg, fuel {:.3} kg",
-                st.payload_mass, st.delivered_mass, st.fuel_total
-            )
-        } else {
-            format!("  fuel {:.3} kg", st.fuel_total)
-        },
-    ]
+    ];
+    let delivered: f64 = all.iter().map(|p| p.delivered_mass).sum();
+    let fuel: f64 = all.iter().map(|p| p.fuel_total).sum();
+    let (delivered, fuel) = if all.is_empty() {
+        (st.delivered_mass, st.fuel_total)
+    } else {
+        (delivered, fuel)
+    };
+    if all.len() > 1 {
+        for (i, p) in all.iter().enumerate() {
+            let when = if i == 0 {
+                "until the first reload".to_owned()
+            } else {
+                format!("after reload {i}")
+            };
+            lines.push(if show.soil {
+                format!(
+                    "  part {} ({when}): {:.2} s simulated, {} dumps, delivered {:.0} kg, fuel \
+                     {:.3} kg",
+                    i + 1,
+                    p.sim_time,
+                    p.dumps,
+                    p.delivered_mass,
+                    p.fuel_total
+                )
+            } else {
+                format!(
+                    "  part {} ({when}): {:.2} s simulated, fuel {:.3} kg",
+                    i + 1,
+                    p.sim_time,
+                    p.fuel_total
+                )
+            });
+        }
+    }
+    if show.soil {
+        let dumps: u32 = all.iter().map(|p| p.dumps).sum();
+        let last = parts
+            .clock
+            .last_cycle_s
+            .map_or_else(String::new, |c| format!(", the last cycle {c:.1} s"));
+        lines.push(format!(
+            "  payload {:.0} kg, delivered {delivered:.0} kg in {dumps} dumps{last}, fuel \
+             {fuel:.3} kg",
+            st.payload_mass
+        ));
+    } else {
+        lines.push(format!("  fuel {fuel:.3} kg"));
+    }
+    lines
 }
 
 /// Runs the main job.
@@ -596,8 +702,34 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), LaunchError> {
     let mut rtf_now = None;
     let mut diag = DiagnosticsMsg::default();
     let mut script_done_at: Option<Instant> = None;
+    let mut parts = Parts::default();
+    if let Some(st) = &last_state {
+        parts.push(st);
+    }
     let why = loop {
         while let Ok(Some(s)) = states.receive() {
+            if parts.push(&s) {
+                rtf.window.clear();
+                rtf_now = None;
+                let n = parts.ended.len();
+                let e = parts.ended[n - 1];
+                let ended = if show.soil {
+                    format!(
+                        "{:.2} s, {} dumps, {:.0} kg delivered",
+                        e.sim_time, e.dumps, e.delivered_mass
+                    )
+                } else {
+                    format!("{:.2} s", e.sim_time)
+                };
+                if tty {
+                    crate::out!("\r\x1b[2K");
+                }
+                crate::outln!(
+                    "sim: the solver reloaded or reset its model: part {n} ended ({ended}); \
+                     part {} begins, the {cycle_name} cycle starts over",
+                    n + 1
+                );
+            }
             rtf_now = rtf.push(s.stamp_ns, s.sim_time).or(rtf_now);
             last_state = Some(*s);
         }
@@ -655,7 +787,8 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), LaunchError> {
     }
     let wall_s = start.elapsed().as_secs_f64();
     script.stop(Duration::from_secs(2));
-    if let Some(v) = viewer.as_mut() {
+    let keep = cfg.keep_viewer && !signals::stop_requested();
+    if !keep && let Some(v) = viewer.as_mut() {
         v.stop(Duration::from_secs(3));
     }
     let solver_status = solver.stop(Duration::from_secs(5));
@@ -664,12 +797,24 @@ pub fn run(cfg: &LaunchConfig) -> Result<(), LaunchError> {
         diag = *d;
     }
     while let Ok(Some(s)) = states.receive() {
+        parts.push(&s);
         last_state = Some(*s);
     }
     if let Some(st) = &last_state {
-        for line in summary(st, &diag, wall_s, &why, show) {
+        for line in summary(st, &diag, wall_s, &why, show, &parts) {
             crate::outln!("{line}");
         }
+    }
+    if let Some(v) = viewer.as_mut()
+        && keep
+        && v.exited().is_none()
+    {
+        // The viewer marks the run as ended and keeps its last frame.
+        crate::outln!("sim: the viewer keeps the last frame; close its window (or Ctrl-C) to end");
+        while v.exited().is_none() && !signals::stop_requested() {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        v.stop(Duration::from_secs(3));
     }
     match solver_status {
         Some(s) if s.success() => Ok(()),

@@ -9,6 +9,11 @@
 //!
 //! The client opens the command service itself, so it may start before the solver and keeps
 //! publishing across a solver restart; the new solver simply hears it.
+//!
+//! The operator follows a reload: when the state's `step_count` goes back (a configurator's
+//! Apply, `sim ctl variant|load|reset`), the machine is back at its initial pose and the
+//! operator starts its cycle over on it (the interrupted cycle is not counted; `--cycles N`
+//! counts the cycles completed in all parts).
 
 use sim_ipc::rt::{OverrunPolicy, PeriodicTimer, RtError, monotonic_ns};
 use sim_ipc::signals::{self, SignalError};
@@ -17,6 +22,7 @@ use sim_ipc::{
     MAX_CHANNELS, MAX_COORDS, Message, StateMsg,
 };
 use sim_physics::load::{LoadError, Loader, VariantArgError};
+use sim_physics::model::Model;
 use sim_physics::step::Command;
 use sim_session::operator::{Operator, OperatorError};
 use sim_session::trench::{TRENCH_CYCLE_S, trench_command};
@@ -135,9 +141,8 @@ impl Default for ScriptConfig {
     }
 }
 
-/// Publishes until the end of the script or a signal; returns the commands sent.
-/// The operator for the configured model, if the cycle is the closed-loop one.
-fn operator(cfg: &ScriptConfig) -> Result<Option<Operator>, ScriptError> {
+/// The configured model, if the cycle is the closed-loop one.
+fn operator_model(cfg: &ScriptConfig) -> Result<Option<Model>, ScriptError> {
     if !cfg.set.is_empty() {
         return Ok(None);
     }
@@ -148,13 +153,60 @@ fn operator(cfg: &ScriptConfig) -> Result<Option<Operator>, ScriptError> {
     for v in &cfg.variants {
         loader = loader.variant_arg(v)?;
     }
-    let model = loader.load()?;
-    Ok(Some(Operator::for_model(&model)?))
+    Ok(Some(loader.load()?))
 }
 
+/// The scripted operator across the parts of a run: a fresh [`Operator`] on the machine at
+/// each reload or reset, the cycles completed before it kept.
+#[derive(Debug, Clone)]
+pub struct FollowingOperator {
+    pub operator: Operator,
+    fresh: Operator,
+    last_steps: Option<u64>,
+    /// Cycles completed in the parts before this one.
+    pub earlier_cycles: u32,
+    /// Reloads or resets followed.
+    pub restarts: u32,
+}
+
+impl FollowingOperator {
+    pub fn new(operator: Operator) -> FollowingOperator {
+        FollowingOperator {
+            fresh: operator.clone(),
+            operator,
+            last_steps: None,
+            earlier_cycles: 0,
+            restarts: 0,
+        }
+    }
+
+    /// Cycles completed in every part.
+    pub fn cycles(&self) -> u32 {
+        self.earlier_cycles + self.operator.cycles
+    }
+
+    /// Takes a state's step count; `true` when it begins a new part (the operator then
+    /// starts its cycle over).
+    pub fn observe(&mut self, step_count: u64) -> bool {
+        let restart = self.last_steps.is_some_and(|s| step_count < s);
+        self.last_steps = Some(step_count);
+        if restart {
+            self.earlier_cycles += self.operator.cycles;
+            self.restarts += 1;
+            self.operator = self.fresh.clone();
+        }
+        restart
+    }
+}
+
+/// Publishes until the end of the script or a signal; returns the commands sent.
 pub fn run(cfg: &ScriptConfig) -> Result<u64, ScriptError> {
     signals::install()?;
-    let mut operator = operator(cfg)?;
+    let model = operator_model(cfg)?;
+    let mut operator = match &model {
+        Some(m) => Some(FollowingOperator::new(Operator::for_model(m)?)),
+        None => None,
+    };
     let node = ipc::node("sim_script")?;
     let service = ipc::open_command(&node, &cfg.prefix)?;
     let publisher = ipc::publisher(&service)?;
@@ -206,10 +258,30 @@ pub fn run(cfg: &ScriptConfig) -> Result<u64, ScriptError> {
                 let nq = (st.nq as usize).min(MAX_COORDS);
                 q[..nq].copy_from_slice(&st.q[..nq]);
                 state_time = Some(st.sim_time);
+                if let Some(op) = &mut operator
+                    && op.observe(st.step_count)
+                {
+                    // The variants change sizes, not joints: the same operator steers the
+                    // reloaded machine. Another model's joints it cannot steer.
+                    let same = model.as_ref().is_some_and(|m| m.nq == nq);
+                    tracing::info!(
+                        "sim script: the solver reloaded or reset its model; the {} cycle \
+                         starts over ({} cycles done before)",
+                        op.operator.cycle().name,
+                        op.earlier_cycles
+                    );
+                    if !same {
+                        tracing::warn!(
+                            "sim script: the reloaded model has {nq} coordinates, the \
+                             operator's model {}: its joints may not be the ones steered",
+                            model.as_ref().map_or(0, |m| m.nq)
+                        );
+                    }
+                }
             }
         }
         let cycles_done = match (&operator, cfg.cycles) {
-            (Some(op), Some(n)) => op.cycles >= n,
+            (Some(op), Some(n)) => op.cycles() >= n,
             _ => false,
         };
         let stop = signals::stop_requested() || t >= end_s || cycles_done;
@@ -217,6 +289,7 @@ pub fn run(cfg: &ScriptConfig) -> Result<u64, ScriptError> {
             msg.flags = COMMAND_FLAG_NEUTRAL;
             Command::default()
         } else if let Some(op) = &mut operator {
+            let op = &mut op.operator;
             match state_time {
                 Some(ts) => op.command(&q, ts),
                 // No state yet: levers in neutral, engine running.

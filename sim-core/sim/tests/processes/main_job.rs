@@ -86,3 +86,70 @@ fn the_main_job_runs_the_harvester_crane_cycle_until_ctrl_c() {
         Vec::<String>::new()
     );
 }
+
+/// Issue 19: the configurator's Apply (a variant reload through the control service) in the
+/// middle of the main job's cycle. The scripted operator starts the cycle over on the
+/// reloaded machine and the job runs its cycle to the end: the summary has both parts, the
+/// part after the reload with a dump and delivered soil (before the fix the job ended with
+/// 0 kg delivered: the operator kept the old cycle's phase and clock).
+#[test]
+fn a_variant_reload_mid_run_keeps_the_main_jobs_cycle() {
+    use sim_ipc::{ControlRequest, ControlStatus, decode_str};
+    let prefix = prefix("mainjob_reload");
+    let mut job = Proc::spawn(
+        "run",
+        SIM,
+        &[
+            "--prefix",
+            &prefix,
+            "--no-pin",
+            "--no-viewer",
+            "--cycles",
+            "1",
+        ],
+    );
+    job.wait_stdout("and the scripted trench cycle on");
+    let client = Client::new(&prefix);
+    // Mid-cycle, before the first dump (the bucket is still reaching out or digging).
+    let before = client.wait_state("4 s into the run", || job.assert_running(), |s| {
+        s.sim_time > 4.0
+    });
+    assert_eq!(before.delivered_mass, 0.0, "a dump within 4 s?");
+    let r = client.control(&ControlRequest::select_variants(&[("bucket", "large")]).unwrap());
+    let msg = decode_str(&r.message).unwrap_or("?").to_owned();
+    assert_eq!(r.status, ControlStatus::Ok as u32, "{msg}");
+    assert!(msg.contains("bucket=large"), "{msg}");
+    let status = job.wait();
+    let out = job.stdout();
+    assert!(status.success(), "{status}\n{out}\n{}", job.stderr());
+    assert!(
+        out.contains("sim: the solver reloaded or reset its model: part 1 ended"),
+        "{out}"
+    );
+    assert!(out.contains("sim: the trenching cycle is done"), "{out}");
+    let part = |n: u32| -> (u32, f64) {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("  part {n} (")))
+            .unwrap_or_else(|| panic!("no part {n} in:\n{out}"));
+        let num = |after: &str, before: &str| -> f64 {
+            let tail = &line[line.find(after).unwrap_or_else(|| panic!("{line}")) + after.len()..];
+            tail[..tail.find(before).unwrap()].trim().parse().unwrap()
+        };
+        (num("simulated, ", " dumps") as u32, num("delivered ", " kg"))
+    };
+    for l in out.lines().filter(|l| l.starts_with("  ") || l.starts_with("sim: the")) {
+        println!("{l}");
+    }
+    let (dumps1, kg1) = part(1);
+    let (dumps2, kg2) = part(2);
+    assert_eq!((dumps1, kg1), (0, 0.0), "{out}");
+    // The cycle went on after the reload: a dump and soil in the hopper.
+    assert!(dumps2 >= 1 && kg2 > 0.0, "part 2: {dumps2} dumps, {kg2} kg\n{out}");
+    assert!(!out.contains("  part 3"), "{out}");
+    drop(client);
+    assert_eq!(
+        sim_ipc::list_services(&prefix).unwrap(),
+        Vec::<String>::new()
+    );
+}
