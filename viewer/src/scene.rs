@@ -110,9 +110,21 @@ impl SceneModel {
         let bucket_body = model
             .body_index("bucket")
             .or_else(|| model.bodies.iter().position(|b| b.component == "bucket"));
+        // The bucket's first box, or its first mesh's extent about the visual's origin
+        // (the shipped buckets are meshes: `models/excavator/meshes/generate.py`).
         let bucket = bucket_body.and_then(|b| {
-            model.bodies[b].visuals.iter().find_map(|g| match g.shape {
-                sim_physics::model::Shape::Box { half_extents } => Some((b, g.pose, half_extents)),
+            model.bodies[b].visuals.iter().find_map(|g| match &g.shape {
+                sim_physics::model::Shape::Box { half_extents } => Some((b, g.pose, *half_extents)),
+                sim_physics::model::Shape::Mesh { .. } => {
+                    let m = crate::shapes::of_shape(&g.shape).ok()?;
+                    let mut h = Vector3::zeros();
+                    for p in &m.positions {
+                        for k in 0..3 {
+                            h[k] = f64::max(h[k], f64::from(p[k].abs()));
+                        }
+                    }
+                    (h.min() > 0.0).then_some((b, g.pose, h))
+                }
                 _ => None,
             })
         });
@@ -637,13 +649,15 @@ mod tests {
         assert!(s.warnings.is_empty(), "{:?}", s.warnings);
         let (b, _, h) = s.bucket.expect("bucket");
         assert_eq!(model.bodies[b].name, "bucket");
-        // The first box of the bucket's visuals, as the model gives it.
-        let Some(sim_physics::model::Shape::Box { half_extents }) =
+        // The bucket's visual is its mesh (shell, side plates, teeth): the payload heap sits
+        // on its extent, the medium bucket's 0.75 m breadth and 30 mm side plates across.
+        let Some(sim_physics::model::Shape::Mesh { .. }) =
             model.bodies[b].visuals.first().map(|g| &g.shape)
         else {
-            panic!("the bucket's first visual is not a box");
+            panic!("the bucket's first visual is not a mesh");
         };
-        assert_eq!(h, *half_extents);
+        assert!((h.y - 0.405).abs() < 1e-3, "{h:?}");
+        assert!(h.x > 0.6 && h.z > 0.4, "{h:?}");
         assert!(s.seat.is_some());
         // The counted pairs of the site, with the moving bodies they join.
         let bucket_hopper = s

@@ -29,7 +29,7 @@ pub const RUN_ENDED_H: f32 = 28.0;
 
 /// Width of the left panel and height of the plots, points.
 const SIDE_W: f32 = 300.0;
-const PLOTS_H: f32 = 210.0;
+const PLOTS_H: f32 = 230.0;
 
 /// An egui rectangle (points, y down) as a GL viewport (pixels, y up) in a target of
 /// `height_px` pixels.
@@ -69,30 +69,40 @@ pub struct PlotLayout {
     pub names: Vec<String>,
 }
 
-/// A legend entry: a colour swatch and the line's name, small.
-fn legend_text(name: &str) -> String {
-    format!("\u{2014} {name}")
-}
+/// Side of a legend entry's colour swatch, points.
+pub const SWATCH: f32 = 9.0;
 
-/// Legend rows for `names` in `width` points, and the row height: entries packed left to
-/// right as they fit.
-fn legend_rows(ui: &egui::Ui, names: &[String], width: f32) -> (usize, f32) {
+/// Widths of the legend entries for `names` (swatch, gap, name, gap) and the height of a
+/// row, points.
+fn legend_entries(ui: &egui::Ui, names: &[String]) -> (Vec<f32>, f32) {
     let font = egui::TextStyle::Small.resolve(ui.style());
     let gap = ui.spacing().item_spacing.x;
+    let mut row_h = SWATCH;
+    let widths = names
+        .iter()
+        .map(|n| {
+            let g = ui.fonts(|f| f.layout_no_wrap(n.clone(), font.clone(), Color32::WHITE));
+            row_h = row_h.max(g.size().y);
+            SWATCH + gap + g.size().x + 2.0 * gap
+        })
+        .collect();
+    // A horizontal row is at least the interaction height.
+    let row_h = row_h.max(ui.spacing().interact_size.y);
+    (widths, row_h + ui.spacing().item_spacing.y)
+}
+
+/// Rows the entries of `widths` take in `width` points, packed left to right as they fit.
+fn legend_rows(widths: &[f32], width: f32) -> usize {
     let (mut rows, mut x) = (0usize, f32::INFINITY);
-    let mut row_h: f32 = 0.0;
-    for n in names {
-        let g = ui.fonts(|f| f.layout_no_wrap(legend_text(n), font.clone(), Color32::WHITE));
-        let w = g.size().x;
-        row_h = row_h.max(g.size().y);
-        if x + gap + w > width {
+    for &w in widths {
+        if x + w > width {
             rows += 1;
             x = w;
         } else {
-            x += gap + w;
+            x += w;
         }
     }
-    (rows, row_h + ui.spacing().item_spacing.y)
+    rows
 }
 
 /// A plot with its legend below it (outside the frame: issue 19 found the in-frame legend
@@ -109,8 +119,9 @@ fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) -> Option<PlotLayout> {
         return None;
     }
     let names: Vec<String> = p.series.iter().map(|s| s.name.clone()).collect();
-    let (rows, row_h) = legend_rows(ui, &names, ui.available_width());
-    let legend_h = rows as f32 * row_h;
+    let (widths, row_h) = legend_entries(ui, &names);
+    let width = ui.available_width();
+    let legend_h = legend_rows(&widths, width) as f32 * row_h;
     let resp = egui_plot::Plot::new(p.title)
         .height((height - legend_h).max(40.0))
         .allow_drag(false)
@@ -128,14 +139,38 @@ fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) -> Option<PlotLayout> {
             }
         });
     let legend = ui
-        .horizontal_wrapped(|ui| {
-            for (i, n) in names.iter().enumerate() {
-                ui.label(
-                    RichText::new(legend_text(n))
-                        .small()
-                        .color(PALETTE[i % PALETTE.len()]),
-                );
+        .vertical(|ui| {
+            ui.set_max_width(width);
+            let mut x = f32::INFINITY;
+            let mut row: Option<egui::InnerResponse<()>> = None;
+            let mut start = 0;
+            // Rows of entries, each swatch with its name.
+            let mut rows: Vec<std::ops::Range<usize>> = Vec::new();
+            for (i, &w) in widths.iter().enumerate() {
+                if x + w > width && i > 0 {
+                    rows.push(start..i);
+                    start = i;
+                    x = w;
+                } else if i == 0 {
+                    x = w;
+                } else {
+                    x += w;
+                }
             }
+            rows.push(start..widths.len());
+            for r in rows {
+                row = Some(ui.horizontal(|ui| {
+                    for i in r {
+                        let c = PALETTE[i % PALETTE.len()];
+                        let (sq, _) = ui
+                            .allocate_exact_size(egui::vec2(SWATCH, SWATCH), egui::Sense::hover());
+                        ui.painter().rect_filled(sq, 0.0, c);
+                        ui.label(RichText::new(&names[i]).small());
+                        ui.add_space(ui.spacing().item_spacing.x);
+                    }
+                }));
+            }
+            drop(row);
         })
         .response
         .rect;

@@ -6,7 +6,8 @@
     <marker name="rocker_pivot" xyz="2.66 0 0.1"/>
     <marker name="arm_cyl" xyz="-0.457 0 -0.143"/>
     <marker name="bucket_cyl" xyz="0.71 0 0.7"/>
-    <visual shape="box" size="2.9 0.4 0.45" xyz="1.45 0 0.05" rgba="0.95 0.7 0.1 1"/>
+    <!-- Drawn as the tapered arm of meshes/generate.py; its contact shape stays the box. -->
+    <visual shape="mesh" file="arm.obj" xyz="1.45 0 0.05" rgba="0.95 0.7 0.1 1"/>
     <collision shape="box" size="2.9 0.4 0.45" xyz="1.45 0 0.05"/>
   </body>
   <body name="rocker">

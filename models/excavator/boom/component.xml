@@ -6,7 +6,8 @@
     <marker name="boom_cyl_left" xyz="2.2 0.4 -0.35"/>
     <marker name="boom_cyl_right" xyz="2.2 -0.4 -0.35"/>
     <marker name="arm_cyl" xyz="2.27 0 0.74"/>
-    <visual shape="box" size="5.7 0.6 0.6" xyz="2.85 0 0.2" rgba="0.95 0.7 0.1 1"/>
+    <!-- Drawn as the bent boom of meshes/generate.py; its contact shape stays the box. -->
+    <visual shape="mesh" file="boom.obj" xyz="2.85 0 0.2" rgba="0.95 0.7 0.1 1"/>
     <collision shape="box" size="5.7 0.6 0.6" xyz="2.85 0 0.2"/>
   </body>
   <joint name="boom_pin" type="revolute" parent="upper.boom_foot" child="boom" axis="0 -1 0" q0="0.6">

@@ -147,17 +147,25 @@ fn plots_are_named_by_the_model_with_legends_outside_their_frames() {
         assert!(l[1] >= f[3] - 0.5, "legend over the plot: {p:?}");
         assert!(f[3] - f[1] >= 60.0, "a plot frame of {} px: {p:?}", f[3] - f[1]);
         assert!(l[3] <= 720.5, "legend off the window: {p:?}");
-        // Its entries are drawn there, in the lines' colours.
-        let c = viewer::ui::PALETTE[0];
-        let n = count(&img, l, [c.r(), c.g(), c.b()], 40);
+        // Its entries are drawn there: a swatch in each line's colour.
+        let n: usize = viewer::ui::PALETTE
+            .iter()
+            .take(p.names.len())
+            .map(|c| count(&img, l, [c.r(), c.g(), c.b()], 6))
+            .sum();
         println!(
-            "{}: frame {:.0} px high, legend {:.0} px below it, {n} pixels of the first line's \
-             colour in the legend",
+            "{}: frame {:.0} px high, legend {:.0} px below it, {n} pixels of the lines' \
+             colours in the legend",
             p.title,
             f[3] - f[1],
             l[3] - l[1]
         );
-        assert!(n > 10, "no legend drawn in {l:?} for {}", p.title);
+        let swatch = (viewer::ui::SWATCH as usize - 1).pow(2);
+        assert!(
+            n >= p.names.len().min(viewer::ui::PALETTE.len()) * swatch,
+            "{n} swatch pixels in {l:?} for {}",
+            p.title
+        );
     }
     // The excavator's HUD: the soil figures and a measured cycle.
     let h = hud(&out);

@@ -5,7 +5,9 @@
     <inertial mass="431" com="0.6 0 -0.2" inertia="36.4 80.8 59.0"/>
     <marker name="link_pin" xyz="0.256 0 0.281"/>
     <marker name="cutting_edge" xyz="1.35 0 -0.55"/>
-    <visual shape="box" size="1.2 0.45 0.9" xyz="0.7 0 -0.2" rgba="0.35 0.35 0.35 1"/>
+    <!-- Drawn as the shell, side plates and teeth of meshes/generate.py; its contact shape
+         stays the box (the soil stage uses the <bucket> element). -->
+    <visual shape="mesh" file="bucket.obj" xyz="0.7 0 -0.2" rgba="0.35 0.35 0.35 1"/>
     <collision shape="box" size="1.2 0.45 0.9" xyz="0.7 0 -0.2"/>
   </body>
   <joint name="bucket_pin" type="revolute" parent="arm.tip" child="bucket" axis="0 -1 0" q0="0">

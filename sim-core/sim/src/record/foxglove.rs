@@ -362,8 +362,9 @@ impl Names {
             .iter()
             .map(|n| path_name(n.name.split(" + ").next().unwrap_or(&n.name).trim()))
             .collect();
-        // Shapes: visuals, else collisions; a body with neither primitive gets sticks to
-        // its children's joints.
+        // Shapes: visuals, else collisions (a body drawn by a mesh visual, which is not a
+        // primitive, gets its collision shapes in the visual's colour); a body with neither
+        // primitive gets sticks to its children's joints.
         let mut entities = Vec::new();
         for (i, b) in model.bodies.iter().enumerate().skip(1) {
             let mut p = Primitives::default();
@@ -374,6 +375,12 @@ impl Names {
             };
             for g in shapes {
                 p.shape(&g.shape, &g.pose, g.rgba);
+            }
+            if p.is_empty() {
+                let rgba = b.visuals.first().map(|g| g.rgba);
+                for g in &b.collisions {
+                    p.shape(&g.shape, &g.pose, rgba.unwrap_or(g.rgba));
+                }
             }
             if p.is_empty() {
                 let ends: Vec<[f64; 3]> = model
