@@ -51,7 +51,10 @@ fn main() -> ExitCode {
             println!("{t}");
             for p in &shot.plots {
                 let r = |r: three_d::egui::Rect| {
-                    format!("{:.0},{:.0},{:.0},{:.0}", r.min.x, r.min.y, r.max.x, r.max.y)
+                    format!(
+                        "{:.0},{:.0},{:.0},{:.0}",
+                        r.min.x, r.min.y, r.max.x, r.max.y
+                    )
                 };
                 println!(
                     "viewer: plot '{}' frame {} legend {} lines {}",

@@ -299,9 +299,10 @@ mod named {
         assert_eq!(n.channels[3], "bucket");
         assert_eq!(n.pressures.len(), MAX_PRESSURES, "{:?}", n.pressures);
         assert!(
-            n.pressures
-                .iter()
-                .all(|(_, s)| s.ends_with(" piston") || s.ends_with(" rod") || s.ends_with(" A") || s.ends_with(" B")),
+            n.pressures.iter().all(|(_, s)| s.ends_with(" piston")
+                || s.ends_with(" rod")
+                || s.ends_with(" A")
+                || s.ends_with(" B")),
             "{:?}",
             n.pressures
         );
@@ -312,7 +313,10 @@ mod named {
             .iter()
             .find(|c| c.name.contains("boom"))
             .expect("a boom cylinder");
-        assert!(n.pressures.contains(&(boom.a, format!("{} piston", boom.name))));
+        assert!(
+            n.pressures
+                .contains(&(boom.a, format!("{} piston", boom.name)))
+        );
         assert_eq!(n.actuators.len(), model.hydraulics.actuators());
     }
 }

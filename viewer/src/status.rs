@@ -43,8 +43,8 @@ impl RealTimeFactor {
     }
 }
 
-pub use sim_session::cycle_clock::CycleClock;
 use sim_physics::model::Model;
+pub use sim_session::cycle_clock::CycleClock;
 
 /// What the HUD shows besides the figures every machine has, chosen by the model: a
 /// machine that digs (a soil model) shows its payload, delivered mass and cycle time; a
@@ -267,7 +267,14 @@ mod tests {
             ..Fields::default()
         };
         let c = CycleClock::default();
-        let lines = hud_lines(&st, None, Some(0.998), &c, &soil, &["bucket-hopper".to_owned()]);
+        let lines = hud_lines(
+            &st,
+            None,
+            Some(0.998),
+            &c,
+            &soil,
+            &["bucket-hopper".to_owned()],
+        );
         let find = |l: &str| lines.iter().filter(|x| x.label == l).collect::<Vec<_>>();
         assert_eq!(find("sim time")[0].value, "12.35 s");
         assert_eq!(find("real-time factor")[0].value, "1.00");

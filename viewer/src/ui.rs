@@ -330,10 +330,8 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
         (Connection::Live, _) => {}
         // The run ended: its last frame stays, marked by a band along the top of the scene.
         (Connection::Lost { .. }, Some(st)) => {
-            let band = egui::Rect::from_min_size(
-                rect.left_top(),
-                egui::vec2(rect.width(), RUN_ENDED_H),
-            );
+            let band =
+                egui::Rect::from_min_size(rect.left_top(), egui::vec2(rect.width(), RUN_ENDED_H));
             let p = ctx.layer_painter(egui::LayerId::new(
                 egui::Order::Foreground,
                 egui::Id::new("run_ended"),

@@ -54,7 +54,12 @@ fn hud(out: &str) -> Vec<(String, String)> {
 
 fn shot(prefix: &str, display: &str, name: &str, args: &[&str]) -> (Image, String) {
     let png = temp_file(name);
-    let mut a = vec!["--screenshot", png.to_str().expect("utf-8"), "--size", "1280x720"];
+    let mut a = vec![
+        "--screenshot",
+        png.to_str().expect("utf-8"),
+        "--size",
+        "1280x720",
+    ];
     a.extend_from_slice(args);
     let mut v = spawn_viewer(prefix, &a, display);
     let status = v.wait();
@@ -80,8 +85,7 @@ fn count(img: &Image, r: [f64; 4], colour: [u8; 3], tol: u8) -> usize {
 
 #[test]
 fn plots_are_named_by_the_model_with_legends_outside_their_frames() {
-    let Some(x) =
-        display_or_skip("plots_are_named_by_the_model_with_legends_outside_their_frames")
+    let Some(x) = display_or_skip("plots_are_named_by_the_model_with_legends_outside_their_frames")
     else {
         return;
     };
@@ -104,9 +108,11 @@ fn plots_are_named_by_the_model_with_legends_outside_their_frames() {
         &x.display,
     );
     let mut solver = spawn_solver(&prefix, &["--watchdog-ms", "500"]);
-    client.wait_state("from the solver", || solver.assert_running(), |s| {
-        s.step_count > 10
-    });
+    client.wait_state(
+        "from the solver",
+        || solver.assert_running(),
+        |s| s.step_count > 10,
+    );
     // A command on the boom channel, so the spool plot has lines.
     for _ in 0..50 {
         client.send(&[(1, 0.3)], 0.8);
@@ -145,7 +151,11 @@ fn plots_are_named_by_the_model_with_legends_outside_their_frames() {
         // The legend is below the frame and does not overlap it.
         let (f, l) = (p.frame, p.legend);
         assert!(l[1] >= f[3] - 0.5, "legend over the plot: {p:?}");
-        assert!(f[3] - f[1] >= 60.0, "a plot frame of {} px: {p:?}", f[3] - f[1]);
+        assert!(
+            f[3] - f[1] >= 60.0,
+            "a plot frame of {} px: {p:?}",
+            f[3] - f[1]
+        );
         assert!(l[3] <= 720.5, "legend off the window: {p:?}");
         // Its entries are drawn there: a swatch in each line's colour.
         let n: usize = viewer::ui::PALETTE
@@ -170,7 +180,10 @@ fn plots_are_named_by_the_model_with_legends_outside_their_frames() {
     // The excavator's HUD: the soil figures and a measured cycle.
     let h = hud(&out);
     let get = |k: &str| h.iter().find(|(a, _)| a == k).map(|(_, b)| b.clone());
-    assert!(get("payload").is_some() && get("delivered").is_some(), "{h:?}");
+    assert!(
+        get("payload").is_some() && get("delivered").is_some(),
+        "{h:?}"
+    );
     let cycle = get("cycle time").expect("cycle time");
     // The viewer saw the run's start: the cycle under way is timed from it (no "--").
     assert!(cycle.starts_with("first under way, "), "{cycle}");
@@ -186,9 +199,11 @@ fn the_harvesters_hud_shows_its_crane_not_soil() {
     let prefix = prefix("harvhud");
     let client = Client::new(&prefix);
     let mut solver = spawn_solver(&prefix, &["--model", "models/harvester"]);
-    let st = client.wait_state("from the solver", || solver.assert_running(), |s| {
-        s.step_count > 10
-    });
+    let st = client.wait_state(
+        "from the solver",
+        || solver.assert_running(),
+        |s| s.step_count > 10,
+    );
     let (_, out) = shot(
         &prefix,
         &x.display,
@@ -214,7 +229,10 @@ fn the_harvesters_hud_shows_its_crane_not_soil() {
     println!("crane reach shown {shown} m, from the state {reach:.2} m");
     // The crane is at rest (no commands): the reach the test read is the one shown.
     assert!((shown - reach).abs() < 0.05, "{shown} vs {reach}");
-    assert!(get("log height").is_some() && get("grip arm").is_some(), "{h:?}");
+    assert!(
+        get("log height").is_some() && get("grip arm").is_some(),
+        "{h:?}"
+    );
     let forces = plots(&out);
     assert!(
         forces[0].names.iter().any(|n| n == "lift_cyl"),
@@ -233,9 +251,11 @@ fn the_last_frame_stays_marked_run_ended_when_the_solver_stops() {
     let prefix = prefix("ended");
     let client = Client::new(&prefix);
     let mut solver = spawn_solver(&prefix, &["--watchdog-ms", "100"]);
-    client.wait_state("from the solver", || solver.assert_running(), |s| {
-        s.step_count > 10
-    });
+    client.wait_state(
+        "from the solver",
+        || solver.assert_running(),
+        |s| s.step_count > 10,
+    );
     let png = temp_file("ended.png");
     let mut v = spawn_viewer(
         &prefix,
@@ -258,7 +278,10 @@ fn the_last_frame_stays_marked_run_ended_when_the_solver_stops() {
         .any(|h| h.pid == v.pid())
     {
         v.assert_running();
-        assert!(std::time::Instant::now() < end, "the viewer never subscribed");
+        assert!(
+            std::time::Instant::now() < end,
+            "the viewer never subscribed"
+        );
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
@@ -284,8 +307,15 @@ fn the_last_frame_stays_marked_run_ended_when_the_solver_stops() {
             colours.insert(img.pixel(xx, y));
         }
     }
-    println!("run-ended band: {band} pixels; scene below it: {} colours", colours.len());
+    println!(
+        "run-ended band: {band} pixels; scene below it: {} colours",
+        colours.len()
+    );
     assert!(band > 10_000, "no run-ended band: {band} pixels");
-    assert!(colours.len() > 100, "the last frame is gone: {} colours", colours.len());
+    assert!(
+        colours.len() > 100,
+        "the last frame is gone: {} colours",
+        colours.len()
+    );
     drop(client);
 }

@@ -497,11 +497,7 @@ fn summary(
             "  simulated {:.2} s in {:.2} s wall ({:.2}x real time), {} steps, safety {}",
             sim_time,
             wall_s,
-            if wall_s > 0.0 {
-                sim_time / wall_s
-            } else {
-                0.0
-            },
+            if wall_s > 0.0 { sim_time / wall_s } else { 0.0 },
             d.steps,
             safety_word(st.safety_state)
         ),

@@ -111,9 +111,11 @@ fn a_variant_reload_mid_run_keeps_the_main_jobs_cycle() {
     job.wait_stdout("and the scripted trench cycle on");
     let client = Client::new(&prefix);
     // Mid-cycle, before the first dump (the bucket is still reaching out or digging).
-    let before = client.wait_state("4 s into the run", || job.assert_running(), |s| {
-        s.sim_time > 4.0
-    });
+    let before = client.wait_state(
+        "4 s into the run",
+        || job.assert_running(),
+        |s| s.sim_time > 4.0,
+    );
     assert_eq!(before.delivered_mass, 0.0, "a dump within 4 s?");
     let r = client.control(&ControlRequest::select_variants(&[("bucket", "large")]).unwrap());
     let msg = decode_str(&r.message).unwrap_or("?").to_owned();
@@ -136,16 +138,25 @@ fn a_variant_reload_mid_run_keeps_the_main_jobs_cycle() {
             let tail = &line[line.find(after).unwrap_or_else(|| panic!("{line}")) + after.len()..];
             tail[..tail.find(before).unwrap()].trim().parse().unwrap()
         };
-        (num("simulated, ", " dumps") as u32, num("delivered ", " kg"))
+        (
+            num("simulated, ", " dumps") as u32,
+            num("delivered ", " kg"),
+        )
     };
-    for l in out.lines().filter(|l| l.starts_with("  ") || l.starts_with("sim: the")) {
+    for l in out
+        .lines()
+        .filter(|l| l.starts_with("  ") || l.starts_with("sim: the"))
+    {
         println!("{l}");
     }
     let (dumps1, kg1) = part(1);
     let (dumps2, kg2) = part(2);
     assert_eq!((dumps1, kg1), (0, 0.0), "{out}");
     // The cycle went on after the reload: a dump and soil in the hopper.
-    assert!(dumps2 >= 1 && kg2 > 0.0, "part 2: {dumps2} dumps, {kg2} kg\n{out}");
+    assert!(
+        dumps2 >= 1 && kg2 > 0.0,
+        "part 2: {dumps2} dumps, {kg2} kg\n{out}"
+    );
     assert!(!out.contains("  part 3"), "{out}");
     drop(client);
     assert_eq!(
