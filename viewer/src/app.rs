@@ -142,7 +142,7 @@ pub struct Shot {
     /// Whether the frame has the terrain mesh.
     pub terrain_drawn: bool,
     /// Where each plot and its legend went (points; the shot is drawn at 1 pixel a point).
-    pub plots: Vec<crate::ui::PlotLayout>,
+    pub plots: Vec<crate::plots::PlotLayout>,
     /// The HUD's lines as drawn: (label, value).
     pub hud: Vec<(String, String)>,
     /// The run had ended (states stopped) when the frame was drawn: the last state's time.

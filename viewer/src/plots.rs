@@ -13,6 +13,17 @@ use std::collections::VecDeque;
 
 /// Simulated seconds shown.
 pub const WINDOW_S: f64 = 20.0;
+/// Where a plot and its legend were drawn (points), for the screenshot's report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotLayout {
+    pub title: &'static str,
+    /// The plot's frame.
+    pub plot: three_d::egui::Rect,
+    /// The legend's, below the frame, never over it.
+    pub legend: three_d::egui::Rect,
+    pub names: Vec<String>,
+}
+
 /// At most this many pressure series.
 pub const MAX_PRESSURES: usize = 8;
 

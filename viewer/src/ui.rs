@@ -4,7 +4,7 @@
 
 use crate::cli::CameraMode;
 use crate::link::Connection;
-use crate::plots::Plot;
+use crate::plots::{Plot, PlotLayout};
 use crate::status;
 use crate::viewer::Viewer;
 use three_d::Viewport;
@@ -58,17 +58,6 @@ pub const PALETTE: [Color32; 8] = [
     Color32::from_rgb(188, 189, 34),
 ];
 
-/// Where a plot and its legend were drawn (points), for the screenshot's report.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlotLayout {
-    pub title: &'static str,
-    /// The plot's frame.
-    pub plot: egui::Rect,
-    /// The legend's, below the frame, never over it.
-    pub legend: egui::Rect,
-    pub names: Vec<String>,
-}
-
 /// Side of a legend entry's colour swatch, points.
 pub const SWATCH: f32 = 9.0;
 
@@ -91,16 +80,20 @@ fn legend_entries(ui: &egui::Ui, names: &[String]) -> (Vec<f32>, f32) {
     (widths, row_h + ui.spacing().item_spacing.y)
 }
 
-/// Rows the entries of `widths` take in `width` points, packed left to right as they fit.
-fn legend_rows(widths: &[f32], width: f32) -> usize {
-    let (mut rows, mut x) = (0usize, f32::INFINITY);
-    for &w in widths {
-        if x + w > width {
-            rows += 1;
-            x = w;
-        } else {
-            x += w;
+/// The rows of entries of `widths` in `width` points, packed left to right as they fit
+/// (an entry wider than the row gets a row of its own).
+fn legend_rows(widths: &[f32], width: f32) -> Vec<std::ops::Range<usize>> {
+    let mut rows = Vec::new();
+    let (mut start, mut x) = (0, 0.0);
+    for (i, &w) in widths.iter().enumerate() {
+        if i > start && x + w > width {
+            rows.push(start..i);
+            (start, x) = (i, 0.0);
         }
+        x += w;
+    }
+    if start < widths.len() {
+        rows.push(start..widths.len());
     }
     rows
 }
@@ -121,7 +114,8 @@ fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) -> Option<PlotLayout> {
     let names: Vec<String> = p.series.iter().map(|s| s.name.clone()).collect();
     let (widths, row_h) = legend_entries(ui, &names);
     let width = ui.available_width();
-    let legend_h = legend_rows(&widths, width) as f32 * row_h;
+    let rows = legend_rows(&widths, width);
+    let legend_h = rows.len() as f32 * row_h;
     let resp = egui_plot::Plot::new(p.title)
         .height((height - legend_h).max(40.0))
         .allow_drag(false)
@@ -141,25 +135,9 @@ fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) -> Option<PlotLayout> {
     let legend = ui
         .vertical(|ui| {
             ui.set_max_width(width);
-            let mut x = f32::INFINITY;
-            let mut row: Option<egui::InnerResponse<()>> = None;
-            let mut start = 0;
-            // Rows of entries, each swatch with its name.
-            let mut rows: Vec<std::ops::Range<usize>> = Vec::new();
-            for (i, &w) in widths.iter().enumerate() {
-                if x + w > width && i > 0 {
-                    rows.push(start..i);
-                    start = i;
-                    x = w;
-                } else if i == 0 {
-                    x = w;
-                } else {
-                    x += w;
-                }
-            }
-            rows.push(start..widths.len());
+            // Each swatch with its name, in the rows the plot's height left room for.
             for r in rows {
-                row = Some(ui.horizontal(|ui| {
+                ui.horizontal(|ui| {
                     for i in r {
                         let c = PALETTE[i % PALETTE.len()];
                         let (sq, _) = ui
@@ -168,9 +146,8 @@ fn plot(ui: &mut egui::Ui, p: &Plot, height: f32) -> Option<PlotLayout> {
                         ui.label(RichText::new(&names[i]).small());
                         ui.add_space(ui.spacing().item_spacing.x);
                     }
-                }));
+                });
             }
-            drop(row);
         })
         .response
         .rect;
@@ -392,6 +369,13 @@ pub fn draw(ctx: &egui::Context, v: &mut Viewer) -> Actions {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn legend_entries_pack_into_rows() {
+        assert_eq!(legend_rows(&[40.0, 40.0, 40.0], 100.0), vec![0..2, 2..3]);
+        assert_eq!(legend_rows(&[150.0, 40.0], 100.0), vec![0..1, 1..2]);
+        assert_eq!(legend_rows(&[], 100.0), Vec::<std::ops::Range<usize>>::new());
+    }
 
     #[test]
     fn egui_rects_map_to_gl_viewports() {

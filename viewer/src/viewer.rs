@@ -51,7 +51,7 @@ pub struct Viewer {
     /// Take no new samples (the off-screen frame draws the state it waited for).
     pub frozen: bool,
     /// Where the last frame drew each plot and its legend.
-    pub plot_layout: Vec<crate::ui::PlotLayout>,
+    pub plot_layout: Vec<crate::plots::PlotLayout>,
 }
 
 /// Loads the machine the viewer draws; the loader's error as sim-physics returns it (file,

@@ -84,11 +84,10 @@ mod tests {
             if [5.0, 15.5, 26.0].iter().any(|s| t >= *s && t < s + 0.5) {
                 mass += 10.0;
             }
+            let dumps = c.dumps;
             assert!(!c.push(t, i * 10, mass));
-            if let Some(s) = c.last_cycle_s
-                && cycles.last() != Some(&s)
-            {
-                cycles.push(s);
+            if c.dumps > dumps {
+                cycles.extend(c.last_cycle_s);
             }
         }
         assert_eq!(c.dumps, 3);
