@@ -374,7 +374,10 @@ mod tests {
     fn legend_entries_pack_into_rows() {
         assert_eq!(legend_rows(&[40.0, 40.0, 40.0], 100.0), vec![0..2, 2..3]);
         assert_eq!(legend_rows(&[150.0, 40.0], 100.0), vec![0..1, 1..2]);
-        assert_eq!(legend_rows(&[], 100.0), Vec::<std::ops::Range<usize>>::new());
+        assert_eq!(
+            legend_rows(&[], 100.0),
+            Vec::<std::ops::Range<usize>>::new()
+        );
     }
 
     #[test]
