@@ -51,6 +51,8 @@ pub mod mbs;
 
 pub mod step;
 
+pub mod snapshot;
+
 pub mod load;
 
 /// The old `sim_core::sim` path: [`data`] and [`step`] together (one release of

@@ -394,11 +394,11 @@ pub struct ContactData {
     /// Pairs that passed the sphere stage, and pairs with contact points, this step.
     pub tested_pairs: usize,
     pub active_pairs: usize,
-    geom_pose: Vec<Pose>,
-    geom_stamp: Vec<u64>,
-    stamp: u64,
-    body_finite: Vec<bool>,
-    scratch: narrowphase::NarrowScratch,
+    pub(crate) geom_pose: Vec<Pose>,
+    pub(crate) geom_stamp: Vec<u64>,
+    pub(crate) stamp: u64,
+    pub(crate) body_finite: Vec<bool>,
+    pub(crate) scratch: narrowphase::NarrowScratch,
 }
 
 impl ContactData {

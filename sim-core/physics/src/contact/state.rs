@@ -105,9 +105,9 @@ pub fn advance(
 /// The most recent events, fixed capacity (a ring), plus totals.
 #[derive(Debug)]
 pub struct EventLog {
-    ring: Vec<ContactEvent>,
-    cap: usize,
-    next: usize,
+    pub(crate) ring: Vec<ContactEvent>,
+    pub(crate) cap: usize,
+    pub(crate) next: usize,
     /// Events ever recorded (including those overwritten).
     pub total: u64,
 }

@@ -310,3 +310,34 @@ fn the_live_score_and_the_session_malfunctions_allocate_nothing() {
         "scoring and malfunctions allocated {allocations} times"
     );
 }
+
+/// A full state snapshot (`sim_physics::snapshot::encode`, what the solver's real-time
+/// thread writes into a loaned sample every second) allocates nothing, on the excavator
+/// with soil, contacts and hydraulics; the bytes restore to a `Data` that prints the same.
+#[test]
+fn snapshot_encode_allocates_nothing() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/excavator");
+    let model = Model::load(path).expect("default excavator loads");
+    let mut data = Data::new(&model);
+    let mut cmd = Command::default();
+    cmd.channels[0] = 0.5;
+    cmd.channels[1] = -0.4;
+    for _ in 0..500 {
+        step(&model, &mut data, &cmd);
+    }
+    let n = sim_physics::snapshot::encoded_len(&model, &mut data, &mut ());
+    let mut buf = vec![0u8; n];
+    let (written, allocations) = watched(|| {
+        let mut last = 0;
+        for _ in 0..20 {
+            step(&model, &mut data, &cmd);
+            last = sim_physics::snapshot::encode(&model, &mut data, &mut (), &mut buf)
+                .expect("fits");
+        }
+        last
+    });
+    assert_eq!(written, n);
+    assert_eq!(allocations, 0, "snapshot encode allocated {allocations} times");
+    let (r, _) = sim_physics::snapshot::restore(&model, &buf, &mut ()).expect("restores");
+    assert_eq!(format!("{r:?}"), format!("{data:?}"));
+}

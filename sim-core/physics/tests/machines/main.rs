@@ -5,4 +5,5 @@ mod boom_holding;
 mod excavator_variants;
 mod harvester;
 mod projection_cost;
+mod snapshot;
 mod trench_cycles;
