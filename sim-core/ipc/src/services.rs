@@ -1174,3 +1174,99 @@ pub fn control_request(
         reached_server,
     })
 }
+
+/// `{prefix}/snapshot`: the solver's full state snapshots (bytes of
+/// `sim_physics::snapshot`, layout in docs/recording.md), published once a second of sim
+/// time for the recorder. Not one of [`ServiceKind`]: its payload is a byte slice whose
+/// maximum length the solver fixes at start-up from its model, so it has no fixed
+/// [`Message`] layout.
+pub const SNAPSHOT_SUFFIX: &str = "snapshot";
+
+/// Snapshot service: the solver publishes (the only publisher) once a second; a recorder or
+/// two subscribe; no history; a queue of 4 (4 s) for a writer busy compressing.
+pub const SNAPSHOT_QOS: PubSubQos = PubSubQos {
+    max_publishers: 1,
+    max_subscribers: 2,
+    max_nodes: 8,
+    history_size: 0,
+    subscriber_max_buffer_size: 4,
+    subscriber_max_borrowed_samples: 1,
+};
+
+/// The opened snapshot service.
+pub type SnapshotService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [u8], ()>;
+
+/// `"{prefix}/snapshot"`.
+pub fn snapshot_service_name(prefix: &str) -> String {
+    format!("{}/{SNAPSHOT_SUFFIX}", prefix.trim_end_matches('/'))
+}
+
+/// Opens (or creates) `{prefix}/snapshot` with [`SNAPSHOT_QOS`] and safe overflow; a
+/// service that exists with other settings is refused, naming what differs.
+pub fn open_snapshot(node: &Node<Ipc>, prefix: &str) -> Result<SnapshotService, IpcError> {
+    let name = snapshot_service_name(prefix);
+    let sn = ServiceName::new(&name).map_err(|e| IpcError::InvalidName {
+        name: name.clone(),
+        reason: format!("{e:?}"),
+    })?;
+    let q = SNAPSHOT_QOS;
+    let service = node
+        .service_builder(&sn)
+        .publish_subscribe::<[u8]>()
+        .enable_safe_overflow(true)
+        .history_size(q.history_size)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
+        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .max_nodes(q.max_nodes)
+        .open_or_create()
+        .map_err(|e| IpcError::OpenService {
+            service: name.clone(),
+            reason: format!("{e:?}"),
+        })?;
+    let differences = pubsub_differences(service.static_config(), &q);
+    if !differences.is_empty() {
+        let holders = holders_of_nodes(|cb| service.nodes(cb));
+        return Err(IpcError::ServiceSettings {
+            service: name,
+            differences: differences.join(", "),
+            holders: describe_holders(&holders),
+        });
+    }
+    Ok(service)
+}
+
+/// The solver's snapshot publisher: samples of up to `max_len` bytes, allocated once
+/// (static allocation: a larger loan fails instead of growing the segment).
+pub fn snapshot_publisher(
+    service: &SnapshotService,
+    max_len: usize,
+) -> Result<Publisher<Ipc, [u8], ()>, IpcError> {
+    service
+        .publisher_builder()
+        .initial_max_slice_len(max_len.max(8))
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .max_loaned_samples(1)
+        .set_degradation_handler(count_degradation)
+        .create()
+        .map_err(|e| IpcError::OpenService {
+            service: "snapshot publisher".to_owned(),
+            reason: format!("{e:?}"),
+        })
+}
+
+/// A snapshot subscriber (the recorder's).
+pub fn snapshot_subscriber(
+    service: &SnapshotService,
+) -> Result<Subscriber<Ipc, [u8], ()>, IpcError> {
+    service
+        .subscriber_builder()
+        .set_degradation_handler(count_degradation)
+        .create()
+        .map_err(|e| IpcError::OpenService {
+            service: "snapshot subscriber".to_owned(),
+            reason: format!("{e:?}"),
+        })
+}

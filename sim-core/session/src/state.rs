@@ -121,7 +121,9 @@ pub struct SeatMotion {
 #[derive(Debug, Clone)]
 pub struct SeatTracker {
     seat: Option<(usize, Vector3<f64>, Matrix3<f64>)>,
-    prev: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// The seat's previous velocities (linear, angular), for the finite differences: what
+    /// a state snapshot carries with `motion` (`sim::record::snapshot`).
+    pub prev: Option<(Vector3<f64>, Vector3<f64>)>,
     pub motion: SeatMotion,
 }
 

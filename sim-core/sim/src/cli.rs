@@ -228,6 +228,9 @@ pub struct SolverArgs {
     #[arg(long, value_name = "F", default_value_t = solver::TERRAIN_HZ,
           value_parser = number_in(0.01, 1000.0))]
     pub terrain_hz: f64,
+    /// A full state snapshot on {prefix}/snapshot every S s of sim time (0: none)
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = number_in(0.0, 1e6))]
+    pub snapshot_s: f64,
     /// No banner and no summary
     #[arg(short, long)]
     pub quiet: bool,
@@ -250,6 +253,8 @@ impl SolverArgs {
             terrain_hz: self.terrain_hz,
             lock_memory: !self.no_mlock,
             quiet: self.quiet,
+            snapshot_s: self.snapshot_s,
+            start: None,
         }
     }
 }
@@ -402,6 +407,50 @@ pub struct ReplayArgs {
     /// Instead of the recorded variants, repeatable
     #[arg(long, value_name = "SLOT=NAME", value_parser = slot_variant)]
     pub variant: Vec<(String, String)>,
+    /// Open the recorded state at sim time T s (nearest snapshot <= T, then the recorded
+    /// commands), print it and compare the states from the snapshot on
+    #[arg(long, value_name = "T", value_parser = number_in(0.0, 1e9))]
+    pub at: Option<f64>,
+    /// With --at: write the state at T as JSON
+    #[arg(long, value_name = "FILE", requires = "at")]
+    pub out: Option<PathBuf>,
+    /// With --at: start a live solver from the state at T (the recorded model, variants and
+    /// malfunctions), taking live commands
+    #[arg(long, requires = "at")]
+    pub resume: bool,
+    /// --resume: service prefix
+    #[arg(short, long, value_name = "P", default_value = sim_ipc::DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// --resume: pin the solver thread to core N
+    #[arg(long, value_name = "N")]
+    pub core: Option<usize>,
+    /// --resume: stay SCHED_OTHER (default SCHED_FIFO 80)
+    #[arg(long)]
+    pub no_fifo: bool,
+    /// --resume: stop after S s (wall clock; simulated with --offline)
+    #[arg(short, long, value_name = "S", value_parser = number_in(0.0, 1e9))]
+    pub seconds: Option<f64>,
+    /// --resume: as fast as possible (no real-time requests)
+    #[arg(long)]
+    pub offline: bool,
+    /// --resume: no banner and no summary
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+impl ReplayArgs {
+    /// The live solver's settings for --resume.
+    pub fn resume_config(&self) -> Option<solver::SolverConfig> {
+        self.resume.then(|| solver::SolverConfig {
+            prefix: self.prefix.clone(),
+            core: self.core,
+            priority: (!self.no_fifo).then_some(80),
+            offline: self.offline,
+            seconds: self.seconds,
+            quiet: self.quiet,
+            ..solver::SolverConfig::default()
+        })
+    }
 }
 
 #[derive(Debug, Clone, Args)]

@@ -90,6 +90,7 @@ fn job(cli: Cli) -> Job {
             Job::Record(a.into_config())
         }
         Some(Command::Replay(a)) => {
+            let resume = a.resume_config();
             let Some(file) = a.file else {
                 refuse(&"sim replay needs a recording FILE (see sim replay --help)")
             };
@@ -102,6 +103,9 @@ fn job(cli: Cli) -> Job {
                 file,
                 model: a.model,
                 variants: (!a.variant.is_empty()).then_some(a.variant),
+                at: a.at,
+                out: a.out,
+                resume,
             })
         }
         Some(Command::Study(s)) => match s.refine {
@@ -187,6 +191,23 @@ fn main() -> ExitCode {
                     }
                 })
                 .map_err(Into::into),
+            Job::Replay(c) if c.at.is_some() => match sim::record::replay::run_at(&c) {
+                Ok(o) => {
+                    for line in &o.lines {
+                        sim::outln!("{line}");
+                    }
+                    if let Some(s) = &o.solver {
+                        for line in solver::summary_lines(s) {
+                            sim::outln!("{line}");
+                        }
+                    }
+                    if o.at.report.first_mismatch.is_some() {
+                        return ExitCode::FAILURE;
+                    }
+                    Ok(())
+                }
+                Err(e) => Err(e.into()),
+            },
             Job::Replay(c) => match sim::record::replay::run(&c) {
                 Ok(r) => {
                     for line in sim::record::replay::report_lines(&r) {

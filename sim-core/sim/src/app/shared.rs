@@ -50,6 +50,15 @@ impl Instance {
             faults: sim_session::fault::Faults::default(),
         }
     }
+
+    /// The terrain tracker made again for the bed `data` holds now (after `data` was
+    /// restored from a snapshot: the rolling keyframes then publish that bed).
+    pub fn refresh_terrain(&mut self) {
+        self.terrain = match bed(&self.data) {
+            Some(b) => TerrainTracker::new(self.generation, Some(bed_grid(b)), |i, j| b.at(i, j)),
+            None => TerrainTracker::new(self.generation, None, |_, _| 0.0),
+        };
+    }
 }
 
 /// The soil bed of `data` (the heights the bucket cuts), if the model has one.

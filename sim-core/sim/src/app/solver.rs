@@ -49,6 +49,7 @@ use sim_ipc::{
     self as ipc, DiagnosticsMsg, Message, RT_FLAG_FIFO, RT_FLAG_MEMORY_LOCKED, RT_FLAG_OFFLINE,
     RT_FLAG_PINNED, RT_FLAG_STACK_PREFAULTED, SafetyState,
 };
+use sim_physics::data::MAX_CHANNELS;
 use sim_physics::model::Model;
 use sim_physics::step::{Data, step};
 use sim_session::command::CommandGate;
@@ -90,6 +91,10 @@ pub enum SolverError {
     SolverPanicked,
     /// Another process removed the loop's services and they could not be opened again.
     Reopen(ipc::IpcError),
+    /// `--snapshot-s` negative or not finite.
+    SnapshotInterval(f64),
+    /// The start snapshot does not fit the model or is corrupt.
+    Snapshot(sim_physics::snapshot::SnapshotError),
 }
 
 impl fmt::Display for SolverError {
@@ -121,6 +126,10 @@ impl fmt::Display for SolverError {
                 write!(f, "the solver thread did not come up within 60 s")
             }
             SolverError::SolverPanicked => write!(f, "the solver thread panicked"),
+            SolverError::SnapshotInterval(s) => {
+                write!(f, "--snapshot-s {s}: must be 0 (none) or a positive number of seconds")
+            }
+            SolverError::Snapshot(e) => write!(f, "the start snapshot: {e}"),
         }
     }
 }
@@ -210,6 +219,12 @@ pub struct SolverConfig {
     pub lock_memory: bool,
     /// No banner and no summary (warnings and errors still go to stderr).
     pub quiet: bool,
+    /// A full state snapshot on `{prefix}/snapshot` every this many seconds of sim time
+    /// (`crate::record::snapshot`); 0: none.
+    pub snapshot_s: f64,
+    /// Start from this snapshot (bytes of `crate::record::snapshot`) instead of the
+    /// model's initial state: `sim replay --resume`.
+    pub start: Option<Arc<[u8]>>,
 }
 
 impl Default for SolverConfig {
@@ -229,6 +244,8 @@ impl Default for SolverConfig {
             terrain_hz: TERRAIN_HZ,
             lock_memory: true,
             quiet: false,
+            snapshot_s: 1.0,
+            start: None,
         }
     }
 }
@@ -317,10 +334,25 @@ pub struct SolverSummary {
     /// Terrain messages sent, and loans or sends of them that failed.
     pub terrain_messages: u64,
     pub terrain_failures: u64,
+    /// Snapshots sent on `{prefix}/snapshot`, loans or sends that failed, their size
+    /// (bytes) and the longest time one took on the real-time thread (loan, encode, send;
+    /// ns).
+    pub snapshots: SnapshotStats,
+}
+
+/// The snapshot path's figures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SnapshotStats {
+    pub sent: u64,
+    pub failures: u64,
+    pub bytes: usize,
+    pub max_ns: u64,
+    pub total_ns: u64,
 }
 
 struct RtOutcome {
     instance: Box<Instance>,
+    snapshots: SnapshotStats,
     terrain_messages: u64,
     terrain_failures: u64,
     diagnostics: DiagnosticsMsg,
@@ -359,13 +391,19 @@ fn rt_main(
     cfg: &SolverConfig,
     shared: &Shared,
     mut inst: Box<Instance>,
+    channel_faults: [sim_session::command::ChannelFault; sim_physics::data::MAX_CHANNELS],
     ready: std::sync::mpsc::Sender<Result<RtReport, RtSetupError>>,
 ) -> Result<RtOutcome, SolverError> {
     // Marked from here on, so that what iceoryx2 allocates for the ports and their
     // connections comes from the pool too: a connection set up now and torn down while
     // looping (a client leaving) then returns pool blocks instead of calling `free`.
     let mark = rt::mark_current_thread();
-    let mut ports = match LoopPorts::open(&cfg.prefix, shared) {
+    // The snapshot's size is fixed by the model; room for a model twice as large loaded
+    // later through the control service.
+    let snapshot_len =
+        crate::record::snapshot::encoded_len(&inst.model, &mut inst.data, &mut inst.seat);
+    let snapshot_room = 2 * snapshot_len;
+    let mut ports = match LoopPorts::open(&cfg.prefix, shared, snapshot_room) {
         Ok(p) => p,
         Err(e) => {
             let _ = ready.send(Err(RtSetupError::Ipc(e.clone())));
@@ -408,6 +446,18 @@ fn rt_main(
     };
     diag.period_ns = if cfg.offline { 0 } else { period0 };
     let mut gate = CommandGate::new(cfg.watchdog_ms.saturating_mul(1_000_000));
+    gate.channel_faults = channel_faults;
+    let snapshot_every = if cfg.snapshot_s > 0.0 {
+        ((cfg.snapshot_s / inst.model.timestep).round() as u64).max(1)
+    } else {
+        0
+    };
+    let mut snapshots = SnapshotStats {
+        bytes: snapshot_len,
+        ..SnapshotStats::default()
+    };
+    // (generation, step) of the last snapshot: one per step count, also while paused.
+    let mut last_snapshot = (0u64, u64::MAX);
     let mut every = diag_every(period0, cfg.diagnostics_hz);
     let diag_interval_ns = (1e9 / cfg.diagnostics_hz) as u64;
     let mut terrain_every = diag_every(period0, cfg.terrain_hz);
@@ -465,7 +515,7 @@ fn rt_main(
         if stale != 0 {
             // Another process removed or replaced a service (the main thread saw it): the
             // one exceptional path of the loop that opens files and allocates.
-            match ports.reopen(stale, &cfg.prefix, shared) {
+            match ports.reopen(stale, &cfg.prefix, shared, snapshot_room) {
                 Ok(p) => ports = p,
                 Err(e) => {
                     shared.reopen.store(0, Ordering::Release);
@@ -535,6 +585,24 @@ fn rt_main(
                 }
             }
             Err(_) => diag.publish_failures += 1,
+        }
+        // The full state snapshot, after the state was sent: in place into the loaned
+        // sample, allocation-free (`crate::record::snapshot`).
+        if snapshot_every > 0
+            && inst_ref.data.steps.is_multiple_of(snapshot_every)
+            && last_snapshot != (inst_ref.generation, inst_ref.data.steps)
+        {
+            last_snapshot = (inst_ref.generation, inst_ref.data.steps);
+            let t0 = monotonic_ns();
+            if publish_snapshot(&ports.snapshot, inst_ref, &mut gate) {
+                snapshots.sent += 1;
+            } else {
+                snapshots.failures += 1;
+                diag.publish_failures += 1;
+            }
+            let dt = monotonic_ns().saturating_sub(t0);
+            snapshots.max_ns = snapshots.max_ns.max(dt);
+            snapshots.total_ns += dt;
         }
         let done = monotonic_ns();
         diag.steps += 1;
@@ -615,6 +683,7 @@ fn rt_main(
     drop(ports);
     result.map(|()| RtOutcome {
         instance: inst,
+        snapshots,
         terrain_messages,
         terrain_failures,
         diagnostics: diag,
@@ -622,6 +691,29 @@ fn rt_main(
         wall_s,
         commands: gate.counters,
     })
+}
+
+/// Loans a sample of the snapshot's size, writes the snapshot into it and sends it;
+/// `false` when the loan (a model larger than the room fixed at start-up), the encoding or
+/// the send failed. No allocation.
+fn publish_snapshot(
+    publisher: &ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, [u8], ()>,
+    inst: &mut Instance,
+    gate: &mut CommandGate,
+) -> bool {
+    let len = crate::record::snapshot::encoded_len(&inst.model, &mut inst.data, &mut inst.seat);
+    let Ok(mut sample) = publisher.loan_slice(len) else {
+        return false;
+    };
+    let written = crate::record::snapshot::encode(
+        &inst.model,
+        &mut inst.data,
+        &mut inst.seat,
+        gate,
+        &mut inst.faults,
+        sample.payload_mut(),
+    );
+    matches!(written, Ok(n) if n == len) && sample.send().is_ok()
 }
 
 /// `step`, with a panic turned into a fault (the last line of issue 18: whatever a model
@@ -654,6 +746,8 @@ struct LoopPorts {
     states: ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, ipc::StateMsg, ()>,
     diags: ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, DiagnosticsMsg, ()>,
     terrain: ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, ipc::TerrainMsg, ()>,
+    snapshot: ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, [u8], ()>,
+    snapshot_service: ipc::SnapshotService,
     command_service: ipc::PubSub<ipc::CommandMsg>,
     state_service: ipc::PubSub<ipc::StateMsg>,
     diag_service: ipc::PubSub<DiagnosticsMsg>,
@@ -664,7 +758,11 @@ struct LoopPorts {
 impl LoopPorts {
     /// A node and the loop's services and ports; refused when another process publishes the
     /// state of `prefix` (a solver runs there). Stores the services' ids in `shared`.
-    fn open(prefix: &str, shared: &Shared) -> Result<LoopPorts, ipc::IpcError> {
+    fn open(
+        prefix: &str,
+        shared: &Shared,
+        snapshot_room: usize,
+    ) -> Result<LoopPorts, ipc::IpcError> {
         let node = ipc::node("sim_solver")?;
         // The state first: a second solver on the prefix stops here, touching nothing else.
         let state_service = ipc::open_state(&node, prefix)?;
@@ -689,6 +787,8 @@ impl LoopPorts {
         let diags = ipc::publisher(&diag_service)?;
         let terrain_service = ipc::open_terrain(&node, prefix)?;
         let terrain = ipc::publisher(&terrain_service)?;
+        let snapshot_service = ipc::open_snapshot(&node, prefix)?;
+        let snapshot = ipc::snapshot_publisher(&snapshot_service, snapshot_room)?;
         let ids = [
             ipc::service_id(&command_service),
             ipc::service_id(&state_service),
@@ -704,6 +804,8 @@ impl LoopPorts {
             states,
             diags,
             terrain,
+            snapshot,
+            snapshot_service,
             command_service,
             state_service,
             diag_service,
@@ -724,19 +826,23 @@ impl LoopPorts {
         _stale: u32,
         prefix: &str,
         shared: &Shared,
+        snapshot_room: usize,
     ) -> Result<LoopPorts, ipc::IpcError> {
         let LoopPorts {
             commands,
             states,
             diags,
             terrain,
+            snapshot,
+            snapshot_service,
             command_service,
             state_service,
             diag_service,
             terrain_service,
             node,
         } = self;
-        drop((commands, states, diags, terrain));
+        drop((commands, states, diags, terrain, snapshot));
+        std::mem::forget(snapshot_service);
         std::mem::forget(command_service);
         std::mem::forget(state_service);
         std::mem::forget(diag_service);
@@ -744,7 +850,7 @@ impl LoopPorts {
         // A new node: the old one still counts the forgotten services as registered and would
         // not register with their replacements.
         drop(node);
-        LoopPorts::open(prefix, shared)
+        LoopPorts::open(prefix, shared, snapshot_room)
     }
 }
 
@@ -822,6 +928,9 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
     if !(cfg.terrain_hz.is_finite() && cfg.terrain_hz > 0.0) {
         return Err(SolverError::DiagnosticsRate(cfg.terrain_hz));
     }
+    if !(cfg.snapshot_s.is_finite() && cfg.snapshot_s >= 0.0) {
+        return Err(SolverError::SnapshotInterval(cfg.snapshot_s));
+    }
     // Before anything else: a solver already on this prefix is named, and nothing of it is
     // touched. (The loop checks again when it creates its state publisher.)
     ipc::check_no_solver(&cfg.prefix)?;
@@ -835,7 +944,16 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
         Err(e) => tracing::warn!("sim solver: dead-node cleanup failed: {e}"),
     }
     let model = Arc::new(load_model(&cfg.model, &cfg.variants)?);
-    let instance = Box::new(Instance::new(Arc::clone(&model), 1));
+    let mut instance = Box::new(Instance::new(Arc::clone(&model), 1));
+    let mut channel_faults = [sim_session::command::ChannelFault::Healthy; MAX_CHANNELS];
+    if let Some(bytes) = &cfg.start {
+        let r = crate::record::snapshot::restore(&model, bytes).map_err(SolverError::Snapshot)?;
+        instance.data = r.data;
+        instance.seat = r.seat;
+        instance.faults = r.faults;
+        channel_faults = r.channel_faults;
+        instance.refresh_terrain();
+    }
     let seat = instance.seat.has_seat();
     let period_ns = (1e9 / cfg.rate_hz).round() as u64;
     let shared = Arc::new(Shared {
@@ -876,7 +994,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
         std::thread::Builder::new()
             .name("sim-solver".to_owned())
             .stack_size(8 << 20)
-            .spawn(move || rt_main(&cfg, &shared, instance, ready_tx))
+            .spawn(move || rt_main(&cfg, &shared, instance, channel_faults, ready_tx))
             .map_err(|error| SolverError::Thread {
                 what: "solver",
                 error,
@@ -985,6 +1103,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
         terrain: TerrainSummary::of(&outcome.instance),
         terrain_messages: outcome.terrain_messages,
         terrain_failures: outcome.terrain_failures,
+        snapshots: outcome.snapshots,
     })
 }
 
@@ -1073,6 +1192,18 @@ pub fn summary_lines(s: &SolverSummary) -> Vec<String> {
             t.fill_volume,
             t.min_height,
             t.digest
+        ));
+    }
+    let n = &s.snapshots;
+    if n.sent + n.failures > 0 {
+        out.push(format!(
+            "  snapshots: {} sent ({} failed), {} bytes each, {:.1} us mean, {:.1} us max on \
+             the solver thread",
+            n.sent,
+            n.failures,
+            n.bytes,
+            n.total_ns as f64 / 1e3 / (n.sent + n.failures) as f64,
+            n.max_ns as f64 / 1e3
         ));
     }
     if let Some(f) = &s.faulted {

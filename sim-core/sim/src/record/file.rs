@@ -31,6 +31,9 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Read};
 use std::path::{Path, PathBuf};
 
+/// Message encoding of the snapshot channel (`{prefix}/snapshot`, schemaless).
+pub const SNAPSHOT_ENCODING: &str = "sim-snapshot";
+
 /// Schema name of the command channel.
 pub const COMMAND_SCHEMA: &str = "sim_core/msg/CommandMsg";
 /// Schema name of the state channel.
@@ -96,12 +99,15 @@ pub struct Writer {
     mcap: mcap::Writer<BufWriter<File>>,
     command_channel: u16,
     state_channel: u16,
+    snapshot_channel: u16,
     command_sequence: u32,
     state_sequence: u32,
+    snapshot_sequence: u32,
     buf: Vec<u8>,
     /// Messages written per channel.
     pub commands: u64,
     pub states: u64,
+    pub snapshots: u64,
     /// The Foxglove channels, once [`Writer::add_foxglove`] was called.
     foxglove: Option<Foxglove>,
 }
@@ -183,6 +189,20 @@ impl Writer {
             sim_ipc::service_name(prefix, sim_ipc::ServiceKind::State),
         )
         .map_err(mc)?;
+        // The solver's full state snapshots: their own bytes (docs/recording.md), no schema.
+        let mut meta = BTreeMap::new();
+        meta.insert(
+            "snapshot_version".to_owned(),
+            sim_physics::snapshot::VERSION.to_string(),
+        );
+        let snapshot_channel = w
+            .add_channel(
+                0,
+                &sim_ipc::snapshot_service_name(prefix),
+                SNAPSHOT_ENCODING,
+                &meta,
+            )
+            .map_err(mc)?;
         w.write_metadata(&Metadata {
             name: START_METADATA.to_owned(),
             metadata: metadata.clone(),
@@ -194,11 +214,14 @@ impl Writer {
             mcap: w,
             command_channel,
             state_channel,
+            snapshot_channel,
             command_sequence: 0,
             state_sequence: 0,
+            snapshot_sequence: 0,
             buf: Vec::with_capacity(size_of::<StateMsg>() + 4),
             commands: 0,
             states: 0,
+            snapshots: 0,
             foxglove: None,
         })
     }
@@ -366,6 +389,27 @@ impl Writer {
         Ok(())
     }
 
+    /// Appends a full state snapshot (the bytes the solver published).
+    pub fn snapshot(
+        &mut self,
+        bytes: &[u8],
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), RecordError> {
+        self.snapshot_sequence = self.snapshot_sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: self.snapshot_channel,
+            sequence: self.snapshot_sequence,
+            log_time,
+            publish_time,
+        };
+        self.mcap
+            .write_to_known_channel(&header, bytes)
+            .map_err(|e| self.mcap_error(e))?;
+        self.snapshots += 1;
+        Ok(())
+    }
+
     /// Closes the open chunk: everything written so far reaches the file (a chunk each
     /// call, so call it every few hundred ms, not every message).
     pub fn flush(&mut self) -> Result<(), RecordError> {
@@ -415,6 +459,9 @@ pub struct Recording {
     pub commands: Vec<(u64, CommandMsg)>,
     /// States in file order, with their log times.
     pub states: Vec<(u64, StateMsg)>,
+    /// Full state snapshots in file order, with their log times (the bytes as recorded;
+    /// `crate::record::snapshot` reads them).
+    pub snapshots: Vec<(u64, Vec<u8>)>,
     /// Why the file ends early, when it does (no footer: the recorder did not finish it).
     pub truncated: Option<String>,
     /// File size, bytes.
@@ -504,6 +551,7 @@ pub fn not_regular(ft: std::fs::FileType) -> Option<&'static str> {
 enum Topic {
     Command,
     State,
+    Snapshot,
     Other,
 }
 
@@ -664,6 +712,8 @@ impl ReadState {
                     Topic::Command
                 } else if topic.ends_with("/state") {
                     Topic::State
+                } else if topic.ends_with("/snapshot") {
+                    Topic::Snapshot
                 } else {
                     self.other_topics.insert(id, topic.clone());
                     Topic::Other
@@ -687,6 +737,14 @@ impl ReadState {
                 let (size, name) = match self.channels.get(&channel) {
                     Some(Topic::Command) => (size_of::<CommandMsg>(), CommandMsg::TYPE_NAME),
                     Some(Topic::State) => (size_of::<StateMsg>(), StateMsg::TYPE_NAME),
+                    Some(Topic::Snapshot) => {
+                        // Bounded by MAX_RECORD_BYTES in `load`; checked when decoded.
+                        if !self.load(src, data, "snapshot message", at)? {
+                            return Ok(false);
+                        }
+                        self.rec.snapshots.push((log_time, self.body.clone()));
+                        return Ok(true);
+                    }
                     Some(Topic::Other) => {
                         if data > src.remaining() {
                             return Ok(false);

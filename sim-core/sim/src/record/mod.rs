@@ -13,7 +13,9 @@
 //!   state, a writing thread that also follows the terrain; finishes the file on
 //!   SIGINT/SIGTERM);
 //! - [`replay`]: `sim replay`, the recorded commands through `step` offline, every state
-//!   compared bit for bit, and the per-step command timeline a design study can run.
+//!   compared bit for bit, and the per-step command timeline a design study can run;
+//!   `--at` and `--resume` from the recorded snapshots;
+//! - [`snapshot`]: the solver's full state snapshots (physics and session part).
 //!
 //! File format and schemas: `docs/recording.md`.
 
@@ -22,5 +24,6 @@ pub mod foxglove;
 pub mod recorder;
 pub mod replay;
 pub mod schema;
+pub mod snapshot;
 
 pub use file::{RecordError, Recording, read};

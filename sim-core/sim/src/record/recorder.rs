@@ -1,5 +1,6 @@
-//! `sim record`: subscribes to `{prefix}/command` and `{prefix}/state` and writes every
-//! message it receives to an MCAP file ([`super::file::Writer`]).
+//! `sim record`: subscribes to `{prefix}/command` and `{prefix}/state` (and, in the writing
+//! thread, `{prefix}/terrain` and `{prefix}/snapshot`) and writes every message it receives
+//! to an MCAP file ([`super::file::Writer`]).
 //!
 //! Two threads: the receiving one (pinned with `--core`, `SCHED_FIFO` with `--priority`)
 //! only drains the queues and hands each message to the writing one (unpinned,
@@ -146,6 +147,8 @@ impl Default for RecordConfig {
 pub struct RecordSummary {
     pub commands: u64,
     pub states: u64,
+    /// Full state snapshots written.
+    pub snapshots: u64,
     /// States never received (gaps in the state `seq`).
     pub states_lost: u64,
     /// Commands never received (gaps in the command `seq` of one publisher).
@@ -245,16 +248,59 @@ impl Terrain {
     }
 }
 
+/// The snapshot service as the writing thread follows it (its own node, like the
+/// terrain's): every snapshot received goes to the `snapshot` channel, by the bytes.
+struct Snapshots {
+    _node: sim_ipc::iceoryx2::node::Node<sim_ipc::Ipc>,
+    _service: sim_ipc::SnapshotService,
+    subscriber: sim_ipc::iceoryx2::port::subscriber::Subscriber<sim_ipc::Ipc, [u8], ()>,
+    offset_ns: i128,
+}
+
+impl Snapshots {
+    fn open(prefix: &str, offset_ns: i128) -> Result<Snapshots, IpcError> {
+        let node = ipc::node("sim_recorder_snapshot")?;
+        let service = ipc::open_snapshot(&node, prefix)?;
+        let subscriber = ipc::snapshot_subscriber(&service)?;
+        Ok(Snapshots {
+            _node: node,
+            _service: service,
+            subscriber,
+            offset_ns,
+        })
+    }
+
+    fn poll(&mut self, w: &mut Writer) -> Result<(), RecordError> {
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(s)) => {
+                    let t = (monotonic_ns() as i128 + self.offset_ns).max(0) as u64;
+                    w.snapshot(s.payload(), t, t)?;
+                }
+                Ok(None) => return Ok(()),
+                Err(e) => {
+                    tracing::warn!("sim record: snapshot: {e:?}");
+                    return Ok(());
+                }
+            }
+        }
+    }
+}
+
 /// The writing thread: every item into `w` until the receiver is done and the queue empty;
-/// the terrain's bed now and then.
+/// the terrain's bed now and then, the snapshots as they come.
 fn write_items(
     mut w: Writer,
     h: &Handover,
     mut terrain: Option<Terrain>,
+    mut snapshots: Option<Snapshots>,
 ) -> Result<Writer, RecordError> {
     loop {
         if let Some(t) = terrain.as_mut() {
             t.poll(&mut w)?;
+        }
+        if let Some(s) = snapshots.as_mut() {
+            s.poll(&mut w)?;
         }
         // Read before the pops: an item pushed before `done` was set is popped after.
         let done = h.done.load(Ordering::Acquire);
@@ -355,7 +401,14 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
                     None
                 }
             };
-            write_items(w, &h, terrain)
+            let snapshots = match Snapshots::open(&prefix, offset) {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    tracing::warn!("sim record: no state snapshots (sim replay --at): {e}");
+                    None
+                }
+            };
+            write_items(w, &h, terrain, snapshots)
         })
         .map_err(|error| RecordError::Io {
             path: cfg.out.clone(),
@@ -466,6 +519,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
     let w = join(writer)?;
     sum.commands = w.commands;
     sum.states = w.states;
+    sum.snapshots = w.snapshots;
     sum.stopped_by = match signals::received() {
         Some(s) => signals::name(s),
         None => "the end of --seconds".to_owned(),
@@ -473,6 +527,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
     let mut end_meta = BTreeMap::new();
     end_meta.insert("commands".to_owned(), sum.commands.to_string());
     end_meta.insert("states".to_owned(), sum.states.to_string());
+    end_meta.insert("snapshots".to_owned(), sum.snapshots.to_string());
     end_meta.insert("states_lost".to_owned(), sum.states_lost.to_string());
     end_meta.insert("commands_lost".to_owned(), sum.commands_lost.to_string());
     end_meta.insert("stopped_by".to_owned(), sum.stopped_by.clone());
@@ -484,11 +539,12 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
 /// The summary line `sim record` prints at the end.
 pub fn summary_line(cfg: &RecordConfig, s: &RecordSummary) -> String {
     format!(
-        "sim record: stopped by {}: {} commands, {} states written to {} ({:.1} MB); \
-         lost before receipt: {} states, {} commands",
+        "sim record: stopped by {}: {} commands, {} states, {} snapshots written to {} \
+         ({:.1} MB); lost before receipt: {} states, {} commands",
         s.stopped_by,
         s.commands,
         s.states,
+        s.snapshots,
         cfg.out.display(),
         s.bytes as f64 / 1e6,
         s.states_lost,

@@ -45,7 +45,10 @@ use super::schema::{self, STATE_FIELDS};
 use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandMsg, Message, SafetyState, StateMsg};
 use sim_physics::model::Model;
 use sim_physics::step::{Command, Data, step};
-use sim_session::command::{CommandGate, sanitize};
+use sim_physics::data::MAX_CHANNELS;
+use sim_physics::snapshot::SnapshotError;
+use sim_session::command::{ChannelFault, CommandGate, sanitize};
+use sim_session::fault::Faults;
 use sim_session::state::{SeatTracker, StateInputs, fill_state};
 use sim_session::{LoadModelError, load_model};
 use std::collections::HashMap;
@@ -128,6 +131,25 @@ pub enum ReplayError {
     NoSteppedState {
         file: PathBuf,
     },
+    /// A recorded snapshot does not decode (corrupt, truncated, another model).
+    Snapshot {
+        file: PathBuf,
+        index: usize,
+        error: SnapshotError,
+    },
+    /// `--at` before the first recorded state.
+    AtBeforeStart {
+        file: PathBuf,
+        at: f64,
+        first: f64,
+    },
+    /// The replay from the snapshot did not reach `--at` identically.
+    AtNotReached {
+        file: PathBuf,
+        at: f64,
+        step: u64,
+        why: String,
+    },
 }
 
 impl fmt::Display for ReplayError {
@@ -194,6 +216,27 @@ impl fmt::Display for ReplayError {
                 "{} holds no stepped state: no command timeline",
                 file.display()
             ),
+            ReplayError::Snapshot { file, index, error } => write!(
+                f,
+                "{}: snapshot {} (of the channel 'snapshot'): {error}",
+                file.display(),
+                index + 1
+            ),
+            ReplayError::AtBeforeStart { file, at, first } => write!(
+                f,
+                "{}: --at {at} s is before the first recorded state (t = {first:.3} s)",
+                file.display()
+            ),
+            ReplayError::AtNotReached {
+                file,
+                at,
+                step,
+                why,
+            } => write!(
+                f,
+                "{}: the replay did not reach --at {at} s (step {step}) bit for bit: {why}",
+                file.display()
+            ),
         }
     }
 }
@@ -204,6 +247,7 @@ impl std::error::Error for ReplayError {
             ReplayError::File(e) => Some(e),
             ReplayError::Model { error, .. } => Some(error),
             ReplayError::UnrecordedCommand(e) => Some(e),
+            ReplayError::Snapshot { error, .. } => Some(error),
             _ => None,
         }
     }
@@ -249,6 +293,13 @@ pub struct ReplayConfig {
     pub model: Option<PathBuf>,
     /// Instead of the recorded variants.
     pub variants: Option<Vec<(String, String)>>,
+    /// `--at T`: open the recorded state at sim time T (s).
+    pub at: Option<f64>,
+    /// `--out FILE`: the state at T as JSON.
+    pub out: Option<PathBuf>,
+    /// `--resume`: a live solver from the state at T with these settings (model, variants
+    /// and start are filled in from the recording).
+    pub resume: Option<crate::app::solver::SolverConfig>,
 }
 
 /// The outcome of a replay.
@@ -298,10 +349,17 @@ impl CommandIndex {
         CommandIndex { by_key }
     }
 
-    /// The command the step of `s` used, as the solver loop made it.
+    /// The command the step of `s` used, as the solver loop made it (before the channels'
+    /// malfunctions, [`Machine::faulted_command`]).
     pub fn effective(&self, s: &StateMsg) -> Result<Command, UnrecordedCommand> {
+        self.effective_neutral(s).map(|(c, _)| c)
+    }
+
+    /// [`CommandIndex::effective`] and whether the gate gave neutral (watchdog, no command
+    /// yet, the command's neutral flag).
+    pub fn effective_neutral(&self, s: &StateMsg) -> Result<(Command, bool), UnrecordedCommand> {
         if s.safety_state == SafetyState::WatchdogNeutral as u32 || s.last_command_seq == 0 {
-            return Ok(Command::default());
+            return Ok((Command::default(), true));
         }
         let Some(c) = self
             .by_key
@@ -314,22 +372,87 @@ impl CommandIndex {
             });
         };
         if c.flags & COMMAND_FLAG_NEUTRAL != 0 {
-            return Ok(Command::default());
+            return Ok((Command::default(), true));
         }
-        Ok(sanitize(c).0)
+        Ok((sanitize(c).0, false))
+    }
+
+    /// The command `m` steps with for the step of `s`.
+    fn for_machine(&self, m: &Machine, s: &StateMsg) -> Result<Command, UnrecordedCommand> {
+        let (c, neutral) = self.effective_neutral(s)?;
+        Ok(m.faulted_command(&c, neutral))
     }
 }
 
-/// One replayed machine: what the solver's `Instance` holds.
+/// One replayed machine: what the solver's `Instance` holds (and the channels'
+/// malfunctions of its command gate).
 #[derive(Clone)]
-struct Machine {
-    data: Data,
-    seat: SeatTracker,
+pub struct Machine {
+    pub data: Data,
+    pub seat: SeatTracker,
+    pub channel_faults: [ChannelFault; MAX_CHANNELS],
+    pub faults: Faults,
 }
 
 impl Machine {
+    /// At the model's initial state, no malfunction.
+    pub fn new(model: &Model) -> Machine {
+        Machine {
+            data: Data::new(model),
+            seat: SeatTracker::new(model),
+            channel_faults: [ChannelFault::Healthy; MAX_CHANNELS],
+            faults: Faults::default(),
+        }
+    }
+
+    /// At a snapshot's state.
+    pub fn restored(r: super::snapshot::Restored) -> Machine {
+        Machine {
+            data: r.data,
+            seat: r.seat,
+            channel_faults: r.channel_faults,
+            faults: r.faults,
+        }
+    }
+
+    /// A snapshot of this machine, as the solver would make it.
+    pub fn snapshot(&self, model: &Model) -> Vec<u8> {
+        let mut m = self.clone();
+        let mut gate = CommandGate::new(0);
+        gate.channel_faults = m.channel_faults;
+        let n = super::snapshot::encoded_len(model, &mut m.data, &mut m.seat);
+        let mut out = vec![0u8; n];
+        // The buffer has the encoded length: encoding cannot fail.
+        let _ = super::snapshot::encode(
+            model,
+            &mut m.data,
+            &mut m.seat,
+            &mut gate,
+            &mut m.faults,
+            &mut out,
+        );
+        out
+    }
+
+    /// The command a step takes from the gate's output `cmd` (`neutral`: the gate gave
+    /// neutral, which no channel malfunction changes): frozen channels hold their value,
+    /// lost ones are 0, as `CommandGate::effective` makes them.
+    pub fn faulted_command(&self, cmd: &Command, neutral: bool) -> Command {
+        let mut c = *cmd;
+        if !neutral {
+            for (x, f) in c.channels.iter_mut().zip(&self.channel_faults) {
+                match *f {
+                    ChannelFault::Healthy => {}
+                    ChannelFault::Frozen(v) => *x = v,
+                    ChannelFault::Lost => *x = 0.0,
+                }
+            }
+        }
+        c
+    }
+
     /// One loop iteration's physics, as in `app::solver`.
-    fn step(&mut self, model: &Model, cmd: &Command) {
+    pub fn step(&mut self, model: &Model, cmd: &Command) {
         let was_faulted = self.data.fault.is_some();
         step(model, &mut self.data, cmd);
         if !was_faulted && self.data.fault.is_none() {
@@ -338,7 +461,7 @@ impl Machine {
     }
 
     /// The state the solver would publish now, with `recorded`'s bookkeeping.
-    fn state(&self, model: &Model, recorded: &StateMsg, gate: &CommandGate) -> StateMsg {
+    pub fn state(&self, model: &Model, recorded: &StateMsg, gate: &CommandGate) -> StateMsg {
         let safety = match SafetyState::from_u32(recorded.safety_state) {
             Some(SafetyState::Faulted) | None => SafetyState::Ok,
             Some(s) => s,
@@ -352,6 +475,9 @@ impl Machine {
             seat: &self.seat.motion,
         };
         fill_state(&mut st, model, &self.data, &inputs);
+        let mut g = gate.clone();
+        g.channel_faults = self.channel_faults;
+        self.faults.publish(&mut st, &self.data, &g);
         st.last_command_seq = recorded.last_command_seq;
         st.last_command_send_time_ns = recorded.last_command_send_time_ns;
         st.last_command_recv_ns = recorded.last_command_recv_ns;
@@ -421,13 +547,37 @@ fn check_model_path(path: &Path) -> Result<(), ReplayError> {
 /// Replays `rec` on `model`; see the module docs.
 pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayError> {
     let t0 = std::time::Instant::now();
-    let mut rep = ReplayReport {
+    let mut rep = new_report(rec, model);
+    let first = check_shape(rec, model)?;
+    if first.seq > 1 && first.last_command_seq != 0 {
+        return Err(ReplayError::LateStart {
+            file: rec.path.clone(),
+            state_seq: first.seq,
+            step: first.step_count,
+            command_seq: first.last_command_seq,
+        });
+    }
+    let mut m = Machine::new(model);
+    // Before the first state: step 0, no command.
+    let mut prev = StateMsg::new();
+    prev.safety_state = SafetyState::WatchdogNeutral as u32;
+    follow(rec, model, &mut m, prev, &rec.states, &mut rep, |_, _| {})?;
+    rep.wall_s = t0.elapsed().as_secs_f64();
+    Ok(rep)
+}
+
+fn new_report(rec: &Recording, model: &Model) -> ReplayReport {
+    ReplayReport {
         model_label: crate::app::solver::model_label(model),
         states_recorded: rec.states.len(),
         commands_recorded: rec.commands.len(),
         truncated: rec.truncated.clone(),
         ..ReplayReport::default()
-    };
+    }
+}
+
+/// The first recorded state, if the states fit `model`.
+fn check_shape<'a>(rec: &'a Recording, model: &Model) -> Result<&'a StateMsg, ReplayError> {
     let Some((_, first)) = rec.states.first() else {
         return Err(ReplayError::NoStates {
             file: rec.path.clone(),
@@ -441,26 +591,25 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
             model_shape: (nb, model.nq, model.nv),
         });
     }
-    if first.seq > 1 && first.last_command_seq != 0 {
-        return Err(ReplayError::LateStart {
-            file: rec.path.clone(),
-            state_seq: first.seq,
-            step: first.step_count,
-            command_seq: first.last_command_seq,
-        });
-    }
+    Ok(first)
+}
+
+/// Steps `m` (at the step of `prev`) through `states`, comparing each with the state `m`
+/// gives; `seen(m, s)` after each state identical to its recording.
+fn follow(
+    rec: &Recording,
+    model: &Model,
+    m: &mut Machine,
+    mut prev: StateMsg,
+    states: &[(u64, StateMsg)],
+    rep: &mut ReplayReport,
+    mut seen: impl FnMut(&Machine, &StateMsg),
+) -> Result<(), ReplayError> {
     let index = CommandIndex::new(rec);
     let gate = CommandGate::new(0);
-    let mut m = Machine {
-        data: Data::new(model),
-        seat: SeatTracker::new(model),
-    };
-    // Before the first state: step 0, no command.
-    let mut prev = StateMsg::new();
-    prev.safety_state = SafetyState::WatchdogNeutral as u32;
     let budget = step_budget(rec);
     let mut trial_steps = 0u64;
-    for (_, s) in &rec.states {
+    for (_, s) in states {
         if s.step_count < prev.step_count {
             rep.stopped_early = Some(format!(
                 "state seq {}: the step count went back from {} to {} (the solver was reset \
@@ -489,7 +638,7 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
                 m.step(model, &Command::default());
             }
         } else if consecutive || same_input(&prev, s) {
-            let cmd = index.effective(s)?;
+            let cmd = index.for_machine(m, s)?;
             for _ in 0..n {
                 m.step(model, &cmd);
             }
@@ -513,8 +662,8 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
             break;
         } else {
             // The command switched at one of the `n` hidden steps.
-            let before = index.effective(&prev)?;
-            let after = index.effective(s)?;
+            let before = index.for_machine(m, &prev)?;
+            let after = index.for_machine(m, s)?;
             rep.gaps_searched += 1;
             let mut found = None;
             for j in 1..=n {
@@ -530,7 +679,7 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
                 }
             }
             match found {
-                Some(c) => m = c,
+                Some(c) => *m = c,
                 None => {
                     rep.stopped_early = Some(format!(
                         "states seq {}..{} (steps {}..{}) were not recorded and no single \
@@ -553,6 +702,7 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
         let (a, b) = (schema::bytes_of(s), schema::bytes_of(&st));
         if a == b {
             rep.states_identical += 1;
+            seen(m, s);
         } else {
             let what = schema::first_difference(STATE_FIELDS, a, b)
                 .map(|(f, x, y)| format!("{f}: recorded {x}, replayed {y}"))
@@ -565,8 +715,268 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
         }
         prev = *s;
     }
+    Ok(())
+}
+
+/// A recorded snapshot, its header read.
+#[derive(Debug, Clone)]
+pub struct SnapshotInfo {
+    /// Its place among the recording's snapshots, and its log time.
+    pub index: usize,
+    pub log_time: u64,
+    pub header: sim_physics::snapshot::Header,
+}
+
+/// The headers of the recording's snapshots, in file order; a corrupt one is
+/// [`ReplayError::Snapshot`].
+pub fn snapshots(rec: &Recording) -> Result<Vec<SnapshotInfo>, ReplayError> {
+    rec.snapshots
+        .iter()
+        .enumerate()
+        .map(|(index, (log_time, bytes))| {
+            sim_physics::snapshot::read_header(bytes)
+                .map(|header| SnapshotInfo {
+                    index,
+                    log_time: *log_time,
+                    header,
+                })
+                .map_err(|error| ReplayError::Snapshot {
+                    file: rec.path.clone(),
+                    index,
+                    error,
+                })
+        })
+        .collect()
+}
+
+/// The recorded state at `T`, and how it was reached.
+#[derive(Clone)]
+pub struct AtState {
+    /// The machine at the step of `recorded` (its `Data`, seat, malfunctions).
+    pub machine: Machine,
+    /// The last recorded state at or before `T`.
+    pub recorded: StateMsg,
+    /// The snapshot it started from (`None`: the model's initial state).
+    pub snapshot: Option<SnapshotInfo>,
+    /// The comparison from the snapshot on (to the end of the recording).
+    pub report: ReplayReport,
+}
+
+/// Opens the recorded state at sim time `t`: the nearest snapshot at or before it (none:
+/// the model's initial state), then the recorded commands up to `t`, every state from the
+/// snapshot on compared with the recording (to its end: `report`).
+pub fn open_at(rec: &Recording, model: &Model, t: f64) -> Result<AtState, ReplayError> {
+    let t0 = std::time::Instant::now();
+    let mut rep = new_report(rec, model);
+    let first = check_shape(rec, model)?;
+    // The states of the first generation (a reset or reload ends it).
+    let mut end = rec.states.len();
+    for (k, w) in rec.states.windows(2).enumerate() {
+        if w[1].1.step_count < w[0].1.step_count {
+            end = k + 1;
+            break;
+        }
+    }
+    let states = &rec.states[..end];
+    let Some(at_pos) = states.iter().rposition(|(_, s)| s.sim_time <= t) else {
+        return Err(ReplayError::AtBeforeStart {
+            file: rec.path.clone(),
+            at: t,
+            first: first.sim_time,
+        });
+    };
+    let target = states[at_pos].1.step_count;
+    let infos = snapshots(rec)?;
+    let first_step = states[0].1.step_count;
+    // The newest snapshot at or before the target step, within the first generation's
+    // recorded steps (a snapshot of another generation has other step counts).
+    let chosen = infos
+        .iter()
+        .filter(|i| i.header.steps <= target && i.header.steps >= first_step)
+        .max_by_key(|i| i.header.steps)
+        .cloned();
+    let (mut m, prev, from) = match &chosen {
+        Some(info) => {
+            let r = super::snapshot::restore(model, &rec.snapshots[info.index].1).map_err(
+                |error| ReplayError::Snapshot {
+                    file: rec.path.clone(),
+                    index: info.index,
+                    error,
+                },
+            )?;
+            let s = r.header.steps;
+            // The recorded state of the snapshot's step (the one before it if the recorder
+            // lost it), standing at the snapshot's step.
+            let p = states
+                .iter()
+                .rposition(|(_, x)| x.step_count <= s)
+                .unwrap_or(0);
+            let mut prev = states[p].1;
+            prev.step_count = s;
+            let from = states
+                .iter()
+                .position(|(_, x)| x.step_count > s)
+                .unwrap_or(states.len());
+            (Machine::restored(r), prev, from)
+        }
+        None => {
+            if first.seq > 1 && first.last_command_seq != 0 {
+                return Err(ReplayError::LateStart {
+                    file: rec.path.clone(),
+                    state_seq: first.seq,
+                    step: first.step_count,
+                    command_seq: first.last_command_seq,
+                });
+            }
+            let mut prev = StateMsg::new();
+            prev.safety_state = SafetyState::WatchdogNeutral as u32;
+            (Machine::new(model), prev, 0)
+        }
+    };
+    // A snapshot exactly at the target: the machine is there already.
+    let mut at = (prev.step_count == target).then(|| m.clone());
+    rep.states_recorded = states.len() - from;
+    follow(rec, model, &mut m, prev, &states[from..], &mut rep, |mm, s| {
+        if s.step_count == target && at.is_none() {
+            at = Some(mm.clone());
+        }
+    })?;
     rep.wall_s = t0.elapsed().as_secs_f64();
-    Ok(rep)
+    let Some(machine) = at else {
+        return Err(ReplayError::AtNotReached {
+            file: rec.path.clone(),
+            at: t,
+            step: target,
+            why: rep
+                .first_mismatch
+                .clone()
+                .or(rep.stopped_early.clone())
+                .unwrap_or_default(),
+        });
+    };
+    Ok(AtState {
+        machine,
+        recorded: states[at_pos].1,
+        snapshot: chosen,
+        report: rep,
+    })
+}
+
+/// A branch from a recorded state, stepped offline with given commands.
+#[derive(Debug, Clone, Default)]
+pub struct ResumeReport {
+    /// The step it resumed at, and the steps taken.
+    pub start_step: u64,
+    pub steps: u64,
+    /// Recorded states (of the steps taken) compared, the identical ones from the start
+    /// on, and the first that differs (step, sentence).
+    pub compared: u64,
+    pub identical_from_start: u64,
+    pub first_difference: Option<(u64, String)>,
+    /// The machine's `q` at the end (to compare with a live resume).
+    pub final_q: Vec<f64>,
+}
+
+/// Resumes `at` offline: `commands[k]` (the gate's output, as [`command_timeline`] gives
+/// the recorded ones; an all-zero command counts as neutral) is the command of step
+/// `start + k + 1`; each state is compared with the recorded state of that step, if any.
+pub fn resume_offline(
+    rec: &Recording,
+    model: &Model,
+    at: &AtState,
+    commands: &[Command],
+) -> ResumeReport {
+    let mut m = at.machine.clone();
+    let start = m.data.steps;
+    let by_step: HashMap<u64, StateMsg> = rec
+        .states
+        .iter()
+        .filter(|(_, s)| s.step_count > start)
+        .map(|(_, s)| (s.step_count, *s))
+        .collect();
+    let gate = CommandGate::new(0);
+    let mut r = ResumeReport {
+        start_step: start,
+        ..ResumeReport::default()
+    };
+    let mut identical = true;
+    for c in commands {
+        let neutral = *c == Command::default();
+        let cmd = m.faulted_command(c, neutral);
+        m.step(model, &cmd);
+        r.steps += 1;
+        if let Some(s) = by_step.get(&m.data.steps) {
+            r.compared += 1;
+            let st = m.state(model, s, &gate);
+            let (a, b) = (schema::bytes_of(s), schema::bytes_of(&st));
+            if a == b {
+                if identical {
+                    r.identical_from_start += 1;
+                }
+            } else if r.first_difference.is_none() {
+                identical = false;
+                let what = schema::first_difference(STATE_FIELDS, a, b)
+                    .map(|(f, x, y)| format!("{f}: recorded {x}, resumed {y}"))
+                    .unwrap_or_default();
+                r.first_difference = Some((m.data.steps, what));
+            }
+        }
+    }
+    r.final_q = m.data.q().to_vec();
+    r
+}
+
+/// The state at `T` as JSON (`sim replay --at T --out FILE`): time, step, the joints, the
+/// circuit, the engine, the malfunctions in force and the soil.
+pub fn state_json(model: &Model, at: &AtState) -> serde_json::Value {
+    let d = &at.machine.data;
+    let h = &d.hydraulics;
+    let c = &model.hydraulics;
+    let pressures: serde_json::Map<String, serde_json::Value> = c
+        .nets
+        .iter()
+        .zip(&h.pressure)
+        .map(|(n, p)| (n.name.clone(), serde_json::json!(p)))
+        .collect();
+    let strokes: serde_json::Map<String, serde_json::Value> = c
+        .cylinders
+        .iter()
+        .zip(&h.stroke)
+        .map(|(cy, x)| (cy.name.clone(), serde_json::json!(x)))
+        .collect();
+    let f = &h.faults;
+    let soil = d.contact.soil.as_ref().map(|s| {
+        serde_json::json!({
+            "payload_kg": s.payload_mass,
+            "removed_kg": s.removed_mass,
+            "delivered_kg": s.delivered_mass,
+            "spilled_kg": s.spilled_mass,
+        })
+    });
+    serde_json::json!({
+        "model": model.name,
+        "time_s": d.time,
+        "step": d.steps,
+        "recorded_state_seq": at.recorded.seq,
+        "snapshot_step": at.snapshot.as_ref().map(|s| s.header.steps),
+        "q": d.q(),
+        "v": d.v(),
+        "pressure_pa": pressures,
+        "cylinder_stroke_m": strokes,
+        "engine_speed_rad_s": h.engine.speed,
+        "fuel_used_l": h.engine.fuel_used_l,
+        "malfunctions": {
+            "burst_cv": f.burst_cv,
+            "spool_stuck": f.spool_stuck,
+            "pump_factor": f.pump_factor,
+            "relief_factor": f.relief_factor,
+            "engine_torque_factor": f.engine_torque_factor,
+            "engine_stalled": f.engine_stalled,
+            "events": at.machine.faults.events,
+        },
+        "soil": soil,
+        "fault": d.fault_message(model),
+    })
 }
 
 /// The command of every step of a recording, step 1 first: what the study runs a recorded
@@ -617,6 +1027,126 @@ pub fn run(cfg: &ReplayConfig) -> Result<ReplayReport, ReplayError> {
     let rec = file::read(&cfg.file)?;
     let model = recording_model(&rec, cfg.model.as_deref(), cfg.variants.as_deref())?;
     replay(&rec, &model)
+}
+
+/// Why `sim replay --at` stopped.
+#[derive(Debug)]
+pub enum AtError {
+    Replay(ReplayError),
+    Out {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    Solver(crate::app::solver::SolverError),
+}
+
+impl fmt::Display for AtError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            AtError::Replay(e) => write!(f, "{e}"),
+            AtError::Out { path, error } => write!(f, "--out {}: {error}", path.display()),
+            AtError::Solver(e) => write!(f, "sim replay --resume: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for AtError {}
+
+impl From<RecordError> for AtError {
+    fn from(e: RecordError) -> Self {
+        AtError::Replay(ReplayError::File(e))
+    }
+}
+
+impl From<ReplayError> for AtError {
+    fn from(e: ReplayError) -> Self {
+        AtError::Replay(e)
+    }
+}
+
+/// What `sim replay --at` did.
+pub struct AtOutcome {
+    pub at: AtState,
+    pub lines: Vec<String>,
+    /// The live solver's summary, with `--resume`.
+    pub solver: Option<crate::app::solver::SolverSummary>,
+}
+
+/// `sim replay FILE --at T [--out F] [--resume]`.
+pub fn run_at(cfg: &ReplayConfig) -> Result<AtOutcome, AtError> {
+    let rec = file::read(&cfg.file)?;
+    let model = recording_model(&rec, cfg.model.as_deref(), cfg.variants.as_deref())?;
+    let t = cfg.at.unwrap_or(0.0);
+    let at = open_at(&rec, &model, t)?;
+    let d = &at.machine.data;
+    let mut lines = vec![match &at.snapshot {
+        Some(s) => format!(
+            "sim replay: {}: state at t = {:.3} s (step {}) from the snapshot at t = {:.3} s \
+             (step {}, {} bytes) and {} recorded steps",
+            crate::app::solver::model_label(&model),
+            d.time,
+            d.steps,
+            s.header.time,
+            s.header.steps,
+            s.header.len,
+            d.steps - s.header.steps
+        ),
+        None => format!(
+            "sim replay: {}: state at t = {:.3} s (step {}) from the model's initial state (the \
+             recording holds no snapshot at or before it)",
+            crate::app::solver::model_label(&model),
+            d.time,
+            d.steps
+        ),
+    }];
+    let j = state_json(&model, &at);
+    lines.push(format!("  q = {:?}", d.q()));
+    lines.push(format!(
+        "  engine {:.1} rad/s, fuel {:.4} l, malfunction events {}",
+        d.hydraulics.engine.speed, d.hydraulics.engine.fuel_used_l, at.machine.faults.events
+    ));
+    if let Some(s) = &d.contact.soil {
+        lines.push(format!(
+            "  soil: payload {:.1} kg, removed {:.1} kg, delivered {:.1} kg",
+            s.payload_mass, s.removed_mass, s.delivered_mass
+        ));
+    }
+    let r = &at.report;
+    lines.push(format!(
+        "  from the snapshot on: {} steps replayed, {} of {} recorded states compared, {} \
+         identical bit for bit",
+        r.steps, r.states_compared, r.states_recorded, r.states_identical
+    ));
+    if let Some(m) = &r.first_mismatch {
+        lines.push(format!("  MISMATCH: {m}"));
+    }
+    if let Some(s) = &r.stopped_early {
+        lines.push(format!("  stopped early: {s}"));
+    }
+    if let Some(path) = &cfg.out {
+        let text = serde_json::to_string_pretty(&j).unwrap_or_default();
+        std::fs::write(path, text + "\n").map_err(|error| AtError::Out {
+            path: path.clone(),
+            error,
+        })?;
+        lines.push(format!("  state written to {}", path.display()));
+    }
+    let solver = match &cfg.resume {
+        None => None,
+        Some(template) => {
+            for l in &lines {
+                crate::outln!("{l}");
+            }
+            lines.clear();
+            let (rec_model, rec_variants) = rec.model_and_variants();
+            let mut sc = template.clone();
+            sc.model = cfg.model.clone().or(rec_model).unwrap_or(sc.model);
+            sc.variants = cfg.variants.clone().unwrap_or(rec_variants);
+            sc.start = Some(at.machine.snapshot(&model).into());
+            Some(crate::app::solver::run(&sc).map_err(AtError::Solver)?)
+        }
+    };
+    Ok(AtOutcome { at, lines, solver })
 }
 
 /// The lines `sim replay` prints.
