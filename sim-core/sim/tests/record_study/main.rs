@@ -2,6 +2,7 @@
 //! real processes, crafted and cut recordings (issue 18), and `sim study` sweeps.
 
 mod record_replay;
+mod resume;
 mod robust_replay;
 mod study_plan;
 mod study_sweep;
