@@ -95,12 +95,23 @@ fn fnv(h: u64, w: u64) -> u64 {
 #[derive(Debug, Clone, PartialEq)]
 pub enum SnapshotError {
     /// The bytes end before the snapshot does (`needed` bytes at least, `len` given).
-    Truncated { needed: usize, len: usize },
+    Truncated {
+        needed: usize,
+        len: usize,
+    },
     /// Longer than [`MAX_BYTES`], or the header's length is.
-    TooLarge { len: u64, max: usize },
+    TooLarge {
+        len: u64,
+        max: usize,
+    },
     /// Not a snapshot (word 0 is not [`MAGIC`]).
-    Magic { found: u64 },
-    Version { found: u64, supported: u32 },
+    Magic {
+        found: u64,
+    },
+    Version {
+        found: u64,
+        supported: u32,
+    },
     /// Made for another model (name and identity recorded, and of this model).
     Model {
         recorded: String,
@@ -123,11 +134,20 @@ pub enum SnapshotError {
         word: u64,
         what: &'static str,
     },
-    Checksum { stored: u64, computed: u64 },
+    Checksum {
+        stored: u64,
+        computed: u64,
+    },
     /// The header's length differs from the bytes the snapshot holds.
-    Length { header: u64, actual: usize },
+    Length {
+        header: u64,
+        actual: usize,
+    },
     /// [`encode`]'s buffer is too small.
-    BufferTooSmall { needed: usize, len: usize },
+    BufferTooSmall {
+        needed: usize,
+        len: usize,
+    },
 }
 
 impl SnapshotError {
@@ -155,10 +175,9 @@ impl fmt::Display for SnapshotError {
             SnapshotError::TooLarge { len, max } => {
                 write!(f, "snapshot of {len} bytes, more than the {max} accepted")
             }
-            SnapshotError::Magic { found } => write!(
-                f,
-                "not a snapshot: word 0 is {found:#018x}, not 'SIMSNAP1'"
-            ),
+            SnapshotError::Magic { found } => {
+                write!(f, "not a snapshot: word 0 is {found:#018x}, not 'SIMSNAP1'")
+            }
             SnapshotError::Version { found, supported } => write!(
                 f,
                 "snapshot format version {found}, this build reads version {supported}"
@@ -199,10 +218,9 @@ impl fmt::Display for SnapshotError {
                 f,
                 "snapshot length: the header says {header} bytes, {actual} given"
             ),
-            SnapshotError::BufferTooSmall { needed, len } => write!(
-                f,
-                "snapshot needs {needed} bytes, the buffer has {len}"
-            ),
+            SnapshotError::BufferTooSmall { needed, len } => {
+                write!(f, "snapshot needs {needed} bytes, the buffer has {len}")
+            }
         }
     }
 }
@@ -749,7 +767,9 @@ snap_struct!(ContactWarnings {
 impl Snap for Pose {
     fn snap<V: Visitor>(&mut self, v: &mut V) -> Result<(), SnapshotError> {
         let (r, t) = (&mut self.rotation, &mut self.translation);
-        for x in [&mut r.x, &mut r.y, &mut r.z, &mut r.w, &mut t.x, &mut t.y, &mut t.z] {
+        for x in [
+            &mut r.x, &mut r.y, &mut r.z, &mut r.w, &mut t.x, &mut t.y, &mut t.z,
+        ] {
             x.snap(v)?;
         }
         Ok(())
@@ -1135,6 +1155,26 @@ pub struct Header {
     pub steps: u64,
 }
 
+/// The size and identity of the snapshots of one model (and `extra`'s type): computed once
+/// ([`layout`], a counting pass), then every [`encode_with`] is a single pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    /// Bytes of a snapshot.
+    pub len: usize,
+    body_words: usize,
+    identity: u64,
+}
+
+/// The [`Layout`] of `data`'s model.
+pub fn layout<E: Snap>(model: &Model, data: &mut Data, extra: &mut E) -> Layout {
+    let body_words = body_words(data, extra);
+    Layout {
+        len: (header_words(model) + body_words + 1) * 8,
+        body_words,
+        identity: identity(model, body_words),
+    }
+}
+
 /// Writes a snapshot of `data` and `extra` into `out` (at least [`encoded_len`] bytes);
 /// returns its length. Allocation-free.
 pub fn encode<E: Snap>(
@@ -1143,8 +1183,19 @@ pub fn encode<E: Snap>(
     extra: &mut E,
     out: &mut [u8],
 ) -> Result<usize, SnapshotError> {
-    let body = body_words(data, extra);
-    let len = (header_words(model) + body + 1) * 8;
+    let l = layout(model, data, extra);
+    encode_with(&l, model, data, extra, out)
+}
+
+/// [`encode`] with the model's [`Layout`] computed before (the solver keeps it per model).
+pub fn encode_with<E: Snap>(
+    layout: &Layout,
+    model: &Model,
+    data: &mut Data,
+    extra: &mut E,
+    out: &mut [u8],
+) -> Result<usize, SnapshotError> {
+    let len = layout.len;
     if out.len() < len {
         return Err(SnapshotError::BufferTooSmall {
             needed: len,
@@ -1152,7 +1203,7 @@ pub fn encode<E: Snap>(
         });
     }
     let mut w = Writer {
-        out,
+        out: &mut out[..len],
         pos: 0,
         hash: FNV_OFFSET,
     };
@@ -1160,7 +1211,8 @@ pub fn encode<E: Snap>(
     w.word(&mut magic)?;
     w.word(&mut u64::from(VERSION))?;
     w.word(&mut (len as u64))?;
-    w.word(&mut identity(model, body))?;
+    let mut id = layout.identity;
+    w.word(&mut id)?;
     let name = name_bytes(model);
     w.word(&mut (name.len() as u64))?;
     for chunk in name.chunks(8) {
@@ -1175,6 +1227,13 @@ pub fn encode<E: Snap>(
     extra.snap(&mut w)?;
     let mut sum = w.hash;
     w.word(&mut sum)?;
+    if w.pos != len {
+        // `layout` was made for another model.
+        return Err(SnapshotError::Length {
+            header: len as u64,
+            actual: w.pos,
+        });
+    }
     Ok(w.pos)
 }
 
@@ -1361,7 +1420,11 @@ mod tests {
         // A length that differs from the buffer's, and one beyond a bounded capacity.
         assert!(matches!(
             read(&mut vec![0.0f64; 3], &[4]),
-            Err(SnapshotError::Shape { recorded: 4, model: 3, .. })
+            Err(SnapshotError::Shape {
+                recorded: 4,
+                model: 3,
+                ..
+            })
         ));
         let mut log = EventLog::with_capacity(2);
         assert!(matches!(
@@ -1373,7 +1436,10 @@ mod tests {
         words.push(crate::contact::narrowphase::MAX_POINTS as u64 + 1);
         assert!(matches!(
             read(&mut p, &words),
-            Err(SnapshotError::Shape { field: "PointSet.len", .. })
+            Err(SnapshotError::Shape {
+                field: "PointSet.len",
+                ..
+            })
         ));
     }
 }

@@ -326,18 +326,30 @@ fn snapshot_encode_allocates_nothing() {
         step(&model, &mut data, &cmd);
     }
     let n = sim_physics::snapshot::encoded_len(&model, &mut data, &mut ());
+    let layout = sim_physics::snapshot::layout(&model, &mut data, &mut ());
     let mut buf = vec![0u8; n];
+    let mut encode_ns = 0u128;
     let (written, allocations) = watched(|| {
         let mut last = 0;
         for _ in 0..20 {
             step(&model, &mut data, &cmd);
-            last = sim_physics::snapshot::encode(&model, &mut data, &mut (), &mut buf)
-                .expect("fits");
+            let t0 = std::time::Instant::now();
+            last =
+                sim_physics::snapshot::encode_with(&layout, &model, &mut data, &mut (), &mut buf)
+                    .expect("fits");
+            encode_ns += t0.elapsed().as_nanos();
         }
         last
     });
+    println!(
+        "excavator snapshot: {n} bytes, {:.1} us per encode (mean of 20, this build)",
+        encode_ns as f64 / 20e3
+    );
     assert_eq!(written, n);
-    assert_eq!(allocations, 0, "snapshot encode allocated {allocations} times");
+    assert_eq!(
+        allocations, 0,
+        "snapshot encode allocated {allocations} times"
+    );
     let (r, _) = sim_physics::snapshot::restore(&model, &buf, &mut ()).expect("restores");
     assert_eq!(format!("{r:?}"), format!("{data:?}"));
 }

@@ -33,10 +33,22 @@ fn restore_and_follow(m: &Model, d: &mut Data, bytes: &[u8], cmds: &[Command]) {
         step(m, d, c);
         step(m, &mut r, c);
         let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(d.q()), bits(r.q()), "q differs {k} steps after the snapshot");
-        assert_eq!(bits(d.v()), bits(r.v()), "v differs {k} steps after the snapshot");
+        assert_eq!(
+            bits(d.q()),
+            bits(r.q()),
+            "q differs {k} steps after the snapshot"
+        );
+        assert_eq!(
+            bits(d.v()),
+            bits(r.v()),
+            "v differs {k} steps after the snapshot"
+        );
     }
-    assert_eq!(format!("{d:?}"), format!("{r:?}"), "Data differs at the end");
+    assert_eq!(
+        format!("{d:?}"),
+        format!("{r:?}"),
+        "Data differs at the end"
+    );
 }
 
 #[test]
@@ -53,7 +65,13 @@ fn excavator_digging_with_a_hose_burst_restores_bit_identically() {
         if !burst && d.time >= 2.0 {
             d.hydraulics
                 .faults
-                .inject(c, Malfunction::HoseBurst { net: hose, cv: 2.07e-7 })
+                .inject(
+                    c,
+                    Malfunction::HoseBurst {
+                        net: hose,
+                        cv: 2.07e-7,
+                    },
+                )
                 .expect("burst");
             burst = true;
         }
@@ -161,7 +179,10 @@ fn corrupt_truncated_and_foreign_snapshots_are_typed_errors() {
     assert!(matches!(e, SnapshotError::Model { .. }), "{e}");
     println!("foreign: {e}");
     let text = e.to_string();
-    assert!(text.contains("harvester") || text.contains(&hv.name), "{text}");
+    assert!(
+        text.contains("harvester") || text.contains(&hv.name),
+        "{text}"
+    );
     // A huge element count in the first `Vec` (q), checksum made right: refused by shape.
     let header = snapshot::read_header(&good).unwrap();
     let name_words = header.model_name.len().div_ceil(8);

@@ -127,7 +127,10 @@ impl fmt::Display for SolverError {
             }
             SolverError::SolverPanicked => write!(f, "the solver thread panicked"),
             SolverError::SnapshotInterval(s) => {
-                write!(f, "--snapshot-s {s}: must be 0 (none) or a positive number of seconds")
+                write!(
+                    f,
+                    "--snapshot-s {s}: must be 0 (none) or a positive number of seconds"
+                )
             }
             SolverError::Snapshot(e) => write!(f, "the start snapshot: {e}"),
         }
@@ -458,6 +461,10 @@ fn rt_main(
     };
     // (generation, step) of the last snapshot: one per step count, also while paused.
     let mut last_snapshot = (0u64, u64::MAX);
+    let mut snapshot_layout = (
+        inst.generation,
+        crate::record::snapshot::layout(&inst.model, &mut inst.data, &mut inst.seat),
+    );
     let mut every = diag_every(period0, cfg.diagnostics_hz);
     let diag_interval_ns = (1e9 / cfg.diagnostics_hz) as u64;
     let mut terrain_every = diag_every(period0, cfg.terrain_hz);
@@ -594,7 +601,19 @@ fn rt_main(
         {
             last_snapshot = (inst_ref.generation, inst_ref.data.steps);
             let t0 = monotonic_ns();
-            if publish_snapshot(&ports.snapshot, inst_ref, &mut gate) {
+            if snapshot_layout.0 != inst_ref.generation {
+                // A new model (or a reset): its layout, once (a counting pass, no
+                // allocation).
+                snapshot_layout = (
+                    inst_ref.generation,
+                    crate::record::snapshot::layout(
+                        &inst_ref.model,
+                        &mut inst_ref.data,
+                        &mut inst_ref.seat,
+                    ),
+                );
+            }
+            if publish_snapshot(&ports.snapshot, &snapshot_layout.1, inst_ref, &mut gate) {
                 snapshots.sent += 1;
             } else {
                 snapshots.failures += 1;
@@ -698,14 +717,16 @@ fn rt_main(
 /// the send failed. No allocation.
 fn publish_snapshot(
     publisher: &ipc::iceoryx2::port::publisher::Publisher<ipc::Ipc, [u8], ()>,
+    layout: &sim_physics::snapshot::Layout,
     inst: &mut Instance,
     gate: &mut CommandGate,
 ) -> bool {
-    let len = crate::record::snapshot::encoded_len(&inst.model, &mut inst.data, &mut inst.seat);
+    let len = layout.len;
     let Ok(mut sample) = publisher.loan_slice(len) else {
         return false;
     };
     let written = crate::record::snapshot::encode(
+        layout,
         &inst.model,
         &mut inst.data,
         &mut inst.seat,

@@ -43,10 +43,10 @@
 use super::file::{self, RecordError, Recording};
 use super::schema::{self, STATE_FIELDS};
 use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandMsg, Message, SafetyState, StateMsg};
-use sim_physics::model::Model;
-use sim_physics::step::{Command, Data, step};
 use sim_physics::data::MAX_CHANNELS;
+use sim_physics::model::Model;
 use sim_physics::snapshot::SnapshotError;
+use sim_physics::step::{Command, Data, step};
 use sim_session::command::{ChannelFault, CommandGate, sanitize};
 use sim_session::fault::Faults;
 use sim_session::state::{SeatTracker, StateInputs, fill_state};
@@ -420,10 +420,11 @@ impl Machine {
         let mut m = self.clone();
         let mut gate = CommandGate::new(0);
         gate.channel_faults = m.channel_faults;
-        let n = super::snapshot::encoded_len(model, &mut m.data, &mut m.seat);
-        let mut out = vec![0u8; n];
+        let layout = super::snapshot::layout(model, &mut m.data, &mut m.seat);
+        let mut out = vec![0u8; layout.len];
         // The buffer has the encoded length: encoding cannot fail.
         let _ = super::snapshot::encode(
+            &layout,
             model,
             &mut m.data,
             &mut m.seat,
@@ -797,13 +798,14 @@ pub fn open_at(rec: &Recording, model: &Model, t: f64) -> Result<AtState, Replay
         .cloned();
     let (mut m, prev, from) = match &chosen {
         Some(info) => {
-            let r = super::snapshot::restore(model, &rec.snapshots[info.index].1).map_err(
-                |error| ReplayError::Snapshot {
-                    file: rec.path.clone(),
-                    index: info.index,
-                    error,
-                },
-            )?;
+            let r =
+                super::snapshot::restore(model, &rec.snapshots[info.index].1).map_err(|error| {
+                    ReplayError::Snapshot {
+                        file: rec.path.clone(),
+                        index: info.index,
+                        error,
+                    }
+                })?;
             let s = r.header.steps;
             // The recorded state of the snapshot's step (the one before it if the recorder
             // lost it), standing at the snapshot's step.
@@ -836,11 +838,19 @@ pub fn open_at(rec: &Recording, model: &Model, t: f64) -> Result<AtState, Replay
     // A snapshot exactly at the target: the machine is there already.
     let mut at = (prev.step_count == target).then(|| m.clone());
     rep.states_recorded = states.len() - from;
-    follow(rec, model, &mut m, prev, &states[from..], &mut rep, |mm, s| {
-        if s.step_count == target && at.is_none() {
-            at = Some(mm.clone());
-        }
-    })?;
+    follow(
+        rec,
+        model,
+        &mut m,
+        prev,
+        &states[from..],
+        &mut rep,
+        |mm, s| {
+            if s.step_count == target && at.is_none() {
+                at = Some(mm.clone());
+            }
+        },
+    )?;
     rep.wall_s = t0.elapsed().as_secs_f64();
     let Some(machine) = at else {
         return Err(ReplayError::AtNotReached {

@@ -140,8 +140,24 @@ pub fn encoded_len(model: &Model, data: &mut Data, seat: &mut SeatTracker) -> us
     )
 }
 
+/// The snapshot layout of `model` (size and identity; computed once per model).
+pub fn layout(model: &Model, data: &mut Data, seat: &mut SeatTracker) -> snapshot::Layout {
+    let mut cf = [ChannelFault::Healthy; MAX_CHANNELS];
+    let mut faults = Faults::default();
+    snapshot::layout(
+        model,
+        data,
+        &mut SessionPart {
+            seat,
+            channel_faults: &mut cf,
+            faults: &mut faults,
+        },
+    )
+}
+
 /// Writes a solver snapshot into `out`; allocation-free.
 pub fn encode(
+    layout: &snapshot::Layout,
     model: &Model,
     data: &mut Data,
     seat: &mut SeatTracker,
@@ -149,7 +165,8 @@ pub fn encode(
     faults: &mut Faults,
     out: &mut [u8],
 ) -> Result<usize, SnapshotError> {
-    snapshot::encode(
+    snapshot::encode_with(
+        layout,
         model,
         data,
         &mut SessionPart {

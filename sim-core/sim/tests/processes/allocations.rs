@@ -3,7 +3,9 @@
 //! diagnostics consumers, a terrain subscriber joining and leaving, and models swapped in through the control service, the count it
 //! publishes (`DiagnosticsMsg::solver_allocations`) stays 0 and its summary says 0 system
 //! allocations and 0 system frees, while the pool served the one allocation iceoryx2 makes
-//! per published sample.
+//! per published sample. The full state snapshots (`{prefix}/snapshot`, one a second,
+//! written in place on the solver thread) are on, with a subscriber that joins and leaves,
+//! and every one is sent.
 
 use crate::SIM;
 use sim_ipc::{ControlKind, ControlRequest, ControlStatus};
@@ -39,7 +41,24 @@ fn the_solver_thread_makes_no_system_allocation_over_5_s_of_running() {
     // the connection while it publishes the bed.
     let mut terrain: Option<TerrainWatcher> = None;
     let mut terrain_complete = false;
+    // A snapshot subscriber (what `sim record` has) from 1 s to 4 s.
+    let snap_node = sim_ipc::node("sim_snapshot_test").expect("node");
+    let snap_service = sim_ipc::open_snapshot(&snap_node, &prefix).expect("snapshot service");
+    let mut snap_sub = None;
+    let mut snapshots_received = 0;
     while start.elapsed() < Duration::from_secs(6) {
+        let t = start.elapsed();
+        if t > Duration::from_secs(1) && t < Duration::from_secs(4) {
+            let sub = snap_sub.get_or_insert_with(|| {
+                sim_ipc::snapshot_subscriber(&snap_service).expect("snapshot subscriber")
+            });
+            while let Ok(Some(s)) = sub.receive() {
+                assert!(sim_physics::snapshot::read_header(s.payload()).is_ok());
+                snapshots_received += 1;
+            }
+        } else {
+            snap_sub = None;
+        }
         solver.assert_running();
         script.assert_running();
         client.send(&[(0, 0.2)], 0.5);
@@ -77,6 +96,10 @@ fn the_solver_thread_makes_no_system_allocation_over_5_s_of_running() {
     }
     assert_eq!(step, requests.len());
     assert!(
+        snapshots_received >= 1,
+        "no snapshot reached the subscriber"
+    );
+    assert!(
         terrain_complete,
         "the terrain subscriber never had the whole bed"
     );
@@ -96,6 +119,8 @@ fn the_solver_thread_makes_no_system_allocation_over_5_s_of_running() {
     let out = solver.stdout();
     assert_eq!(number_before(&out, "system allocations"), Some(0), "{out}");
     assert_eq!(number_before(&out, "system frees"), Some(0), "{out}");
+    let sent = number_before(&out, "sent (0 failed)").expect("the snapshots line");
+    assert!(sent >= 4, "snapshots sent: {out}");
     let pooled = number_before(&out, "pool allocations").expect("the heap line");
     assert!(
         pooled >= d.steps,

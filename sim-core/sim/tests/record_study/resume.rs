@@ -145,7 +145,10 @@ fn a_recorded_session_resumes_bit_for_bit_from_its_snapshots() {
         c.channels[3] = -1.0;
     }
     let diverged = replay::resume_offline(&rec, &model, &at, &other);
-    println!("resumed with other commands from step {}: {diverged:?}", start + branch);
+    println!(
+        "resumed with other commands from step {}: {diverged:?}",
+        start + branch
+    );
     let (step, what) = diverged.first_difference.clone().expect("it diverges");
     assert!(
         step > (start + branch) as u64 && step <= (start + branch + 50) as u64,
@@ -199,8 +202,17 @@ fn a_recorded_session_resumes_bit_for_bit_from_its_snapshots() {
         "resume",
         SIM,
         &[
-            "replay", &f, "--at", "10", "--resume", "--prefix", &live, "--core", "1",
-            "--seconds", "3",
+            "replay",
+            &f,
+            "--at",
+            "10",
+            "--resume",
+            "--prefix",
+            &live,
+            "--core",
+            "1",
+            "--seconds",
+            "3",
         ],
     );
     let lc = Client::new(&live);
