@@ -165,14 +165,18 @@ def main():
                 c = out["channels"].setdefault(
                     channel.topic,
                     {
-                        "schema": schema.name,
-                        "schema_encoding": schema.encoding,
+                        "schema": schema.name if schema else None,
+                        "schema_encoding": schema.encoding if schema else None,
                         "message_encoding": channel.message_encoding,
                         "type_name": channel.metadata.get("type_name"),
                         "count": 0,
                     },
                 )
                 c["count"] += 1
+                if schema is None:
+                    # Schemaless: the solver's full state snapshots (`sim-snapshot`, their
+                    # own bytes, docs/recording.md), counted, not decoded here.
+                    continue
                 if schema.encoding == "jsonschema":
                     # Foxglove's JSON channels: the last of each kept, decoded.
                     if schema.id not in decoders:

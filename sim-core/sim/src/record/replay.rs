@@ -31,6 +31,16 @@
 //! the watchdog part of `safety_state` (an input). A fault is compared: the replayed `Data`
 //! must fault at the same step.
 //!
+//! # From a snapshot: `--at T` and `--resume`
+//!
+//! A recording holds the solver's full state snapshots ([`super::snapshot`], one a second
+//! of sim time). [`open_at`] restores the newest one at or before the last recorded state
+//! at `T` and follows the recorded commands from there as above, with the snapshot's
+//! channel malfunctions applied to them ([`Machine::faulted_command`]) and the state's
+//! malfunction fields filled as the solver fills them; it compares every state from the
+//! snapshot to the end of the recording. [`resume_offline`] steps the state at `T` with any
+//! command stream; `--resume` hands it to the live solver (`SolverConfig::start`).
+//!
 //! # Bounds
 //!
 //! Nothing a file holds makes the replay loop without end: the file is read with
