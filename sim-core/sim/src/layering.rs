@@ -1,7 +1,7 @@
 //! The workspace's layering, checked on its sources: inside every crate no import circle
 //! between top-level modules or between sibling modules of a folder, and inside
 //! `sim-physics` every reference points down its floors (`math`, `hydraulics`, `terrain`,
-//! `contact`, `model`, `data`, `mbs`, `step`, `load`). Between crates Cargo itself refuses
+//! `contact`, `model`, `data`, `mbs`, `step`, `snapshot`, `load`). Between crates Cargo itself refuses
 //! a cycle, and `cargo tree` shows what each crate links.
 //!
 //! A reference is a `crate::…` or `super::…` path in code (comments and string literals
@@ -15,7 +15,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The floors of `sim-physics`, bottom up.
-const PHYSICS_FLOORS: [&str; 10] = [
+const PHYSICS_FLOORS: [&str; 11] = [
     "math",
     "hydraulics",
     "terrain",
@@ -24,6 +24,7 @@ const PHYSICS_FLOORS: [&str; 10] = [
     "data",
     "mbs",
     "step",
+    "snapshot",
     "load",
     "sim",
 ];

@@ -18,6 +18,8 @@
 //! - [`scenario`]: `sim scenario`, a training session offline (sim_session::scenario) and its report.
 //! - [`shared`]: what the solver's threads share (the loaded instance, the atomics, the
 //!   fault sentence), below both the solver loop and the control service.
+//! - [`snapshot`]: the solver's full state snapshots (`sim_physics::snapshot` and the
+//!   session's part), made on the real-time thread and read by `sim replay --at`.
 //!
 //! Below it: the command gate, state filling and the scripted operator are
 //! [`sim_session`]'s; signals, argument parsing, the real-time helpers and the exchange slot
@@ -31,4 +33,5 @@ pub mod out;
 pub mod scenario;
 pub mod script;
 pub mod shared;
+pub mod snapshot;
 pub mod solver;

@@ -223,9 +223,9 @@ pub struct SolverConfig {
     /// No banner and no summary (warnings and errors still go to stderr).
     pub quiet: bool,
     /// A full state snapshot on `{prefix}/snapshot` every this many seconds of sim time
-    /// (`crate::record::snapshot`); 0: none.
+    /// (`crate::app::snapshot`); 0: none.
     pub snapshot_s: f64,
-    /// Start from this snapshot (bytes of `crate::record::snapshot`) instead of the
+    /// Start from this snapshot (bytes of `crate::app::snapshot`) instead of the
     /// model's initial state: `sim replay --resume`.
     pub start: Option<Arc<[u8]>>,
 }
@@ -404,7 +404,7 @@ fn rt_main(
     // The snapshot's size is fixed by the model; room for a model twice as large loaded
     // later through the control service.
     let snapshot_len =
-        crate::record::snapshot::encoded_len(&inst.model, &mut inst.data, &mut inst.seat);
+        crate::app::snapshot::encoded_len(&inst.model, &mut inst.data, &mut inst.seat);
     let snapshot_room = 2 * snapshot_len;
     let mut ports = match LoopPorts::open(&cfg.prefix, shared, snapshot_room) {
         Ok(p) => p,
@@ -463,7 +463,7 @@ fn rt_main(
     let mut last_snapshot = (0u64, u64::MAX);
     let mut snapshot_layout = (
         inst.generation,
-        crate::record::snapshot::layout(&inst.model, &mut inst.data, &mut inst.seat),
+        crate::app::snapshot::layout(&inst.model, &mut inst.data, &mut inst.seat),
     );
     let mut every = diag_every(period0, cfg.diagnostics_hz);
     let diag_interval_ns = (1e9 / cfg.diagnostics_hz) as u64;
@@ -594,7 +594,7 @@ fn rt_main(
             Err(_) => diag.publish_failures += 1,
         }
         // The full state snapshot, after the state was sent: in place into the loaned
-        // sample, allocation-free (`crate::record::snapshot`).
+        // sample, allocation-free (`crate::app::snapshot`).
         if snapshot_every > 0
             && inst_ref.data.steps.is_multiple_of(snapshot_every)
             && last_snapshot != (inst_ref.generation, inst_ref.data.steps)
@@ -606,7 +606,7 @@ fn rt_main(
                 // allocation).
                 snapshot_layout = (
                     inst_ref.generation,
-                    crate::record::snapshot::layout(
+                    crate::app::snapshot::layout(
                         &inst_ref.model,
                         &mut inst_ref.data,
                         &mut inst_ref.seat,
@@ -725,7 +725,7 @@ fn publish_snapshot(
     let Ok(mut sample) = publisher.loan_slice(len) else {
         return false;
     };
-    let written = crate::record::snapshot::encode(
+    let written = crate::app::snapshot::encode(
         layout,
         &inst.model,
         &mut inst.data,
@@ -968,7 +968,7 @@ pub fn run(cfg: &SolverConfig) -> Result<SolverSummary, SolverError> {
     let mut instance = Box::new(Instance::new(Arc::clone(&model), 1));
     let mut channel_faults = [sim_session::command::ChannelFault::Healthy; MAX_CHANNELS];
     if let Some(bytes) = &cfg.start {
-        let r = crate::record::snapshot::restore(&model, bytes).map_err(SolverError::Snapshot)?;
+        let r = crate::app::snapshot::restore(&model, bytes).map_err(SolverError::Snapshot)?;
         instance.data = r.data;
         instance.seat = r.seat;
         instance.faults = r.faults;

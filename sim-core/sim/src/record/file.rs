@@ -460,7 +460,7 @@ pub struct Recording {
     /// States in file order, with their log times.
     pub states: Vec<(u64, StateMsg)>,
     /// Full state snapshots in file order, with their log times (the bytes as recorded;
-    /// `crate::record::snapshot` reads them).
+    /// `crate::app::snapshot` reads them).
     pub snapshots: Vec<(u64, Vec<u8>)>,
     /// Why the file ends early, when it does (no footer: the recorder did not finish it).
     pub truncated: Option<String>,

@@ -14,8 +14,7 @@
 //!   SIGINT/SIGTERM);
 //! - [`replay`]: `sim replay`, the recorded commands through `step` offline, every state
 //!   compared bit for bit, and the per-step command timeline a design study can run;
-//!   `--at` and `--resume` from the recorded snapshots;
-//! - [`snapshot`]: the solver's full state snapshots (physics and session part).
+//!   `--at` and `--resume` from the recorded snapshots (`crate::app::snapshot`).
 //!
 //! File format and schemas: `docs/recording.md`.
 
@@ -24,6 +23,5 @@ pub mod foxglove;
 pub mod recorder;
 pub mod replay;
 pub mod schema;
-pub mod snapshot;
 
 pub use file::{RecordError, Recording, read};

@@ -33,7 +33,7 @@
 //!
 //! # From a snapshot: `--at T` and `--resume`
 //!
-//! A recording holds the solver's full state snapshots ([`super::snapshot`], one a second
+//! A recording holds the solver's full state snapshots ([`crate::app::snapshot`], one a second
 //! of sim time). [`open_at`] restores the newest one at or before the last recorded state
 //! at `T` and follows the recorded commands from there as above, with the snapshot's
 //! channel malfunctions applied to them ([`Machine::faulted_command`]) and the state's
@@ -416,7 +416,7 @@ impl Machine {
     }
 
     /// At a snapshot's state.
-    pub fn restored(r: super::snapshot::Restored) -> Machine {
+    pub fn restored(r: crate::app::snapshot::Restored) -> Machine {
         Machine {
             data: r.data,
             seat: r.seat,
@@ -430,10 +430,10 @@ impl Machine {
         let mut m = self.clone();
         let mut gate = CommandGate::new(0);
         gate.channel_faults = m.channel_faults;
-        let layout = super::snapshot::layout(model, &mut m.data, &mut m.seat);
+        let layout = crate::app::snapshot::layout(model, &mut m.data, &mut m.seat);
         let mut out = vec![0u8; layout.len];
         // The buffer has the encoded length: encoding cannot fail.
-        let _ = super::snapshot::encode(
+        let _ = crate::app::snapshot::encode(
             &layout,
             model,
             &mut m.data,
@@ -808,14 +808,13 @@ pub fn open_at(rec: &Recording, model: &Model, t: f64) -> Result<AtState, Replay
         .cloned();
     let (mut m, prev, from) = match &chosen {
         Some(info) => {
-            let r =
-                super::snapshot::restore(model, &rec.snapshots[info.index].1).map_err(|error| {
-                    ReplayError::Snapshot {
-                        file: rec.path.clone(),
-                        index: info.index,
-                        error,
-                    }
-                })?;
+            let r = crate::app::snapshot::restore(model, &rec.snapshots[info.index].1).map_err(
+                |error| ReplayError::Snapshot {
+                    file: rec.path.clone(),
+                    index: info.index,
+                    error,
+                },
+            )?;
             let s = r.header.steps;
             // The recorded state of the snapshot's step (the one before it if the recorder
             // lost it), standing at the snapshot's step.
