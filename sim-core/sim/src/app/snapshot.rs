@@ -13,8 +13,11 @@
 //! recorded commands (in the recorder) would reproduce only what the recording explains;
 //! the solver's snapshot needs no replay at all to open. The encoder is one pass over
 //! preallocated state into the loaned memory: no allocation (the `processes` allocation
-//! test counts the loop's heap calls with snapshots on), about 0.1 ms once a second
-//! (`snapshots` in the solver's summary reports the longest).
+//! test counts the loop's heap calls with snapshots on). Its layout (size, model identity)
+//! is computed once per model. Cost once a second, loan, encode and send of the default
+//! excavator's 122 736 bytes: 108 µs mean, 141 µs max on the solver thread in the test
+//! build (`record_study::resume`; the solver's summary line `snapshots:` reports it), the
+//! encoder alone 40 µs (`allocations::step::snapshot_encode_allocates_nothing`).
 //!
 //! # The session part (after `Data`, before the checksum)
 //!
