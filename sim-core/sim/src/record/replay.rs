@@ -799,11 +799,15 @@ pub fn open_at(rec: &Recording, model: &Model, t: f64) -> Result<AtState, Replay
     let target = states[at_pos].1.step_count;
     let infos = snapshots(rec)?;
     let first_step = states[0].1.step_count;
+    // Snapshots received after the first state of the next generation (a reset or reload:
+    // its step counts start again) belong to it.
+    let cutoff = rec.states.get(end).map_or(u64::MAX, |(t, _)| *t);
     // The newest snapshot at or before the target step, within the first generation's
-    // recorded steps (a snapshot of another generation has other step counts).
+    // recorded steps.
     let chosen = infos
         .iter()
         .filter(|i| i.header.steps <= target && i.header.steps >= first_step)
+        .filter(|i| i.log_time < cutoff)
         .max_by_key(|i| i.header.steps)
         .cloned();
     let (mut m, prev, from) = match &chosen {
