@@ -13,7 +13,8 @@
 //!   state, a writing thread that also follows the terrain; finishes the file on
 //!   SIGINT/SIGTERM);
 //! - [`replay`]: `sim replay`, the recorded commands through `step` offline, every state
-//!   compared bit for bit, and the per-step command timeline a design study can run.
+//!   compared bit for bit, and the per-step command timeline a design study can run;
+//!   `--at` and `--resume` from the recorded snapshots (`crate::app::snapshot`).
 //!
 //! File format and schemas: `docs/recording.md`.
 
