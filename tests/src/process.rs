@@ -77,54 +77,41 @@ pub fn output_text(o: &Output) -> String {
 /// it; if this run did not (`cargo test -p viewer`), it is built once, with the same cargo,
 /// target folder and profile.
 pub fn sim_beside(exe: impl AsRef<Path>) -> PathBuf {
-    binary_beside(exe, "sim", "sim")
-}
-
-/// The binary `bin` of the workspace package `package` beside `exe`, built once (with the
-/// same cargo and target folder) if it is not there: [`sim_beside`] for any binary (the
-/// `instructor` for `sim`'s process tests, whose package has no tests, so `cargo test`
-/// does not build it). Other than `sim` it is built the way `cargo test --workspace`
-/// builds: profile `test` (the `debug` folder), every workspace test and binary, so that
-/// every dependency has the features of that build and only `bin` is compiled after it
-/// (`-p PACKAGE` alone would resolve fewer features and rebuild the dependencies).
-pub fn binary_beside(exe: impl AsRef<Path>, package: &str, bin: &str) -> PathBuf {
-    static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    static BUILT: Mutex<bool> = Mutex::new(false);
     let dir = exe.as_ref().parent().expect("binary folder").to_path_buf();
-    let path = dir.join(bin);
+    let sim = dir.join("sim");
     let mut built = BUILT.lock().unwrap_or_else(|p| p.into_inner());
-    if !path.is_file() && !built.iter().any(|b| b == bin) {
+    if !sim.is_file() && !*built {
         let mut args = vec![
             "build".to_owned(),
             "--manifest-path".to_owned(),
             workspace_root().join("Cargo.toml").display().to_string(),
             "--target-dir".to_owned(),
             dir.parent().expect("target dir").display().to_string(),
+            "-p".to_owned(),
+            "sim".to_owned(),
+            "--bin".to_owned(),
+            "sim".to_owned(),
         ];
-        if bin == "sim" {
-            args.extend(["-p", package, "--bin", bin].map(str::to_owned));
-        } else {
-            args.extend(["--workspace", "--tests", "--bins"].map(str::to_owned));
-        }
         match dir.file_name().and_then(|n| n.to_str()) {
             Some("release") => args.push("--release".to_owned()),
-            Some("debug") | None if bin == "sim" => {}
-            Some("debug") | None => args.extend(["--profile".to_owned(), "test".to_owned()]),
+            Some("debug") | None => {}
             Some(other) => args.extend(["--profile".to_owned(), other.to_owned()]),
         }
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| env!("CARGO").into());
         let status = Command::new(cargo)
             .args(&args)
             .status()
-            .unwrap_or_else(|e| panic!("run cargo to build {bin}: {e}"));
-        assert!(status.success(), "building {bin} failed: {status}");
-        built.push(bin.to_owned());
+            .expect("run cargo to build sim");
+        assert!(status.success(), "building sim failed: {status}");
+        *built = true;
     }
     assert!(
-        path.is_file(),
-        "no {bin} binary at {}: `cargo build -p {package} --bin {bin}` (or `cargo test --workspace`)",
-        path.display()
+        sim.is_file(),
+        "no sim binary at {}: `cargo build -p sim --bin sim` (or `cargo test --workspace`)",
+        sim.display()
     );
-    path
+    sim
 }
 
 /// A child process with its output captured in files; killed when dropped.

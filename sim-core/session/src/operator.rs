@@ -71,7 +71,8 @@ impl LipSense {
     pub fn depth_from_pose(&self, positions: &[[f64; 3]], quaternions: &[[f64; 4]]) -> Option<f64> {
         let (p, q) = (positions.get(self.body)?, quaternions.get(self.body)?);
         let q = Quaternion::new(q[0], q[1], q[2], q[3]);
-        if !(q.norm() > 0.5) {
+        let n = q.norm();
+        if n.is_nan() || n <= 0.5 {
             return None;
         }
         let rot = UnitQuaternion::from_quaternion(q)

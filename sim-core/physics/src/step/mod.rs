@@ -56,6 +56,31 @@ fn accept(x: f64, lo: f64, hi: f64, neutral: f64, w: &mut W) -> f64 {
     }
 }
 
+/// [`step`], with a panic turned into a fault (issue 18's last line: whatever a model or a
+/// restored snapshot holds, the caller stays up with the fault and waits for a reset). The
+/// solver's loop and the replay of a recording step through it. `catch_unwind` costs
+/// nothing while nothing panics: no allocation, no syscall on the normal path (the
+/// allocation tests count the loop's heap calls). After a panic the state goes back to the
+/// start of that step ([`Data::step_panicked`]); should even that panic, the fault is
+/// recorded without it.
+pub fn step_guarded(model: &Model, data: &mut Data, command: &Command) {
+    guarded(model, data, |m, d| step(m, d, command));
+}
+
+/// Runs `f` (a step) with a panic turned into [`FaultKind::StepPanicked`].
+pub fn guarded(model: &Model, data: &mut Data, f: impl FnOnce(&Model, &mut Data)) {
+    use std::panic::{AssertUnwindSafe, catch_unwind};
+    if catch_unwind(AssertUnwindSafe(|| f(model, data))).is_ok() {
+        return;
+    }
+    if catch_unwind(AssertUnwindSafe(|| data.step_panicked(model))).is_err() {
+        data.fault = Some(Fault {
+            time: data.time,
+            kind: FaultKind::StepPanicked,
+        });
+    }
+}
+
 /// Advances the state by one time step of `model.timestep`.
 pub fn step(model: &Model, data: &mut Data, command: &Command) {
     if data.fault.is_some() {

@@ -51,7 +51,7 @@ use sim_ipc::{
 };
 use sim_physics::data::MAX_CHANNELS;
 use sim_physics::model::Model;
-use sim_physics::step::{Data, step};
+use sim_physics::step::Data;
 use sim_session::command::CommandGate;
 use sim_session::state::{StateInputs, fault_code, fill_state};
 use sim_session::{LoadModelError, load_model};
@@ -737,28 +737,9 @@ fn publish_snapshot(
     matches!(written, Ok(n) if n == len) && sample.send().is_ok()
 }
 
-/// `step`, with a panic turned into a fault (the last line of issue 18: whatever a model
-/// does, the process stays up, publishes the fault and waits for a reset). `catch_unwind`
-/// costs nothing while nothing panics: no allocation, no syscall on the normal path (the
-/// allocation tests count the loop's heap calls). After a panic the state goes back to the
-/// start of that step ([`Data::step_panicked`]); should even that panic, the fault is
-/// recorded without it.
+/// `step`, with a panic turned into a fault ([`sim_physics::step::step_guarded`]).
 fn guarded_step(model: &Model, data: &mut Data, cmd: &sim_physics::step::Command) {
-    guarded(model, data, |m, d| step(m, d, cmd));
-}
-
-/// Runs `f` (the step) with a panic turned into [`FaultKind::StepPanicked`](sim_physics::step::FaultKind).
-fn guarded(model: &Model, data: &mut Data, f: impl FnOnce(&Model, &mut Data)) {
-    use std::panic::{AssertUnwindSafe, catch_unwind};
-    if catch_unwind(AssertUnwindSafe(|| f(model, data))).is_ok() {
-        return;
-    }
-    if catch_unwind(AssertUnwindSafe(|| data.step_panicked(model))).is_err() {
-        data.fault = Some(sim_physics::step::Fault {
-            time: data.time,
-            kind: sim_physics::step::FaultKind::StepPanicked,
-        });
-    }
+    sim_physics::step::step_guarded(model, data, cmd);
 }
 
 /// The real-time loop's node, services and ports (dropped in this order: ports first).
@@ -1236,7 +1217,7 @@ pub fn summary_lines(s: &SolverSummary) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim_physics::step::{Command, FaultKind};
+    use sim_physics::step::{Command, FaultKind, step};
 
     /// The loop's last line (issue 18): a panicking step becomes a fault with its sentence,
     /// the state back at the start of that step, and further steps do nothing until reset.
@@ -1250,7 +1231,7 @@ mod tests {
         }
         assert!(data.fault.is_none());
         let q = data.q().to_vec();
-        guarded(&model, &mut data, |m, d| {
+        sim_physics::step::guarded(&model, &mut data, |m, d| {
             step(m, d, &cmd);
             panic!("injected by the test");
         });

@@ -56,7 +56,7 @@ use sim_ipc::{COMMAND_FLAG_NEUTRAL, CommandMsg, Message, SafetyState, StateMsg};
 use sim_physics::data::MAX_CHANNELS;
 use sim_physics::model::Model;
 use sim_physics::snapshot::SnapshotError;
-use sim_physics::step::{Command, Data, step};
+use sim_physics::step::{Command, Data, step_guarded};
 use sim_session::command::{ChannelFault, CommandGate, sanitize};
 use sim_session::fault::Faults;
 use sim_session::state::{SeatTracker, StateInputs, fill_state};
@@ -465,7 +465,9 @@ impl Machine {
     /// One loop iteration's physics, as in `app::solver`.
     pub fn step(&mut self, model: &Model, cmd: &Command) {
         let was_faulted = self.data.fault.is_some();
-        step(model, &mut self.data, cmd);
+        // Guarded: a restored snapshot's scratch indices are only length-checked, so a
+        // crafted file could make a step index past them; that is a fault, not a panic.
+        step_guarded(model, &mut self.data, cmd);
         if !was_faulted && self.data.fault.is_none() {
             self.seat.update(model, &self.data);
         }

@@ -1,10 +1,9 @@
 //! The `sim` binary as real processes, one test binary: the solver, its control service,
 //! reconnecting clients, the main job, the Python client, the solver thread's allocations
 //! and `sim offline`; poisonous models sent to a running solver (issue 18); the soil bed over the terrain
-//! service (issue 15); the instructor console in headless Chromium (issue 21). The harness is sim-testkit's `process`.
+//! service (issue 15);. The harness is sim-testkit's `process`.
 
 mod allocations;
-mod console;
 mod control;
 mod main_job;
 mod offline_cli;

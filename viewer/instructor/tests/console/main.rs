@@ -7,9 +7,13 @@
 //! test's output folder and checked. Without Chromium the test prints why it skips, and
 //! fails under CI=true (`.ci/run` installs it).
 
-use crate::SIM;
+//!
+//! A test binary of the `instructor` package, so that `cargo test --workspace` builds the
+//! `instructor` binary with everything else (`CARGO_BIN_EXE_instructor`); the `sim` binary
+//! is found beside it (`sim_beside`).
+
 use serde_json::{Value, json};
-use sim_testkit::process::{Client, PATIENCE, Proc, binary_beside, prefix, workspace_root};
+use sim_testkit::process::{Client, PATIENCE, Proc, prefix, sim_beside, workspace_root};
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
@@ -185,10 +189,11 @@ fn the_console_in_chromium_runs_the_scenario_bursts_the_boom_hose_and_scores_the
         eprintln!("skipped: no chromium on PATH (apt-get install chromium)");
         return;
     };
-    let instructor = binary_beside(SIM, "instructor", "instructor");
+    let instructor = PathBuf::from(env!("CARGO_BIN_EXE_instructor"));
+    let sim = sim_beside(&instructor);
     let prefix = prefix("console");
     let mut client = Client::new(&prefix);
-    let mut solver = Proc::solver(SIM, &prefix, &[]);
+    let mut solver = Proc::solver(&sim, &prefix, &[]);
     let mut console = Proc::spawn(
         "instructor",
         &instructor,
