@@ -63,6 +63,15 @@ pub enum Command {
     /// complete chunk (at most 0.5 s earlier).
     /// Start it before the input so that `sim replay` can reproduce the session.
     Record(RecordArgs),
+    /// Serve the live state to Foxglove (Foxglove WebSocket protocol)
+    ///
+    /// Subscribes to {prefix}/state and serves {prefix}/tf (foxglove.FrameTransforms),
+    /// {prefix}/scene (foxglove.SceneUpdate) and {prefix}/signals (the named signals), the
+    /// channels a recording has, at --rate Hz on ws://--listen (subprotocol
+    /// foxglove.websocket.v1): in Foxglove, Open connection -> Foxglove WebSocket ->
+    /// ws://127.0.0.1:8765. Loopback by default (no authentication). Stops on
+    /// SIGINT/SIGTERM (docs/recording.md, "Live in Foxglove").
+    Foxglove(FoxgloveArgs),
     /// Replay a recording's commands offline, compare every state (exit 1 if one differs)
     Replay(ReplayArgs),
     /// Sweep component variants over a work cycle, report and plot
@@ -397,6 +406,38 @@ impl RecordArgs {
             core: self.core,
             priority: self.priority,
             poll_us: self.poll_us,
+            quiet: self.quiet,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct FoxgloveArgs {
+    /// Address to serve on (loopback by default; 0.0.0.0:8765 serves every interface)
+    #[arg(short, long, value_name = "ADDR", default_value = crate::record::live::DEFAULT_LISTEN)]
+    pub listen: std::net::SocketAddr,
+    /// Service prefix
+    #[arg(short, long, value_name = "P", default_value = sim_ipc::DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// The model the solver runs (body and signal names, shapes) and its variant choices
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// States sent per second at most
+    #[arg(short, long, value_name = "HZ", default_value_t = 60.0, value_parser = number_in(0.1, 1000.0))]
+    pub rate: f64,
+    /// No banner and no summary
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+impl FoxgloveArgs {
+    pub fn into_config(self) -> crate::record::live::BridgeConfig {
+        crate::record::live::BridgeConfig {
+            listen: self.listen,
+            prefix: self.prefix,
+            model: self.model.model(),
+            variants: self.model.variant,
+            rate_hz: self.rate,
             quiet: self.quiet,
         }
     }

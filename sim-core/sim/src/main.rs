@@ -27,6 +27,7 @@ enum Job {
     Offline(offline::OfflineConfig),
     Record(sim::record::recorder::RecordConfig),
     Replay(sim::record::replay::ReplayConfig),
+    Foxglove(sim::record::live::BridgeConfig),
     Study(Box<sim::study::StudyConfig>),
     Refine(Box<sim::study::refine::RefineConfig>),
     Plan(Box<sim::study::jobs::PlanRun>),
@@ -47,6 +48,7 @@ fn job(cli: Cli) -> Job {
         Some(Command::Offline(_)) => "offline",
         Some(Command::Record(_)) => "record",
         Some(Command::Replay(_)) => "replay",
+        Some(Command::Foxglove(_)) => "foxglove",
         Some(Command::Study(_)) => "study",
         Some(_) => "",
     };
@@ -88,6 +90,10 @@ fn job(cli: Cli) -> Job {
         Some(Command::Record(a)) => {
             check(&a.model.model(), &a.model.variant);
             Job::Record(a.into_config())
+        }
+        Some(Command::Foxglove(a)) => {
+            check(&a.model.model(), &a.model.variant);
+            Job::Foxglove(a.into_config())
         }
         Some(Command::Replay(a)) => {
             let resume = a.resume_config();
@@ -188,6 +194,13 @@ fn main() -> ExitCode {
                 .map(|s| {
                     if !c.quiet {
                         sim::outln!("{}", sim::record::recorder::summary_line(&c, &s));
+                    }
+                })
+                .map_err(Into::into),
+            Job::Foxglove(c) => sim::record::live::run(&c)
+                .map(|s| {
+                    if !c.quiet {
+                        sim::outln!("{}", sim::record::live::summary_line(&s));
                     }
                 })
                 .map_err(Into::into),

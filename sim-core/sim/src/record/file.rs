@@ -127,9 +127,7 @@ struct Foxglove {
 }
 
 /// Topic suffixes of the Foxglove channels.
-pub const TF_TOPIC: &str = "tf";
-pub const SCENE_TOPIC: &str = "scene";
-pub const SIGNALS_TOPIC: &str = "signals";
+pub use super::foxglove::{SCENE_TOPIC, SIGNALS_TOPIC, TF_TOPIC};
 
 impl Writer {
     /// Creates `path` with the two channels for `prefix` and `metadata` (the recorder's
@@ -234,26 +232,15 @@ impl Writer {
         prefix: &str,
         names: super::foxglove::Names,
     ) -> Result<(), RecordError> {
-        use super::foxglove as fx;
-        let base = prefix.trim_end_matches('/');
-        let mut add = |schema: &str, text: String, topic: &str| -> Result<u16, mcap::McapError> {
+        let mut add = |c: &super::foxglove::Channel| -> Result<u16, mcap::McapError> {
             let sid = self
                 .mcap
-                .add_schema(schema, "jsonschema", text.as_bytes())?;
+                .add_schema(c.schema_name, "jsonschema", c.schema.as_bytes())?;
             self.mcap
-                .add_channel(sid, &format!("{base}/{topic}"), "json", &BTreeMap::new())
+                .add_channel(sid, &c.topic, "json", &BTreeMap::new())
         };
-        let r = (|| {
-            Ok::<_, mcap::McapError>((
-                add(
-                    fx::FRAME_TRANSFORMS,
-                    fx::frame_transforms_schema(),
-                    TF_TOPIC,
-                )?,
-                add(fx::SCENE_UPDATE, fx::scene_update_schema(), SCENE_TOPIC)?,
-                add(fx::SIGNALS, names.signals_schema(), SIGNALS_TOPIC)?,
-            ))
-        })();
+        let [tf, scene, signals] = names.channels(prefix);
+        let r = (|| Ok::<_, mcap::McapError>((add(&tf)?, add(&scene)?, add(&signals)?)))();
         let (tf, scene, signals) = r.map_err(|e| self.mcap_error(e))?;
         self.foxglove = Some(Foxglove {
             names,

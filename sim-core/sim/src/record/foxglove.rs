@@ -32,6 +32,27 @@ pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 pub const SIGNALS: &str = "sim_core.Signals";
 /// The parent frame of every transform.
 pub const WORLD_FRAME: &str = "world";
+/// Topic suffixes of the Foxglove channels (`{prefix}/tf`, ...), in a recording and on the
+/// live bridge (`sim foxglove`) alike.
+pub const TF_TOPIC: &str = "tf";
+pub const SCENE_TOPIC: &str = "scene";
+pub const SIGNALS_TOPIC: &str = "signals";
+
+/// One Foxglove channel: its topic under `prefix`, its schema's name and JSON Schema text
+/// (message encoding `json`, schema encoding `jsonschema`). What a recording declares and
+/// what the live bridge advertises are these, from [`Names::channels`].
+#[derive(Debug, Clone)]
+pub struct Channel {
+    pub topic: String,
+    pub schema_name: &'static str,
+    pub schema: String,
+}
+
+/// `{prefix}/{suffix}` (a trailing `/` of the prefix dropped).
+pub fn topic(prefix: &str, suffix: &str) -> String {
+    format!("{}/{suffix}", prefix.trim_end_matches('/'))
+}
+
 /// Samples of the drawn bed per side at most (a larger bed is drawn decimated).
 pub const MAX_BED_SAMPLES: usize = 128;
 
@@ -425,6 +446,27 @@ impl Names {
             volumes,
             scene,
         }
+    }
+
+    /// The three channels under `prefix`: tf, scene, signals (in this order).
+    pub fn channels(&self, prefix: &str) -> [Channel; 3] {
+        [
+            Channel {
+                topic: topic(prefix, TF_TOPIC),
+                schema_name: FRAME_TRANSFORMS,
+                schema: frame_transforms_schema(),
+            },
+            Channel {
+                topic: topic(prefix, SCENE_TOPIC),
+                schema_name: SCENE_UPDATE,
+                schema: scene_update_schema(),
+            },
+            Channel {
+                topic: topic(prefix, SIGNALS_TOPIC),
+                schema_name: SIGNALS,
+                schema: self.signals_schema(),
+            },
+        ]
     }
 
     /// The SceneUpdate at `ns` since the epoch.

@@ -9,6 +9,8 @@
 //! - [`foxglove`]: Foxglove's `FrameTransforms` and `SceneUpdate` and the named signals,
 //!   JSON channels written next to the services so that Foxglove's 3D and Plot panels
 //!   draw a recording as it is;
+//! - [`live`]: `sim foxglove`, the same Foxglove channels live over Foxglove's WebSocket
+//!   protocol (subscribed to the state over iceoryx2);
 //! - [`recorder`]: the `sim record` process (a receiving thread subscribed to command and
 //!   state, a writing thread that also follows the terrain; finishes the file on
 //!   SIGINT/SIGTERM);
@@ -20,6 +22,7 @@
 
 pub mod file;
 pub mod foxglove;
+pub mod live;
 pub mod recorder;
 pub mod replay;
 pub mod schema;

@@ -159,7 +159,7 @@ pub struct RecordSummary {
 
 /// `CLOCK_REALTIME - CLOCK_MONOTONIC`, ns: added to the message stamps to get log times
 /// since the Unix epoch (what Foxglove shows).
-fn realtime_offset_ns() -> i128 {
+pub(crate) fn realtime_offset_ns() -> i128 {
     let real = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as i128);
@@ -191,8 +191,8 @@ struct Handover {
 pub const BED_EVERY_MS: u64 = 1000;
 
 /// The terrain service as the writing thread follows it (its own node: the receiver's
-/// ports stay in the receiving thread).
-struct Terrain {
+/// ports stay in the receiving thread); `sim foxglove` follows it the same way.
+pub(crate) struct Terrain {
     _node: sim_ipc::iceoryx2::node::Node<sim_ipc::Ipc>,
     _service: sim_ipc::PubSub<sim_ipc::TerrainMsg>,
     subscriber:
@@ -203,8 +203,8 @@ struct Terrain {
 }
 
 impl Terrain {
-    fn open(prefix: &str) -> Result<Terrain, IpcError> {
-        let node = ipc::node("sim_recorder_terrain")?;
+    pub(crate) fn open(prefix: &str, node_name: &str) -> Result<Terrain, IpcError> {
+        let node = ipc::node(node_name)?;
         let service = ipc::open_terrain(&node, prefix)?;
         let subscriber = ipc::subscriber(&service, None)?;
         Ok(Terrain {
@@ -217,11 +217,14 @@ impl Terrain {
         })
     }
 
-    /// The messages waiting; every [`BED_EVERY_MS`], the bed into `w` when it is complete
+    /// The messages waiting; every [`BED_EVERY_MS`], the bed to `write` when it is complete
     /// and changed since it was last written.
-    fn poll(&mut self, w: &mut Writer) -> Result<(), RecordError> {
+    pub(crate) fn poll<E>(
+        &mut self,
+        mut write: impl FnMut(&super::foxglove::Bed<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
         if let Err(e) = sim_ipc::terrain::receive_into(&self.subscriber, &mut self.view) {
-            tracing::warn!("sim record: terrain: {e}");
+            tracing::warn!("terrain: {e}");
         }
         let now = monotonic_ns();
         if now.saturating_sub(self.at) < BED_EVERY_MS * 1_000_000 {
@@ -234,7 +237,7 @@ impl Terrain {
             && v.revision != self.written
             && v.heights.len() == g.cells()
         {
-            w.bed(&super::foxglove::Bed {
+            write(&super::foxglove::Bed {
                 nx: g.nx,
                 ny: g.ny,
                 dx: g.dx,
@@ -297,7 +300,7 @@ fn write_items(
 ) -> Result<Writer, RecordError> {
     loop {
         if let Some(t) = terrain.as_mut() {
-            t.poll(&mut w)?;
+            t.poll(|b| w.bed(b))?;
         }
         if let Some(s) = snapshots.as_mut() {
             s.poll(&mut w)?;
@@ -394,7 +397,7 @@ pub fn run(cfg: &RecordConfig) -> Result<RecordSummary, RecorderError> {
         .name("sim_record_writer".to_owned())
         .spawn(move || {
             // The trench in Foxglove's 3D panel: the bed as the solver publishes it.
-            let terrain = match Terrain::open(&prefix) {
+            let terrain = match Terrain::open(&prefix, "sim_recorder_terrain") {
                 Ok(t) => Some(t),
                 Err(e) => {
                     tracing::warn!("sim record: no terrain updates in the scene: {e}");

@@ -1,6 +1,7 @@
 //! Recording, replay and design studies, one test binary: `sim record` / `sim replay` over
 //! real processes, crafted and cut recordings (issue 18), and `sim study` sweeps.
 
+mod foxglove_live;
 mod record_replay;
 mod resume;
 mod robust_replay;
