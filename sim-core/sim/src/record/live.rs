@@ -51,7 +51,7 @@ pub const MAX_MESSAGE: usize = 64 * 1024;
 pub const MAX_WRITE_BUFFER: usize = 4 * 1024 * 1024;
 /// Subscriptions one client may hold at once.
 pub const MAX_SUBSCRIPTIONS: usize = 64;
-/// Clients served at once; more are refused at the handshake.
+/// Connections served at once (handshakes included); more are closed at once.
 pub const MAX_CLIENTS: usize = 16;
 /// Frames queued per client (~0.25 s at 60 Hz of the three channels); more are dropped.
 pub const CLIENT_QUEUE: usize = 48;
@@ -368,13 +368,20 @@ fn accept(
         let peer = stream
             .peer_addr()
             .map_or_else(|_| "?".to_owned(), |a| a.to_string());
-        let full = shared.clients.load(Ordering::Acquire) >= MAX_CLIENTS;
+        // Counted here (not in the thread) so that a burst of connections cannot overrun
+        // the bound; a connection over it is closed at once, no thread started.
+        if shared.clients.fetch_add(1, Ordering::AcqRel) >= MAX_CLIENTS {
+            shared.clients.fetch_sub(1, Ordering::AcqRel);
+            tracing::warn!("sim foxglove: {peer} refused: {MAX_CLIENTS} clients already");
+            drop(stream);
+            continue;
+        }
         let (shared, register) = (Arc::clone(shared), register.clone());
+        let left = Arc::clone(&shared);
         let spawned = std::thread::Builder::new()
             .name("foxglove_client".to_owned())
             .spawn(move || {
-                shared.clients.fetch_add(1, Ordering::AcqRel);
-                if let Err(e) = client(stream, full, &shared, &register) {
+                if let Err(e) = client(stream, &shared, &register) {
                     tracing::info!("sim foxglove: client {peer}: {e}");
                 } else {
                     tracing::info!("sim foxglove: client {peer} left");
@@ -382,6 +389,7 @@ fn accept(
                 shared.clients.fetch_sub(1, Ordering::AcqRel);
             });
         if let Err(e) = spawned {
+            left.clients.fetch_sub(1, Ordering::AcqRel);
             tracing::warn!("sim foxglove: cannot start a client thread: {e}");
         }
     }
@@ -389,16 +397,13 @@ fn accept(
 
 /// The handshake's answer: the subprotocol when the client offers it, else a refusal.
 #[allow(clippy::result_large_err)]
-fn negotiate(full: bool, req: &Request, mut resp: Response) -> Result<Response, ErrorResponse> {
+fn negotiate(req: &Request, mut resp: Response) -> Result<Response, ErrorResponse> {
     let refuse = |code: u16, why: &str| {
         let mut r = ErrorResponse::new(Some(why.to_owned()));
         *r.status_mut() = tungstenite::http::StatusCode::from_u16(code)
             .unwrap_or(tungstenite::http::StatusCode::BAD_REQUEST);
         r
     };
-    if full {
-        return Err(refuse(503, "too many clients"));
-    }
     let offered = req
         .headers()
         .get_all("Sec-WebSocket-Protocol")
@@ -508,7 +513,6 @@ fn binary(sub: u32, f: &Frame) -> Message {
 /// One client: handshake, hello, then its requests and the frames of its subscriptions.
 fn client(
     stream: TcpStream,
-    full: bool,
     shared: &Shared,
     register: &mpsc::Sender<SyncSender<Arc<Frame>>>,
 ) -> Result<(), String> {
@@ -523,12 +527,8 @@ fn client(
         .max_message_size(Some(MAX_MESSAGE))
         .max_frame_size(Some(MAX_MESSAGE))
         .max_write_buffer_size(MAX_WRITE_BUFFER);
-    let mut ws = tungstenite::accept_hdr_with_config(
-        stream,
-        |req: &Request, resp: Response| negotiate(full, req, resp),
-        Some(config),
-    )
-    .map_err(|e| format!("handshake: {e}"))?;
+    let mut ws = tungstenite::accept_hdr_with_config(stream, negotiate, Some(config))
+        .map_err(|e| format!("handshake: {e}"))?;
     shared.clients_total.fetch_add(1, Ordering::Relaxed);
     ws.get_ref()
         .set_read_timeout(Some(Duration::from_millis(5)))

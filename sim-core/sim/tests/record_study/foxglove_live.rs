@@ -18,6 +18,9 @@ use std::time::{Duration, Instant};
 const MODEL: &str = "benches/models/excavator_hydraulic";
 const RATE: f64 = 50.0;
 
+/// A state's body positions and quaternions (w, x, y, z).
+type BodyPoses = (Vec<[f64; 3]>, Vec<[f64; 4]>);
+
 /// Why the Python client cannot run (`None`: it can).
 fn python_websockets_missing() -> Option<String> {
     match Command::new("python3")
@@ -122,7 +125,7 @@ fn foxglove_clients_see_the_live_machine_at_the_rate_with_the_solvers_numbers() 
         .stderr(Stdio::piped())
         .spawn()
         .expect("python3");
-    let mut states: HashMap<u64, (Vec<[f64; 3]>, Vec<[f64; 4]>)> = HashMap::new();
+    let mut states: HashMap<u64, BodyPoses> = HashMap::new();
     let start = Instant::now();
     let status = loop {
         while let Some(s) = observer.states.receive().expect("receive state") {
