@@ -6,12 +6,14 @@
     <marker name="slew_ring" xyz="0 0 0.5"/>
     <marker name="track_left" xyz="0 1.0 0"/>
     <marker name="track_right" xyz="0 -1.0 0"/>
-    <visual shape="box" size="2.8 2.0 0.7" rgba="0.25 0.25 0.25 1"/>
+    <!-- Drawn as the car body of meshes/generate.py (frame, cross beams, slewing ring). -->
+    <visual shape="mesh" file="carriage.obj" rgba="0.25 0.25 0.25 1"/>
     <collision shape="box" size="2.8 2.0 0.7"/>
   </body>
   <body name="track_left">
     <inertial mass="1500" inertia="125 2611.25 2576.25"/>
-    <visual shape="box" size="4.5 0.6 0.8" rgba="0.1 0.1 0.1 1"/>
+    <visual shape="mesh" file="track.obj" rgba="0.1 0.1 0.1 1"/>
+    <visual shape="mesh" file="track_wheels.obj" rgba="0.35 0.35 0.35 1"/>
     <!-- Two collision shoes per track, front and rear: each carries its own friction, so
          the ground resists yaw (a slewing reaction) by the track's length as well. -->
     <collision name="front" shape="box" size="2.25 0.6 0.8" xyz="1.125 0 0"/>
@@ -19,7 +21,8 @@
   </body>
   <body name="track_right">
     <inertial mass="1500" inertia="125 2611.25 2576.25"/>
-    <visual shape="box" size="4.5 0.6 0.8" rgba="0.1 0.1 0.1 1"/>
+    <visual shape="mesh" file="track.obj" rgba="0.1 0.1 0.1 1"/>
+    <visual shape="mesh" file="track_wheels.obj" rgba="0.35 0.35 0.35 1"/>
     <!-- Two collision shoes per track, front and rear: each carries its own friction, so
          the ground resists yaw (a slewing reaction) by the track's length as well. -->
     <collision name="front" shape="box" size="2.25 0.6 0.8" xyz="1.125 0 0"/>

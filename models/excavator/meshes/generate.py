@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Writes the excavator's visual meshes (Wavefront OBJ, metres): the boom, the arm and the
-three buckets as extruded side profiles, in each body's frame less the visual's `xyz` (the
+"""Writes the excavator's visual meshes (Wavefront OBJ, metres): the upper structure, the
+cab (shell and glass), the car body, the crawler tracks (loop; frame, idler, sprocket and
+rollers), the boom, the arm and the three buckets as extruded profiles, in each body's frame less the visual's `xyz` (the
 `<visual shape="mesh" ... xyz=...>` puts them back), so the visual's origin stays the
 centre of the box it replaces. Drawn only: the collision shapes stay the boxes.
 
 Run from the repository root: python3 models/excavator/meshes/generate.py
 """
+import math
 import os
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -80,6 +82,34 @@ def extrude(profile, y0, y1, verts, tris):
         add(a, c, d, out)
 
 
+def extrude_z(profile, z0, z1, verts, tris):
+    """A prism of `profile` ((x, y), a simple polygon) between z0 and z1: extruded along y
+    in (x, z) and turned by (x, y, z) -> (x, -z, y), a proper rotation (windings kept)."""
+    v, t = [], []
+    extrude([(x, -y) for x, y in profile], z0, z1, v, t)
+    base = len(verts)
+    verts.extend((x, -z, y) for x, y, z in v)
+    tris.extend((a + base, b + base, c + base) for a, b, c in t)
+
+
+def circle(cx, cz, r, n, phase=0.0):
+    return [(cx + r * math.cos(phase + 2 * math.pi * i / n), cz + r * math.sin(phase + 2 * math.pi * i / n))
+            for i in range(n)]
+
+
+def stadium(x0, x1, z, r, n):
+    """A track's loop: two half circles of radius r about (x0, z) and (x1, z), x0 < x1."""
+    p = [(x1 + r * math.cos(-math.pi / 2 + math.pi * i / n), z + r * math.sin(-math.pi / 2 + math.pi * i / n))
+         for i in range(n + 1)]
+    p += [(x0 + r * math.cos(math.pi / 2 + math.pi * i / n), z + r * math.sin(math.pi / 2 + math.pi * i / n))
+          for i in range(n + 1)]
+    return p
+
+
+def bbox(verts):
+    return [(min(v[k] for v in verts), max(v[k] for v in verts)) for k in range(3)]
+
+
 def write(path, verts, tris, title, offset):
     ox, oy, oz = offset
     with open(path, "w") as f:
@@ -89,7 +119,9 @@ def write(path, verts, tris, title, offset):
             f.write(f"v {x - ox:.4f} {y - oy:.4f} {z - oz:.4f}\n")
         for a, b, c in tris:
             f.write(f"f {a + 1} {b + 1} {c + 1}\n")
-    print(f"{os.path.relpath(path, os.getcwd())}: {len(verts)} vertices, {len(tris)} triangles")
+    lo_hi = " ".join(f"{a - o:.2f}..{b - o:.2f}" for (a, b), o in zip(bbox(verts), offset))
+    print(f"{os.path.relpath(path, os.getcwd())}: {len(verts)} vertices, {len(tris)} triangles, "
+          f"extent x y z {lo_hi}")
 
 
 def boom():
@@ -144,7 +176,74 @@ def bucket(name, breadth):
           f"Excavator bucket, {name}: breadth {breadth} m", (0.7, 0, -0.2))
 
 
+def upper():
+    # Revolving frame (collision box x -2.3..0.7, y +-1.25, z -0.1..1.1): the deck in front,
+    # the engine hood and the rounded counterweight behind, the boom foot's bracket round
+    # the pin (0.3, 0.9).
+    deck = [(0.7, -0.1), (0.7, 0.45), (-0.9, 0.45), (-1.05, 1.0), (-2.05, 1.1), (-2.3, 0.85),
+            (-2.3, 0.1), (-2.1, -0.1)]
+    v, t = [], []
+    extrude(deck, -1.25, 1.25, v, t)
+    bracket = [(-0.3, 0.45), (0.65, 0.45), (0.55, 0.8), (0.4, 1.05), (0.2, 1.05), (0.0, 0.8)]
+    extrude(bracket, -0.35, 0.35, v, t)
+    extrude_z(circle(0, 0, 0.7, 16), -0.1, 0.05, v, t)  # the slewing ring's housing
+    write(os.path.join(ROOT, "upper", "upper.obj"), v, t, "Excavator upper structure",
+          (-0.8, 0, 0.5))
+
+
+def cabin():
+    # The cab (box 1.0 x 1.0 x 1.6 from its floor): a sloping windscreen at the front (+x),
+    # the roof over it; the glass as thin panes just outside the shell (a second visual).
+    shell = [(-0.5, 0.0), (0.5, 0.0), (0.5, 0.85), (0.38, 1.6), (-0.45, 1.6), (-0.5, 1.5)]
+    v, t = [], []
+    extrude(shell, -0.5, 0.5, v, t)
+    write(os.path.join(ROOT, "upper", "cabin.obj"), v, t, "Excavator cab", (0, 0, 0.8))
+    g, gt = [], []
+    front = [(0.5, 0.9), (0.52, 0.9), (0.41, 1.55), (0.39, 1.55)]
+    extrude(front, -0.45, 0.45, g, gt)
+    side = [(-0.4, 0.8), (0.42, 0.8), (0.33, 1.5), (-0.4, 1.5)]
+    extrude(side, 0.5, 0.515, g, gt)
+    extrude(side, -0.515, -0.5, g, gt)
+    write(os.path.join(ROOT, "upper", "cabin_glass.obj"), g, gt, "Excavator cab glass",
+          (0, 0, 0.8))
+
+
+def carriage():
+    # Car body (collision box 2.8 x 2.0 x 0.7 about its centre): the centre frame, the cross
+    # beams out to the track frames and the slewing ring under the upper (z 0.35..0.5).
+    frame = [(-1.4, -0.2), (1.4, -0.2), (1.4, 0.1), (0.9, 0.35), (-0.9, 0.35), (-1.4, 0.1)]
+    v, t = [], []
+    extrude(frame, -0.7, 0.7, v, t)
+    for x in (-0.9, 0.9):
+        beam = [(x - 0.35, -0.15), (x + 0.35, -0.15), (x + 0.35, 0.2), (x - 0.35, 0.2)]
+        extrude(beam, -1.0, 1.0, v, t)
+    extrude_z(circle(0, 0, 0.9, 16), 0.35, 0.5, v, t)
+    write(os.path.join(ROOT, "carriage", "carriage.obj"), v, t, "Excavator car body", (0, 0, 0))
+
+
+def track():
+    # A crawler track (collision shoes 4.5 x 0.6 x 0.8 together): the chain's loop round the
+    # idler and the sprocket (half circles of 0.4 m at x +-1.85); the track frame, the idler,
+    # the sprocket and five rollers, 1 cm proud of the chain's sides, in a second mesh.
+    loop = stadium(-1.85, 1.85, 0.0, 0.4, 8)
+    v, t = [], []
+    extrude(loop, -0.3, 0.3, v, t)
+    write(os.path.join(ROOT, "carriage", "track.obj"), v, t, "Excavator crawler track", (0, 0, 0))
+    w, wt = [], []
+    for x in (-1.85, 1.85):
+        extrude(circle(x, 0.0, 0.3, 12, math.pi / 12), -0.31, 0.31, w, wt)
+    for i in range(5):
+        extrude(circle(-1.2 + 0.6 * i, -0.22, 0.12, 8), -0.31, 0.31, w, wt)
+    extrude([(-1.6, -0.1), (1.6, -0.1), (1.6, 0.2), (-1.6, 0.2)], -0.31, 0.31, w, wt)  # track frame
+    write(os.path.join(ROOT, "carriage", "track_wheels.obj"), w, wt,
+          "Excavator track frame, idler, sprocket and rollers", (0, 0, 0))
+
+
 if __name__ == "__main__":
+    upper()
+    cabin()
+    carriage()
+    track()
     boom()
     arm()
     for name, b in (("small", 0.45), ("medium", 0.75), ("large", 1.05)):
