@@ -270,6 +270,11 @@ def vbox(size, xyz, rgba, rpy=None):
     return f'shape="box" size="{vec(*size)}" xyz="{vec(*xyz)}"{r} rgba="{rgba}"'
 
 
+def vmesh(file, rgba):
+    """A visual mesh of meshes/generate.py, in the body's frame."""
+    return f'shape="mesh" file="{file}" rgba="{rgba}"'
+
+
 def vcyl(r, l, xyz, rpy, rgba):
     return f'shape="cylinder" radius="{R(r)}" length="{R(l)}" xyz="{vec(*xyz)}" rpy="{vec(*rpy)}" rgba="{rgba}"'
 
@@ -296,22 +301,21 @@ c.append(body("rear_frame", rf_m, rf_c, rf_i,
               [("articulation", (1.5, 0, 0)), ("steer_left", (0.6, 0.6, 0.1)),
                ("steer_right", (0.6, -0.6, 0.1)),
                ("axle_left", (-0.7, yw, -0.35)), ("axle_right", (-0.7, -yw, -0.35))],
-              [vbox((3.0, 1.8, 0.8), (-0.4, 0, 0.1), Y), vbox((1.2, 1.4, 1.0), (-0.9, 0, 0.7), Y)],
+              [vmesh("rear_frame.obj", Y)],
               comment="Rear frame with the engine welded on (6.3 t); it floats on a free joint."))
 c.append(body("front_frame", ff_m, ff_c, ff_i,
               [("bogie_left", (1.8, 1.1, -0.25)), ("bogie_right", (1.8, -1.1, -0.25)),
                ("crane_base", (0.9, 0, 0.35)), ("steer_left", (0.9, 0.6, 0.1)),
                ("steer_right", (0.9, -0.6, 0.1))],
-              [vbox((3.2, 1.6, 0.7), (1.5, 0, 0.1), Y),
-               vbox((1.6, 1.5, 1.9), (2.6, 0, 1.3), "0.3 0.4 0.5 1")],
+              [vmesh("front_frame.obj", Y), vmesh("cabin.obj", "0.3 0.4 0.5 1")],
               comment="Front frame with the cabin (4.7 t)."))
 for side, s in (("left", 1), ("right", -1)):
     c.append(body(f"bogie_{side}", 600, (0, 0, -0.05), box(600, 1.9, 0.35, 0.4),
                   [("front", (0.75, s * 0.12, -0.1)), ("rear", (-0.75, s * 0.12, -0.1))],
-                  [vbox((1.9, 0.3, 0.4), (0, 0, -0.05), G)]))
+                  [vmesh("bogie.obj", G)]))
 for name, _, _ in wheels:
     c.append(body(name, 450, (0, 0, 0), ring_y(450, WHEEL_R, 0.42, 0.7), [],
-                  [vcyl(WHEEL_R, 0.7, (0, 0, 0), (HALF_PI, 0, 0), K)]))
+                  [vmesh("tyre.obj", K), vmesh("rim.obj", "0.55 0.55 0.55 1")]))
 c.append('''  <joint name="float" type="free" parent="world.start" child="rear_frame"/>
   <joint name="articulation" type="revolute" parent="rear_frame.articulation" child="front_frame" axis="0 0 1">
     <limit lower="-0.7" upper="0.7" stiffness="5e7" damping="1e6"/>
@@ -348,17 +352,17 @@ c = ['<!-- The crane: pedestal on the front frame, slewing column, main boom wit
      '     them act between the same pins (hydraulics/). -->\n'
      '<component name="crane">\n']
 c.append(body("pedestal", 600, (0, 0, 0.3), box(600, 0.8, 0.8, 0.6), [("slew", (0, 0, 0.6))],
-              [vbox((0.8, 0.8, 0.6), (0, 0, 0.3), Y)], comment="Crane pedestal (slewing ring housing), welded to the front frame."))
+              [vmesh("pedestal.obj", Y)], comment="Crane pedestal (slewing ring housing), welded to the front frame."))
 c.append(body("column", 900, (0.1, 0, 0.8), box(900, 0.5, 0.5, 1.7),
               [("boom_pin", (boom_pin[0], 0, boom_pin[1]), (0, -a_boom, 0)),
                ("lift_base", (A[0], 0, A[1]), (0, -beta, 0))],
-              [vbox((0.5, 0.5, 1.7), (0.1, 0, 0.85), Y)]))
+              [vmesh("column.obj", Y)]))
 c.append(body("boom", 1100, (2.2, 0, 0.05), box(1100, 4.8, 0.35, 0.45),
               [("tip", (tip[0], 0, tip[1]), (0, -a_rel, 0)),
                ("lift_eye", (lift_eye_b[0], 0, lift_eye_b[1])),
                ("fold_base", (C[0], 0, C[1]), (0, -beta2, 0)),
                ("rocker_pivot", (R0[0], 0, R0[1]), (0, -gamma, 0))],
-              [vbox((4.8, 0.35, 0.45), (2.3, 0, 0.05), Y)],
+              [vmesh("boom.obj", Y)],
               comment="Main boom, 4.6 m pin to pin, 20 degrees up at zero coordinates."))
 c.append(body("lift_barrel", 120, (0.55, 0, 0), cyl_x(120, 0.08, 1.1), [],
               [vcyl(0.08, 1.1, (0.55, 0, 0), (0, HALF_PI, 0), S)]))
@@ -373,12 +377,12 @@ c.append(body("rocker", 60, (l_r / 2, 0, 0), box(60, l_r, 0.3, 0.08), [("tip", (
 c.append(body("outer_boom", 650, (1.6, 0, 0), box(650, 3.5, 0.3, 0.35),
               [("link", (link_o[0], 0, link_o[1])), ("ext_guide", (1.6, 0, 0)),
                ("tele_base", (0.3, 0, 0.1))],
-              [vbox((3.5, 0.3, 0.35), (1.75, 0, 0), Y)],
+              [vmesh("outer_boom.obj", Y)],
               comment="Outer boom, 35 degrees below the boom line at zero coordinates."))
 c.append(body("extension", 250, (-0.9, 0, 0), box(250, 2.0, 0.22, 0.25),
               [("inner", (-1.8, 0, 0)), ("hang", (0, 0, 0), (0, ext_elev, 0)),
                ("tele_eye", (-0.3, 0, 0.1))],
-              [vbox((2.0, 0.22, 0.25), (-1.0, 0, 0), Y)],
+              [vmesh("extension.obj", Y)],
               comment="Telescopic extension, 0 to 1.5 m out."))
 c.append('''  <joint name="pedestal_mount" type="fixed" parent="front_frame.crane_base" child="pedestal"/>
   <joint name="slew" type="revolute" parent="pedestal.slew" child="column" axis="0 0 1">
@@ -426,7 +430,7 @@ c.append(body("rotator", 80, (0, 0, -0.15), cyl_z(80, 0.12, 0.3),
 c.append(body("head", 900, (0.05, 0, -0.45), box(900, 0.9, 0.9, 1.2),
               [("tilt_eye", (tilt_eye_h[0], 0, tilt_eye_h[1])),
                ("grip_left", (0, GP, GZ)), ("grip_right", (0, -GP, GZ))],
-              [vbox((0.9, 0.9, 1.2), (0.05, 0, -0.45), "0.85 0.3 0.1 1")],
+              [vmesh("head.obj", "0.85 0.3 0.1 1")],
               ['name="body" shape="box" size="0.9 0.9 1.2" xyz="0.05 0 -0.45"'],
               comment="Harvester head (feed rollers, knives, saw), 0.9 t without its grip arms."))
 for side, s in (("left", 1), ("right", -1)):

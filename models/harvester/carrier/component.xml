@@ -11,8 +11,7 @@
     <marker name="steer_right" xyz="0.6 -0.6 0.1"/>
     <marker name="axle_left" xyz="-0.7 1.22 -0.35"/>
     <marker name="axle_right" xyz="-0.7 -1.22 -0.35"/>
-    <visual shape="box" size="3 1.8 0.8" xyz="-0.4 0 0.1" rgba="0.95 0.75 0.1 1"/>
-    <visual shape="box" size="1.2 1.4 1" xyz="-0.9 0 0.7" rgba="0.95 0.75 0.1 1"/>
+    <visual shape="mesh" file="rear_frame.obj" rgba="0.95 0.75 0.1 1"/>
   </body>
   <!-- Front frame with the cabin (4.7 t). -->
   <body name="front_frame">
@@ -22,44 +21,50 @@
     <marker name="crane_base" xyz="0.9 0 0.35"/>
     <marker name="steer_left" xyz="0.9 0.6 0.1"/>
     <marker name="steer_right" xyz="0.9 -0.6 0.1"/>
-    <visual shape="box" size="3.2 1.6 0.7" xyz="1.5 0 0.1" rgba="0.95 0.75 0.1 1"/>
-    <visual shape="box" size="1.6 1.5 1.9" xyz="2.6 0 1.3" rgba="0.3 0.4 0.5 1"/>
+    <visual shape="mesh" file="front_frame.obj" rgba="0.95 0.75 0.1 1"/>
+    <visual shape="mesh" file="cabin.obj" rgba="0.3 0.4 0.5 1"/>
   </body>
   <body name="bogie_left">
     <inertial mass="600" com="0 0 -0.05" inertia="14.125 188.5 186.625"/>
     <marker name="front" xyz="0.75 0.12 -0.1"/>
     <marker name="rear" xyz="-0.75 0.12 -0.1"/>
-    <visual shape="box" size="1.9 0.3 0.4" xyz="0 0 -0.05" rgba="0.2 0.2 0.2 1"/>
+    <visual shape="mesh" file="bogie.obj" rgba="0.2 0.2 0.2 1"/>
   </body>
   <body name="bogie_right">
     <inertial mass="600" com="0 0 -0.05" inertia="14.125 188.5 186.625"/>
     <marker name="front" xyz="0.75 -0.12 -0.1"/>
     <marker name="rear" xyz="-0.75 -0.12 -0.1"/>
-    <visual shape="box" size="1.9 0.3 0.4" xyz="0 0 -0.05" rgba="0.2 0.2 0.2 1"/>
+    <visual shape="mesh" file="bogie.obj" rgba="0.2 0.2 0.2 1"/>
   </body>
   <body name="wheel_left_3">
     <inertial mass="450" com="0 0 0" inertia="85.75125 134.7525 85.75125"/>
-    <visual shape="cylinder" radius="0.65" length="0.7" xyz="0 0 0" rpy="1.570796327 0 0" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="tyre.obj" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="rim.obj" rgba="0.55 0.55 0.55 1"/>
   </body>
   <body name="wheel_left_1">
     <inertial mass="450" com="0 0 0" inertia="85.75125 134.7525 85.75125"/>
-    <visual shape="cylinder" radius="0.65" length="0.7" xyz="0 0 0" rpy="1.570796327 0 0" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="tyre.obj" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="rim.obj" rgba="0.55 0.55 0.55 1"/>
   </body>
   <body name="wheel_left_2">
     <inertial mass="450" com="0 0 0" inertia="85.75125 134.7525 85.75125"/>
-    <visual shape="cylinder" radius="0.65" length="0.7" xyz="0 0 0" rpy="1.570796327 0 0" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="tyre.obj" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="rim.obj" rgba="0.55 0.55 0.55 1"/>
   </body>
   <body name="wheel_right_3">
     <inertial mass="450" com="0 0 0" inertia="85.75125 134.7525 85.75125"/>
-    <visual shape="cylinder" radius="0.65" length="0.7" xyz="0 0 0" rpy="1.570796327 0 0" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="tyre.obj" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="rim.obj" rgba="0.55 0.55 0.55 1"/>
   </body>
   <body name="wheel_right_1">
     <inertial mass="450" com="0 0 0" inertia="85.75125 134.7525 85.75125"/>
-    <visual shape="cylinder" radius="0.65" length="0.7" xyz="0 0 0" rpy="1.570796327 0 0" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="tyre.obj" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="rim.obj" rgba="0.55 0.55 0.55 1"/>
   </body>
   <body name="wheel_right_2">
     <inertial mass="450" com="0 0 0" inertia="85.75125 134.7525 85.75125"/>
-    <visual shape="cylinder" radius="0.65" length="0.7" xyz="0 0 0" rpy="1.570796327 0 0" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="tyre.obj" rgba="0.08 0.08 0.08 1"/>
+    <visual shape="mesh" file="rim.obj" rgba="0.55 0.55 0.55 1"/>
   </body>
   <joint name="float" type="free" parent="world.start" child="rear_frame"/>
   <joint name="articulation" type="revolute" parent="rear_frame.articulation" child="front_frame" axis="0 0 1">

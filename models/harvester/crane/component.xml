@@ -9,13 +9,13 @@
   <body name="pedestal">
     <inertial mass="600" com="0 0 0.3" inertia="50 50 64"/>
     <marker name="slew" xyz="0 0 0.6"/>
-    <visual shape="box" size="0.8 0.8 0.6" xyz="0 0 0.3" rgba="0.95 0.75 0.1 1"/>
+    <visual shape="mesh" file="pedestal.obj" rgba="0.95 0.75 0.1 1"/>
   </body>
   <body name="column">
     <inertial mass="900" com="0.1 0 0.8" inertia="235.5 235.5 37.5"/>
     <marker name="boom_pin" xyz="0.25 0 1.5" rpy="0 -0.3490658504 0"/>
     <marker name="lift_base" xyz="0.45 0 0.25" rpy="0 -0.9289919954 0"/>
-    <visual shape="box" size="0.5 0.5 1.7" xyz="0.1 0 0.85" rgba="0.95 0.75 0.1 1"/>
+    <visual shape="mesh" file="column.obj" rgba="0.95 0.75 0.1 1"/>
   </body>
   <!-- Main boom, 4.6 m pin to pin, 20 degrees up at zero coordinates. -->
   <body name="boom">
@@ -24,7 +24,7 @@
     <marker name="lift_eye" xyz="1.2 0 -0.3"/>
     <marker name="fold_base" xyz="2.5 0 0.45" rpy="0 -0.1651486774 0"/>
     <marker name="rocker_pivot" xyz="4.45 0 0.35" rpy="0 -1.249045772 0"/>
-    <visual shape="box" size="4.8 0.35 0.45" xyz="2.3 0 0.05" rgba="0.95 0.75 0.1 1"/>
+    <visual shape="mesh" file="boom.obj" rgba="0.95 0.75 0.1 1"/>
   </body>
   <body name="lift_barrel">
     <inertial mass="120" com="0.55 0 0" inertia="0.384 12.292 12.292"/>
@@ -55,7 +55,7 @@
     <marker name="link" xyz="0.45 0 0.3"/>
     <marker name="ext_guide" xyz="1.6 0 0"/>
     <marker name="tele_base" xyz="0.3 0 0.1"/>
-    <visual shape="box" size="3.5 0.3 0.35" xyz="1.75 0 0" rgba="0.95 0.75 0.1 1"/>
+    <visual shape="mesh" file="outer_boom.obj" rgba="0.95 0.75 0.1 1"/>
   </body>
   <!-- Telescopic extension, 0 to 1.5 m out. -->
   <body name="extension">
@@ -63,7 +63,7 @@
     <marker name="inner" xyz="-1.8 0 0"/>
     <marker name="hang" xyz="0 0 0" rpy="0 -0.2617993878 0"/>
     <marker name="tele_eye" xyz="-0.3 0 0.1"/>
-    <visual shape="box" size="2 0.22 0.25" xyz="-1 0 0" rgba="0.95 0.75 0.1 1"/>
+    <visual shape="mesh" file="extension.obj" rgba="0.95 0.75 0.1 1"/>
   </body>
   <joint name="pedestal_mount" type="fixed" parent="front_frame.crane_base" child="pedestal"/>
   <joint name="slew" type="revolute" parent="pedestal.slew" child="column" axis="0 0 1">

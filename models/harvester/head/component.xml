@@ -21,7 +21,7 @@
     <marker name="tilt_eye" xyz="0.3 0 -0.15"/>
     <marker name="grip_left" xyz="0 0.3 -0.95"/>
     <marker name="grip_right" xyz="0 -0.3 -0.95"/>
-    <visual shape="box" size="0.9 0.9 1.2" xyz="0.05 0 -0.45" rgba="0.85 0.3 0.1 1"/>
+    <visual shape="mesh" file="head.obj" rgba="0.85 0.3 0.1 1"/>
     <collision name="body" shape="box" size="0.9 0.9 1.2" xyz="0.05 0 -0.45"/>
   </body>
   <body name="grip_left">
