@@ -8,8 +8,9 @@
 //!   position and quaternion);
 //! - `{prefix}/scene`, `foxglove.SceneUpdate`: the bodies' shapes as primitives (cubes,
 //!   spheres, cylinders from the visual shapes, else the collision shapes; a capsule is a
-//!   cylinder and two spheres; a body with mesh shapes only is a line from its origin to
-//!   each child joint), each entity locked to its body's frame; the soil bed (or the
+//!   cylinder and two spheres; a mesh a triangle list of its file's triangles, and a body
+//!   with no drawable shape a line from its origin to each child joint), each entity
+//!   locked to its body's frame; the soil bed (or the
 //!   ground) as a triangle list in `world`. Written with the first state, and again when
 //!   the state's body count changes (another model loaded); the bed alone again as the
 //!   terrain service publishes it ([`bed_update`], the recorder's writing thread);
@@ -157,6 +158,10 @@ fn time(out: &mut String, ns: u64) {
     );
 }
 
+/// The most triangles of one mesh drawn in the scene (a larger one falls back to the body's
+/// collision shapes): the scene message is sent whole to every Foxglove client.
+pub const MAX_SCENE_TRIANGLES: usize = 20_000;
+
 #[derive(Default)]
 struct Primitives {
     cubes: Vec<String>,
@@ -175,7 +180,7 @@ impl Primitives {
             && self.triangles.is_empty()
     }
 
-    /// The shape's primitives; `false` for a mesh (not drawn as a primitive).
+    /// The shape's primitives; `false` for a mesh that cannot be drawn.
     fn shape(&mut self, shape: &Shape, at: &nalgebra::Isometry3<f64>, rgba: [f32; 4]) -> bool {
         let mut s = String::new();
         match shape {
@@ -198,8 +203,47 @@ impl Primitives {
                     self.sphere(&(at * off), *radius, rgba);
                 }
             }
-            Shape::Mesh { .. } => return false,
+            Shape::Mesh { file, scale } => return self.mesh(file, scale, at, rgba),
         }
+        true
+    }
+
+    /// A mesh file as a triangle list (Foxglove's `TriangleListPrimitive`, indexed);
+    /// `false` if it cannot be read (it was read when the model loaded, so only a file
+    /// changed since) or is larger than [`MAX_SCENE_TRIANGLES`].
+    fn mesh(
+        &mut self,
+        file: &std::path::Path,
+        scale: &nalgebra::Vector3<f64>,
+        at: &nalgebra::Isometry3<f64>,
+        rgba: [f32; 4],
+    ) -> bool {
+        let Ok((vertices, triangles)) = sim_physics::load::mesh::load_mesh(file, scale) else {
+            return false;
+        };
+        if triangles.len() > MAX_SCENE_TRIANGLES {
+            return false;
+        }
+        let mut s = String::from("{\"pose\":");
+        pose(&mut s, at);
+        s.push_str(",\"points\":[");
+        for (k, v) in vertices.iter().enumerate() {
+            if k > 0 {
+                s.push(',');
+            }
+            vec3(&mut s, [v.x, v.y, v.z]);
+        }
+        s.push_str("],\"color\":");
+        color(&mut s, rgba);
+        s.push_str(",\"colors\":[],\"indices\":[");
+        for (k, t) in triangles.iter().enumerate() {
+            if k > 0 {
+                s.push(',');
+            }
+            let _ = write!(s, "{},{},{}", t[0], t[1], t[2]);
+        }
+        s.push_str("]}");
+        self.triangles.push(s);
         true
     }
 
@@ -383,9 +427,9 @@ impl Names {
             .iter()
             .map(|n| path_name(n.name.split(" + ").next().unwrap_or(&n.name).trim()))
             .collect();
-        // Shapes: visuals, else collisions (a body drawn by a mesh visual, which is not a
-        // primitive, gets its collision shapes in the visual's colour); a body with neither
-        // primitive gets sticks to its children's joints.
+        // Shapes: visuals (meshes as triangle lists), else collisions (a body whose mesh
+        // cannot be drawn gets its collision shapes in the visual's colour); a body with
+        // neither gets sticks to its children's joints.
         let mut entities = Vec::new();
         for (i, b) in model.bodies.iter().enumerate().skip(1) {
             let mut p = Primitives::default();
@@ -697,6 +741,7 @@ mod tests {
             let scene: serde_json::Value =
                 serde_json::from_str(&n.scene_update(1_500_000_000)).unwrap();
             let entities = scene["entities"].as_array().unwrap();
+            let mut mesh_bodies = 0;
             for (i, b) in model.bodies.iter().enumerate().skip(1) {
                 let shaped = !b.visuals.is_empty() || !b.collisions.is_empty();
                 let e = entities.iter().find(|e| e["id"] == b.name.as_str());
@@ -708,8 +753,31 @@ mod tests {
                     assert_eq!(e["frame_id"], b.name.as_str());
                     assert_eq!(e["timestamp"]["sec"], 1);
                     assert_eq!(e["timestamp"]["nsec"], 500_000_000);
+                    // A body drawn by meshes carries them as indexed triangle lists: every
+                    // index inside its points, as many as the mesh file has triangles.
+                    let meshes: Vec<_> = b
+                        .visuals
+                        .iter()
+                        .filter_map(|g| match &g.shape {
+                            sim_physics::model::Shape::Mesh { file, scale } => {
+                                Some(sim_physics::load::mesh::load_mesh(file, scale).unwrap())
+                            }
+                            _ => None,
+                        })
+                        .collect();
+                    let lists = e["triangles"].as_array().unwrap();
+                    assert_eq!(lists.len(), meshes.len(), "{}", b.name);
+                    for (l, (v, t)) in lists.iter().zip(&meshes) {
+                        let points = l["points"].as_array().unwrap().len();
+                        let indices = l["indices"].as_array().unwrap();
+                        assert_eq!(points, v.len(), "{}", b.name);
+                        assert_eq!(indices.len(), 3 * t.len(), "{}", b.name);
+                        assert!(indices.iter().all(|i| (i.as_u64().unwrap() as usize) < points));
+                    }
+                    mesh_bodies += usize::from(!meshes.is_empty());
                 }
             }
+            assert!(mesh_bodies >= 5, "{machine}: {mesh_bodies} bodies drawn by meshes");
             let has_bed = model.contact.soil.is_some() || model.contact.ground.is_some();
             assert_eq!(
                 entities.iter().any(|e| e["id"] == BED_ENTITY),
