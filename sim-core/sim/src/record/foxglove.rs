@@ -772,12 +772,19 @@ mod tests {
                         let indices = l["indices"].as_array().unwrap();
                         assert_eq!(points, v.len(), "{}", b.name);
                         assert_eq!(indices.len(), 3 * t.len(), "{}", b.name);
-                        assert!(indices.iter().all(|i| (i.as_u64().unwrap() as usize) < points));
+                        assert!(
+                            indices
+                                .iter()
+                                .all(|i| (i.as_u64().unwrap() as usize) < points)
+                        );
                     }
                     mesh_bodies += usize::from(!meshes.is_empty());
                 }
             }
-            assert!(mesh_bodies >= 5, "{machine}: {mesh_bodies} bodies drawn by meshes");
+            assert!(
+                mesh_bodies >= 5,
+                "{machine}: {mesh_bodies} bodies drawn by meshes"
+            );
             let has_bed = model.contact.soil.is_some() || model.contact.ground.is_some();
             assert_eq!(
                 entities.iter().any(|e| e["id"] == BED_ENTITY),
