@@ -619,7 +619,10 @@ fn seeded_operators_are_reproducible_spread_the_clearances_and_forces_order_by_b
 /// resists a lip going in edge first), bury the full bucket 1.2 m deep, stall lift and swing
 /// and dump once in 120 s. It now lowers to a depth it sees ([`sim_session::operator::LipSense`])
 /// and raises the boom when the cut stalls: the lip stays within the planned cut (0.3 m in,
-/// the crowd's path down to ~0.6 m) and every cycle dumps.
+/// the crowd's path down to ~0.6 m) and every cycle dumps. Against published figures: the
+/// bucket fill factors of the Caterpillar Performance Handbook (sand and gravel 95-100 % of
+/// heaped capacity) are above the 70-79 % the seeded study reaches (0.89 unseeded;
+/// docs/study.md), so the operator still under-fills; that gap is open, not asserted here.
 #[test]
 fn a_seeded_operator_lowers_the_bucket_to_a_depth_and_does_not_bury_it() {
     use sim_physics::step::{Data, step};
