@@ -1140,7 +1140,7 @@ fn identity(model: &Model, body_words: usize) -> u64 {
 
 /// Bytes of a snapshot of `data` (with `extra`): fixed by the model (and `extra`'s type).
 pub fn encoded_len<E: Snap>(model: &Model, data: &mut Data, extra: &mut E) -> usize {
-    (header_words(model) + body_words(data, extra) + 1) * 8
+    layout(model, data, extra).len
 }
 
 /// What a snapshot's header says.

@@ -128,21 +128,6 @@ pub struct Restored {
     pub header: snapshot::Header,
 }
 
-/// Bytes of a solver snapshot of `model`.
-pub fn encoded_len(model: &Model, data: &mut Data, seat: &mut SeatTracker) -> usize {
-    let mut cf = [ChannelFault::Healthy; MAX_CHANNELS];
-    let mut faults = Faults::default();
-    snapshot::encoded_len(
-        model,
-        data,
-        &mut SessionPart {
-            seat,
-            channel_faults: &mut cf,
-            faults: &mut faults,
-        },
-    )
-}
-
 /// The snapshot layout of `model` (size and identity; computed once per model).
 pub fn layout(model: &Model, data: &mut Data, seat: &mut SeatTracker) -> snapshot::Layout {
     let mut cf = [ChannelFault::Healthy; MAX_CHANNELS];

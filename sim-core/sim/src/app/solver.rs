@@ -404,7 +404,7 @@ fn rt_main(
     // The snapshot's size is fixed by the model; room for a model twice as large loaded
     // later through the control service.
     let snapshot_len =
-        crate::app::snapshot::encoded_len(&inst.model, &mut inst.data, &mut inst.seat);
+        crate::app::snapshot::layout(&inst.model, &mut inst.data, &mut inst.seat).len;
     let snapshot_room = 2 * snapshot_len;
     let mut ports = match LoopPorts::open(&cfg.prefix, shared, snapshot_room) {
         Ok(p) => p,

@@ -557,11 +557,9 @@ fn check_model_path(path: &Path) -> Result<(), ReplayError> {
     }
 }
 
-/// Replays `rec` on `model`; see the module docs.
-pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayError> {
-    let t0 = std::time::Instant::now();
-    let mut rep = new_report(rec, model);
-    let first = check_shape(rec, model)?;
+/// A recording that starts after its first state's command was sent cannot be replayed
+/// from the start: the commands before it are missing.
+fn late_start(rec: &Recording, first: &StateMsg) -> Result<(), ReplayError> {
     if first.seq > 1 && first.last_command_seq != 0 {
         return Err(ReplayError::LateStart {
             file: rec.path.clone(),
@@ -570,6 +568,15 @@ pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayErro
             command_seq: first.last_command_seq,
         });
     }
+    Ok(())
+}
+
+/// Replays `rec` on `model`; see the module docs.
+pub fn replay(rec: &Recording, model: &Model) -> Result<ReplayReport, ReplayError> {
+    let t0 = std::time::Instant::now();
+    let mut rep = new_report(rec, model);
+    let first = check_shape(rec, model)?;
+    late_start(rec, first)?;
     let mut m = Machine::new(model);
     // Before the first state: step 0, no command.
     let mut prev = StateMsg::new();
@@ -837,14 +844,7 @@ pub fn open_at(rec: &Recording, model: &Model, t: f64) -> Result<AtState, Replay
             (Machine::restored(r), prev, from)
         }
         None => {
-            if first.seq > 1 && first.last_command_seq != 0 {
-                return Err(ReplayError::LateStart {
-                    file: rec.path.clone(),
-                    state_seq: first.seq,
-                    step: first.step_count,
-                    command_seq: first.last_command_seq,
-                });
-            }
+            late_start(rec, first)?;
             let mut prev = StateMsg::new();
             prev.safety_state = SafetyState::WatchdogNeutral as u32;
             (Machine::new(model), prev, 0)
