@@ -595,28 +595,30 @@ impl Station {
         }
     }
 
+    /// Pause or resume the solver; the session goes `from` → `to` if it was `from`.
+    fn pause_or_resume(&mut self, kind: ControlKind, from: Phase, to: Phase) {
+        let word = if kind == ControlKind::Pause {
+            "pause"
+        } else {
+            "resume"
+        };
+        match self.request(&ControlRequest::of(kind)) {
+            Ok(_) => {
+                if self.phase == from {
+                    self.phase = to;
+                }
+                self.note(format!("{word}d"));
+            }
+            Err(e) => self.note(format!("{word} refused: {e}")),
+        }
+    }
+
     fn handle(&mut self, cmd: Cmd) {
         match cmd {
             Cmd::Load(f) => self.load(&f),
             Cmd::Start | Cmd::Reset => self.start(),
-            Cmd::Pause => match self.request(&ControlRequest::of(ControlKind::Pause)) {
-                Ok(_) => {
-                    if self.phase == Phase::Running {
-                        self.phase = Phase::Paused;
-                    }
-                    self.note("paused".into());
-                }
-                Err(e) => self.note(format!("pause refused: {e}")),
-            },
-            Cmd::Resume => match self.request(&ControlRequest::of(ControlKind::Resume)) {
-                Ok(_) => {
-                    if self.phase == Phase::Paused {
-                        self.phase = Phase::Running;
-                    }
-                    self.note("resumed".into());
-                }
-                Err(e) => self.note(format!("resume refused: {e}")),
-            },
+            Cmd::Pause => self.pause_or_resume(ControlKind::Pause, Phase::Running, Phase::Paused),
+            Cmd::Resume => self.pause_or_resume(ControlKind::Resume, Phase::Paused, Phase::Running),
             Cmd::Fault {
                 kind,
                 target,
