@@ -262,9 +262,17 @@ pub mod clap_args {
     pub fn run_meta(mut cmd: Command, meta: &Meta) -> std::io::Result<()> {
         match meta {
             Meta::Completions { shell } => {
+                // Into a buffer first: clap_complete panics when its writer fails (a closed
+                // pipe, `sim completions bash | head`); a reader that stopped early is not
+                // an error of ours.
                 let name = cmd.get_name().to_owned();
-                clap_complete::generate(*shell, &mut cmd, name, &mut std::io::stdout());
-                Ok(())
+                let mut text = Vec::new();
+                clap_complete::generate(*shell, &mut cmd, name, &mut text);
+                use std::io::Write;
+                match std::io::stdout().lock().write_all(&text) {
+                    Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+                    r => r,
+                }
             }
             Meta::Man { out } => {
                 std::fs::create_dir_all(out)?;

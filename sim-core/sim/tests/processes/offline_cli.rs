@@ -128,3 +128,31 @@ fn write_cycle_refuses_a_run_too_short_for_a_cycle_and_a_bad_place() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("a value is required"), "{}", text(&o));
 }
+
+/// `sim completions bash | head -1`: the reader closes the pipe after one line; sim ends
+/// with success and no panic (clap_complete panicked on the failed write before). The
+/// script (67 KB) is larger than a pipe's 64 KiB buffer, so the write meets the closed pipe.
+#[test]
+fn completions_into_a_pipe_closed_early_end_without_a_panic() {
+    use std::io::Read;
+    let mut child = std::process::Command::new(SIM)
+        .args(["completions", "bash"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run sim");
+    let mut first = [0u8; 8];
+    let mut out = child.stdout.take().expect("stdout");
+    out.read_exact(&mut first).expect("the first bytes");
+    drop(out);
+    let o = child.wait_with_output().expect("sim ends");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(&first, b"_sim() {");
+    let all = std::process::Command::new(SIM)
+        .args(["completions", "bash"])
+        .output()
+        .expect("run sim");
+    assert!(all.stdout.len() > 64 * 1024, "{} bytes", all.stdout.len());
+    assert!(o.status.success(), "{:?}: {err}", o.status);
+    assert!(!err.contains("panicked"), "{err}");
+}
